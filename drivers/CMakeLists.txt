@@ -1,0 +1,8 @@
+# ypsrig::drivers — hardware interfaces and their implementations (sim, Modbus, USB).
+file(GLOB_RECURSE YPSRIG_DRIVERS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(YPSRIG_DRIVERS_SOURCES)
+  add_library(ypsrig_drivers STATIC ${YPSRIG_DRIVERS_SOURCES})
+  add_library(ypsrig::drivers ALIAS ypsrig_drivers)
+  target_include_directories(ypsrig_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(ypsrig_drivers PUBLIC ypsrig::solver PRIVATE ypsrig::build_flags)
+endif()

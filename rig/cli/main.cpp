@@ -1,0 +1,44 @@
+#include <iostream>
+
+#include "cli.hpp"
+#include "ypsrig/rig/config/config_error.hpp"
+
+namespace ypsrig::cli {
+
+int guarded(const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const rig::ConfigError& e) {
+    std::cerr << "ypsrig: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "ypsrig: error: " << e.what() << "\n";
+    return kExitAborted;
+  }
+}
+
+}  // namespace ypsrig::cli
+
+int main(int argc, char** argv) {
+  using namespace ypsrig::cli;
+  CLI::App app{"ypsrig — controller for hardware-in-the-loop test rigs of linear-CCD positioning "
+               "sensors"};
+  app.set_version_flag("--version", std::string("ypsrig ") + YPSRIG_VERSION);
+  app.require_subcommand(1);
+  int exit_code = kExitPass;
+  // Subcommands (one file each in rig/cli/).
+  (void)exit_code;
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return kExitBadInput;
+  }
+  return exit_code;
+}

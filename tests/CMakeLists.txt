@@ -1,0 +1,31 @@
+include(GoogleTest)
+
+# One test executable per folder under tests/unit/ (mirrors the source tree),
+# so a new test file needs no edit here.
+file(GLOB YPSRIG_TEST_DIRS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/unit/*)
+foreach(dir ${YPSRIG_TEST_DIRS})
+  if(IS_DIRECTORY ${dir})
+    get_filename_component(module ${dir} NAME)
+    file(GLOB sources CONFIGURE_DEPENDS ${dir}/*.cpp)
+    if(sources)
+      add_executable(test_${module} ${sources})
+      target_link_libraries(test_${module} PRIVATE ypsrig::rig GTest::gtest GTest::gmock
+                                                   GTest::gtest_main ypsrig::build_flags)
+      target_compile_definitions(test_${module} PRIVATE
+        YPSRIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+        YPSRIG_EXE="$<TARGET_FILE:ypsrig>")
+      add_dependencies(test_${module} ypsrig)
+      gtest_discover_tests(test_${module} PROPERTIES LABELS "unit;${module}"
+                           DISCOVERY_TIMEOUT 60)
+    endif()
+  endif()
+endforeach()
+
+# Further test groups (integration, emulated USB, procedures, fuzz) add their
+# own CMakeLists.txt in a folder here.
+file(GLOB YPSRIG_TEST_GROUPS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(group ${YPSRIG_TEST_GROUPS})
+  if(IS_DIRECTORY ${group} AND EXISTS ${group}/CMakeLists.txt)
+    add_subdirectory(${group})
+  endif()
+endforeach()
