@@ -4,7 +4,7 @@ add_library(ypsrig_rig STATIC ${YPSRIG_RIG_SOURCES})
 add_library(ypsrig::rig ALIAS ypsrig_rig)
 target_include_directories(ypsrig_rig PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ypsrig_rig PUBLIC ypsrig::solver yaml-cpp nlohmann_json::nlohmann_json
-                                        SQLite::SQLite3 fmt::fmt spdlog::spdlog
+                                        SQLite::SQLite3 fmt::fmt spdlog::spdlog OpenSSL::Crypto
                                  PRIVATE ypsrig::build_flags)
 if(TARGET ypsrig::drivers)
   target_link_libraries(ypsrig_rig PUBLIC ypsrig::drivers)
