@@ -15,7 +15,7 @@ foreach(dir ${YPSRIG_TEST_DIRS})
         YPSRIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
         YPSRIG_EXE="$<TARGET_FILE:ypsrig>")
       add_dependencies(test_${module} ypsrig)
-      gtest_discover_tests(test_${module} PROPERTIES LABELS "unit;${module}"
+      gtest_discover_tests(test_${module} PROPERTIES LABELS unit
                            DISCOVERY_TIMEOUT 60)
     endif()
   endif()
