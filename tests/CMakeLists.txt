@@ -21,11 +21,11 @@ foreach(dir ${YPSRIG_TEST_DIRS})
   endif()
 endforeach()
 
-# Further test groups (integration, emulated USB, procedures, fuzz) add their
-# own CMakeLists.txt in a folder here.
+# Further test groups (integration, emulated USB, procedures) add their own
+# CMakeLists.txt in a folder here. tests/fuzz is built by the fuzz preset only.
 file(GLOB YPSRIG_TEST_GROUPS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(group ${YPSRIG_TEST_GROUPS})
-  if(IS_DIRECTORY ${group} AND EXISTS ${group}/CMakeLists.txt)
+  if(IS_DIRECTORY ${group} AND EXISTS ${group}/CMakeLists.txt AND NOT group MATCHES "/fuzz$")
     add_subdirectory(${group})
   endif()
 endforeach()

@@ -131,7 +131,9 @@ AtomicOutput::~AtomicOutput() {
   }
 }
 
-std::ostream& AtomicOutput::stream() { return path_ == "-" ? std::cout : file_; }
+std::ostream& AtomicOutput::stream() {
+  return path_ == "-" ? std::cout : file_;
+}
 
 void AtomicOutput::commit() {
   if (path_ == "-") {

@@ -7,7 +7,8 @@ using solver::deg2rad;
 solver::CcdGeometry parse_ccd(const YamlNode& n) {
   solver::CcdGeometry ccd = solver::CcdGeometry::tcd1304();
   n.expect_keys({"type", "pixels", "pitch_mm", "raw_elements", "leading_elements", "shielded"});
-  if (auto t = n.find("type"); t && t->as_string() != "tcd1304") t->fail("'tcd1304' (or omit type)");
+  if (auto t = n.find("type"); t && t->as_string() != "tcd1304")
+    t->fail("'tcd1304' (or omit type)");
   if (auto p = n.find("pixels")) {
     const auto v = p->as_int("a pixel count from 16 to 65536");
     if (v < 16 || v > 65536) p->fail("a pixel count from 16 to 65536");
@@ -22,16 +23,15 @@ solver::CcdGeometry parse_ccd(const YamlNode& n) {
     ccd.shielded_first = static_cast<int>(v[0]);
     ccd.shielded_last = static_cast<int>(v[1]);
   }
-  if (ccd.leading_elements + ccd.effective_pixels > ccd.raw_elements ||
-      ccd.shielded_first < 0 || ccd.shielded_last < ccd.shielded_first ||
-      ccd.shielded_last >= ccd.leading_elements)
+  if (ccd.leading_elements + ccd.effective_pixels > ccd.raw_elements || ccd.shielded_first < 0 ||
+      ccd.shielded_last < ccd.shielded_first || ccd.shielded_last >= ccd.leading_elements)
     n.fail("leading + pixels <= raw_elements and shielded elements inside the leading ones");
   return ccd;
 }
 
 solver::PhysicalUnit parse_physical_unit(const YamlNode& n) {
-  n.expect_keys({"theta_deg", "c_mm", "f_mm", "h_mm", "y0_mm", "alpha_deg", "beta_deg",
-                 "k3_per_mm2"});
+  n.expect_keys(
+      {"theta_deg", "c_mm", "f_mm", "h_mm", "y0_mm", "alpha_deg", "beta_deg", "k3_per_mm2"});
   solver::PhysicalUnit u;
   u.theta_rad = deg2rad(n.get_double("theta_deg", "the arm azimuth in degrees"));
   u.c_mm = n.get_double("c_mm", "the CCD centre's radius in mm");

@@ -15,6 +15,13 @@ SourceLocation at_mark(const std::string& file, const YAML::Mark& m) {
   return {file, m.line + 1, m.column + 1};
 }
 
+// Keys must be scalars; `{[1, 2]: 3}` is valid YAML but never a valid ypsrig key.
+std::string key_text(const std::string& file, const std::string& path, const YAML::Node& key) {
+  if (!key.IsScalar())
+    throw ConfigError(at_mark(file, key.Mark()), path, "a non-scalar key", "a plain key name");
+  return key.Scalar();
+}
+
 std::string describe(const YAML::Node& n) {
   if (!n.IsDefined() || n.IsNull()) return "null";
   if (n.IsScalar()) return n.Scalar();
@@ -26,7 +33,7 @@ std::string describe(const YAML::Node& n) {
 YamlNode parse(const std::string& text, const std::string& name) {
   try {
     return YamlNode(YAML::Load(text), name, "");
-  } catch (const YAML::ParserException& e) {
+  } catch (const YAML::Exception& e) {
     throw ConfigError(at_mark(name, e.mark), "", "", "valid YAML (" + e.msg + ")");
   }
 }
@@ -51,13 +58,17 @@ YamlNode::YamlNode(YAML::Node node, std::string file, std::string path)
   key_ = dot == std::string::npos ? path_ : path_.substr(dot + 1);
 }
 
-SourceLocation YamlNode::location() const { return at_mark(file_, node_.Mark()); }
+SourceLocation YamlNode::location() const {
+  return at_mark(file_, node_.Mark());
+}
 
 void YamlNode::fail(const std::string& expected) const {
   throw ConfigError(location(), path_, describe(node_), expected);
 }
 
-std::string YamlNode::scalar_text() const { return node_.IsScalar() ? node_.Scalar() : ""; }
+std::string YamlNode::scalar_text() const {
+  return node_.IsScalar() ? node_.Scalar() : "";
+}
 
 void YamlNode::expect_map() const {
   if (!node_.IsMap()) fail("a mapping");
@@ -66,9 +77,9 @@ void YamlNode::expect_map() const {
 void YamlNode::expect_keys(std::initializer_list<const char*> allowed) const {
   expect_map();
   for (const auto& kv : node_) {
-    const std::string key = kv.first.as<std::string>();
-    const bool ok = std::any_of(allowed.begin(), allowed.end(),
-                                [&](const char* a) { return key == a; });
+    const std::string key = key_text(file_, path_, kv.first);
+    const bool ok =
+        std::any_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; });
     if (!ok) {
       std::string list;
       for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
@@ -78,7 +89,12 @@ void YamlNode::expect_keys(std::initializer_list<const char*> allowed) const {
   }
 }
 
-bool YamlNode::has(const std::string& key) const { return node_.IsMap() && node_[key].IsDefined(); }
+bool YamlNode::has(const std::string& key) const {
+  if (!node_.IsMap()) return false;
+  for (const auto& kv : node_)
+    if (key_text(file_, path_, kv.first) == key) return true;
+  return false;
+}
 
 std::optional<YamlNode> YamlNode::find(const std::string& key) const {
   if (!has(key)) return std::nullopt;
@@ -88,8 +104,9 @@ std::optional<YamlNode> YamlNode::find(const std::string& key) const {
 YamlNode YamlNode::at(const std::string& key) const {
   expect_map();
   auto n = find(key);
-  if (!n) throw ConfigError(location(), path_.empty() ? key : path_ + "." + key, "",
-                            "the required key '" + key + "'");
+  if (!n)
+    throw ConfigError(location(), path_.empty() ? key : path_ + "." + key, "",
+                      "the required key '" + key + "'");
   return *n;
 }
 
@@ -105,7 +122,7 @@ std::vector<std::pair<std::string, YamlNode>> YamlNode::entries() const {
   expect_map();
   std::vector<std::pair<std::string, YamlNode>> out;
   for (const auto& kv : node_) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = key_text(file_, path_, kv.first);
     out.emplace_back(key, YamlNode(kv.second, file_, path_.empty() ? key : path_ + "." + key));
   }
   return out;
@@ -168,7 +185,9 @@ long long YamlNode::get_int(const std::string& key, long long fallback) const {
   auto n = find(key);
   return n ? n->as_int() : fallback;
 }
-std::string YamlNode::get_string(const std::string& key) const { return at(key).as_string(); }
+std::string YamlNode::get_string(const std::string& key) const {
+  return at(key).as_string();
+}
 std::string YamlNode::get_string(const std::string& key, const std::string& fallback) const {
   auto n = find(key);
   return n ? n->as_string() : fallback;
