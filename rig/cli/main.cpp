@@ -27,6 +27,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   int exit_code = kExitPass;
   // Subcommands (one file each in rig/cli/).
+  add_calibrate_command(app, exit_code);
+  add_reconstruct_command(app, exit_code);
   (void)exit_code;
   try {
     app.parse(argc, argv);
