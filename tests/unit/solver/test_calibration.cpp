@@ -247,6 +247,38 @@ TEST(Calibration, ReportedUncertaintyMatchesTheScatter) {
   EXPECT_LT(scatter, sigma * 1.5);
 }
 
+TEST(Calibration, HuberLossResistsAnOutlier) {
+  const Sensor nominal = paper_prototype_sensor();
+  const Sensor truth = as_built_sensor(nominal, {}, 31);
+  auto pts = synthetic_points(truth, calibration_layout({1600, 2000, 2400}), kSigmaPx, 32);
+  *pts[5].y_mm[0] += 20 * nominal.ccd.pitch_mm;  // a 20 px blunder (a reflection)
+  CalibrationOptions robust;
+  robust.huber_px = 3 * kSigmaPx;
+  const auto plain = calibrate_physical(nominal, 0, pts);
+  const auto huber = calibrate_physical(nominal, 0, pts, robust);
+  ASSERT_TRUE(plain && huber);
+  const double f_true = truth.units[0].physical()->f_mm;
+  const double err_plain = std::abs(plain->model.physical()->f_mm - f_true);
+  const double err_huber = std::abs(huber->model.physical()->f_mm - f_true);
+  // The blunder pulls the plain fit; Huber down-weights it to a linear penalty.
+  EXPECT_LT(err_huber, 0.5 * err_plain) << err_huber << " vs " << err_plain;
+}
+
+TEST(Calibration, WorksForMoreThanThreeUnits) {
+  auto units = nominal_y_units(YLayout{});
+  PhysicalUnit fourth = units[0];
+  fourth.theta_rad = deg2rad(90);  // a fourth arm opposite unit 1
+  units.push_back(fourth);
+  const Sensor nominal = sensor_from_physical("yps4", CcdGeometry::tcd1304(), units);
+  const Sensor truth = as_built_sensor(nominal, {}, 41);
+  const auto pts = synthetic_points(truth, calibration_layout({1600, 2000, 2400}), kSigmaPx, 42);
+  const auto cal = calibrate_sensor(nominal, pts, UnitModelKind::kPhysical);
+  ASSERT_TRUE(cal) << cal.error().describe();
+  ASSERT_EQ(cal->sensor.size(), 4u);
+  EXPECT_EQ(cal->design.verdict, DesignVerdict::kOk) << cal->design.message;
+  for (const auto& u : cal->units) EXPECT_LT(u.rms_px, 2 * kSigmaPx);  // fits down to the noise
+}
+
 TEST(Calibration, RejectsTooFewReadingsAndMismatchedPoints) {
   const Sensor nominal = paper_prototype_sensor();
   auto pts = synthetic_points(nominal, calibration_layout({2000}), 0.0, 1);
