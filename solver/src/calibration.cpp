@@ -353,6 +353,13 @@ DesignCheck check_design(const Sensor& sensor, const std::vector<UnitCalibration
     findings.push_back(sfmt("unit %zu: the points cannot determine %s (a combination is free)",
                             i + 1, names.c_str()));
   }
+  for (std::size_t i = 0; i < units.size(); ++i)
+    if (units[i].rms_px > o.max_rms_ratio * o.sigma_px)
+      findings.push_back(sfmt(
+          "unit %zu: residual RMS %.3g px is %.3gx the image noise (%.3g px); the %s model does "
+          "not describe the unit",
+          i + 1, units[i].rms_px, units[i].rms_px / o.sigma_px, o.sigma_px,
+          to_string(units[i].model.kind())));
   double zmin = kInf, zmax = -kInf, zsum = 0;
   int nz = 0;
   for (const auto& pt : points) {

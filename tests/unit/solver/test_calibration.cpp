@@ -211,6 +211,18 @@ TEST(Calibration, DesignCheckLinearModelsAtOneHeightNameTheFreeCoefficients) {
   }
 }
 
+TEST(Calibration, DesignCheckFlagsAModelThatDoesNotFit) {
+  // lcoef4 cannot describe 0.3 deg tilts: residuals far above the noise.
+  const Sensor nominal = paper_prototype_sensor();
+  const Sensor truth = as_built_sensor(nominal, {}, 77);
+  const auto pts = synthetic_points(truth, calibration_layout({1600, 2000, 2400}), kSigmaPx, 3);
+  const auto cal = calibrate_sensor(nominal, pts, UnitModelKind::kLcoef4);
+  ASSERT_TRUE(cal) << cal.error().describe();
+  EXPECT_EQ(cal->design.verdict, DesignVerdict::kWarning);
+  EXPECT_NE(cal->design.message.find("does not describe the unit"), std::string::npos)
+      << cal->design.message;
+}
+
 TEST(Calibration, DesignCheckAcceptsThreeHeights) {
   const Sensor nominal = paper_prototype_sensor();
   const Sensor truth = as_built_sensor(nominal, {}, 77);

@@ -94,6 +94,9 @@ struct CalibrationOptions {
   // Warn when calibration uncertainty exceeds this multiple of the noise-only
   // reconstruction std at a probe height: the calibration then dominates.
   double max_extrapolation_ratio = 1.0;
+  // Warn when a unit's residual RMS exceeds this multiple of sigma_px: the
+  // model does not describe the unit (e.g. lcoef4 on a tilted unit).
+  double max_rms_ratio = 3.0;
   // Relative eigenvalue of the column-scaled J^T J below which a combination is
   // taken as undetermined (round-off level for double with ~1e2 residuals).
   double rank_tolerance = 1e-12;
