@@ -82,11 +82,17 @@ void table2(const Sensor& truth, const Design& d, const char* title, unsigned lo
     std::printf("%s: %s\n", title, cal.error().describe().c_str());
     return;
   }
-  std::printf("%s\n  %-6s %10s %10s %10s %10s %8s\n", title, "", "L1", "L2", "L3", "L4", "rms_px");
+  std::printf("%s\n  %-6s %10s %10s %10s %10s %8s %9s %7s   %s\n", title, "", "L1", "L2", "L3",
+              "L4", "rms_px", "sigma L3", "sigma L4",
+              "lcoef4_from_physical of the truth (exact only if aligned)");
   for (std::size_t i = 0; i < cal->units.size(); ++i) {
     const auto& L = cal->units[i].model.lcoef4()->L;
-    std::printf("  CCD%zu   %10.4f %10.4f %10.5f %10.2f %8.3f\n", i + 1, L[0], L[1], L[2], L[3],
-                cal->units[i].rms_px);
+    const auto& P = cal->units[i].parameters;
+    const Lcoef4 exact = lcoef4_from_physical(*truth.units[i].physical());
+    std::printf(
+        "  CCD%zu   %10.4f %10.4f %10.5f %10.2f %8.3f %9.5f %7.2f   (%.4f, %.4f, %.5f, %.2f)\n",
+        i + 1, L[0], L[1], L[2], L[3], cal->units[i].rms_px, P[2].sigma, P[3].sigma, exact.L[0],
+        exact.L[1], exact.L[2], exact.L[3]);
   }
   std::printf("  design: %s\n", to_string(cal->design.verdict));
 }
