@@ -42,9 +42,13 @@ const char* to_string(PeakStatus s) {
   return "?";
 }
 
+namespace {
+constexpr int kBlockPad = 64;  // one block of padding after the line (last difference)
+}  // namespace
+
 LineScratch::LineScratch(const CcdGeometry& ccd)
     : signal(static_cast<std::size_t>(ccd.effective_pixels)),
-      work(static_cast<std::size_t>(ccd.effective_pixels)) {}
+      work(static_cast<std::size_t>(ccd.effective_pixels + kBlockPad)) {}
 
 namespace {
 
@@ -207,31 +211,34 @@ double matched_filter(std::span<const float> s, double u0, const Template& tp) {
 
 }  // namespace
 
-Result<float> raw_to_signal(std::span<const std::uint16_t> raw, const CcdGeometry& ccd,
-                            std::span<const std::int32_t> dark, std::span<float> signal,
-                            std::span<std::int32_t> work) {
+namespace {
+
+Result<float> check_and_reference(std::span<const std::uint16_t> raw, const CcdGeometry& ccd,
+                                  std::span<const std::int32_t> dark) {
   const auto n = static_cast<std::size_t>(ccd.effective_pixels);
   if (raw.size() != static_cast<std::size_t>(ccd.raw_elements))
     return fail(size_error("raw line", raw.size(), ccd.raw_elements));
   if (!dark.empty() && dark.size() != n)
     return fail(size_error("dark line", dark.size(), ccd.effective_pixels));
-  if (signal.size() != n || work.size() != n)
-    return fail(size_error("signal buffer", signal.size(), ccd.effective_pixels));
   std::int32_t ref_sum = 0;
   for (int i = ccd.shielded_first; i <= ccd.shielded_last; ++i)
     ref_sum += raw[static_cast<std::size_t>(i)];
-  const float ref =
-      static_cast<float>(ref_sum) / static_cast<float>(ccd.shielded_last - ccd.shielded_first + 1);
+  return static_cast<float>(ref_sum) /
+         static_cast<float>(ccd.shielded_last - ccd.shielded_first + 1);
+}
+
+}  // namespace
+
+Result<float> raw_to_signal(std::span<const std::uint16_t> raw, const CcdGeometry& ccd,
+                            std::span<const std::int32_t> dark, std::span<float> signal) {
+  const auto ref = check_and_reference(raw, ccd, dark);
+  if (!ref) return ref;
+  if (signal.size() != static_cast<std::size_t>(ccd.effective_pixels))
+    return fail(size_error("signal buffer", signal.size(), ccd.effective_pixels));
   const std::uint16_t* r = raw.data() + ccd.leading_elements;
-  std::int32_t* w = work.data();
-  if (dark.empty()) {
-    for (std::size_t j = 0; j < n; ++j) w[j] = -static_cast<std::int32_t>(r[j]);
-  } else {
-    const std::int32_t* d = dark.data();
-    for (std::size_t j = 0; j < n; ++j) w[j] = -static_cast<std::int32_t>(r[j]) - d[j];
-  }
-  float* out = signal.data();
-  for (std::size_t j = 0; j < n; ++j) out[j] = ref + static_cast<float>(w[j]);
+  for (std::size_t j = 0; j < signal.size(); ++j)
+    signal[j] =
+        *ref - static_cast<float>(r[j]) - (dark.empty() ? 0.0f : static_cast<float>(dark[j]));
   return ref;
 }
 
@@ -239,40 +246,97 @@ Result<std::vector<std::int32_t>> prepare_dark_line(std::span<const std::uint16_
                                                     const CcdGeometry& ccd) {
   const auto n = static_cast<std::size_t>(ccd.effective_pixels);
   std::vector<float> sig(n);
-  std::vector<std::int32_t> work(n);
-  if (auto ok = raw_to_signal(raw, ccd, {}, sig, work); !ok) return fail(ok.error());
+  if (auto ok = raw_to_signal(raw, ccd, {}, sig); !ok) return fail(ok.error());
   std::vector<std::int32_t> dark(n);
   for (std::size_t j = 0; j < n; ++j) dark[j] = static_cast<std::int32_t>(std::lround(sig[j]));
   return dark;
 }
 
-PeakResult find_peak(std::span<const float> s, const PeakOptions& opt) {
-  PeakResult res;
-  const int n = static_cast<int>(s.size());
-  const int nb = std::min(kMaxBlocks, n / kBlock);
-  if (nb < 1) return res;
-  // Block statistics: robust global background and noise, and the brightest
-  // block of each region for the second-peak search.
-  std::array<float, kMaxBlocks> bmax{};
-  std::array<double, kMaxBlocks> bmean{}, bsig{};
-  int best_block = 0;
-  for (int b = 0; b < nb; ++b) {
+namespace {
+
+// Statistics of kBlock-pixel blocks: robust global background and noise, and
+// the brightest pixel of each block for the peak and second-peak searches.
+struct Blocks {
+  int count = 0;
+  std::array<float, kMaxBlocks> max{};
+  std::array<double, kMaxBlocks> mean{}, sigma{};
+};
+
+void blocks_from_float(std::span<const float> s, Blocks& bl) {
+  bl.count = std::min(kMaxBlocks, static_cast<int>(s.size()) / kBlock);
+  for (int b = 0; b < bl.count; ++b) {
     const float* p = s.data() + static_cast<std::ptrdiff_t>(b) * kBlock;
     float mx = p[0];
-    float sum = 0, sad = 0;
+    double sum = 0, sad = 0;
     for (int i = 0; i < kBlock; ++i) {
       mx = std::max(mx, p[i]);
       sum += p[i];
     }
     for (int i = 0; i + 1 < kBlock; ++i) sad += std::abs(p[i + 1] - p[i]);
-    bmax[static_cast<std::size_t>(b)] = mx;
-    bmean[static_cast<std::size_t>(b)] = sum / kBlock;
-    bsig[static_cast<std::size_t>(b)] = sad / (kBlock - 1) * kAbsDiffToSigma;
-    if (mx > bmax[static_cast<std::size_t>(best_block)]) best_block = b;
+    bl.max[static_cast<std::size_t>(b)] = mx;
+    bl.mean[static_cast<std::size_t>(b)] = sum / kBlock;
+    bl.sigma[static_cast<std::size_t>(b)] = sad / (kBlock - 1) * kAbsDiffToSigma;
   }
-  std::array<double, kMaxBlocks> tmp = bmean;
+}
+
+// The hot path: integer signal w (signal = ref + w), fixed-size block loops
+// that the compiler vectorises; w has one padding element after n copying the
+// last pixel so every block takes kBlock differences (the last one 0).
+void blocks_from_int(const std::int32_t* w, int n, float ref, Blocks& bl) {
+  bl.count = std::min(kMaxBlocks, n / kBlock);
+  for (int b = 0; b < bl.count; ++b) {
+    const std::int32_t* p = w + static_cast<std::ptrdiff_t>(b) * kBlock;
+    std::int32_t mx = p[0], sum = 0, sad = 0;
+    for (int i = 0; i < kBlock; ++i) mx = p[i] > mx ? p[i] : mx;
+    for (int i = 0; i < kBlock; ++i) sum += p[i];
+    for (int i = 0; i < kBlock; ++i) {
+      const std::int32_t d = p[i + 1] - p[i];
+      sad += d < 0 ? -d : d;
+    }
+    const int pairs = (b * kBlock + kBlock < n) ? kBlock : kBlock - 1;
+    bl.max[static_cast<std::size_t>(b)] = ref + static_cast<float>(mx);
+    bl.mean[static_cast<std::size_t>(b)] = ref + static_cast<double>(sum) / kBlock;
+    bl.sigma[static_cast<std::size_t>(b)] = static_cast<double>(sad) / pairs * kAbsDiffToSigma;
+  }
+}
+
+PeakResult find_peak_in(std::span<const float> s, const Blocks& bl, const PeakOptions& opt);
+
+// One block of the integer signal w = -raw - dark and the float signal
+// ref + w. Fixed trip counts and no aliasing: vectorised at -O2.
+void convert_block(const std::uint16_t* __restrict r, const std::int32_t* __restrict d,
+                   std::int32_t* __restrict w, float* __restrict out, float ref) {
+  if (d) {
+    for (int i = 0; i < kBlock; ++i) w[i] = -static_cast<std::int32_t>(r[i]) - d[i];
+  } else {
+    for (int i = 0; i < kBlock; ++i) w[i] = -static_cast<std::int32_t>(r[i]);
+  }
+  for (int i = 0; i < kBlock; ++i) out[i] = ref + static_cast<float>(w[i]);
+}
+
+}  // namespace
+
+PeakResult find_peak(std::span<const float> s, const PeakOptions& opt) {
+  Blocks bl;
+  blocks_from_float(s, bl);
+  return find_peak_in(s, bl, opt);
+}
+
+namespace {
+
+PeakResult find_peak_in(std::span<const float> s, const Blocks& bl, const PeakOptions& opt) {
+  PeakResult res;
+  const int n = static_cast<int>(s.size());
+  const int nb = bl.count;
+  if (nb < 1) return res;
+  const auto& bmax = bl.max;
+  int best_block = 0;
+  for (int b = 1; b < nb; ++b)
+    if (bmax[static_cast<std::size_t>(b)] > bmax[static_cast<std::size_t>(best_block)])
+      best_block = b;
+  std::array<double, kMaxBlocks> tmp = bl.mean;
   const double bg0 = median_of(tmp, nb);
-  tmp = bsig;
+  tmp = bl.sigma;
   const double noise = std::max(median_of(tmp, nb), 1e-3);
   res.noise = noise;
   int p = best_block * kBlock;
@@ -383,15 +447,36 @@ PeakResult find_peak(std::span<const float> s, const PeakOptions& opt) {
   return res;
 }
 
+}  // namespace
+
 Result<PeakResult> process_line(std::span<const std::uint16_t> raw, const CcdGeometry& ccd,
                                 std::span<const std::int32_t> dark, const PeakOptions& options,
                                 LineScratch& scratch) {
-  const auto ref = raw_to_signal(raw, ccd, dark, scratch.signal, scratch.work);
+  const auto ref = check_and_reference(raw, ccd, dark);
   if (!ref) return fail(ref.error());
-  if (options.saturation_raw_adu < 0) return find_peak(scratch.signal, options);
+  const int n = ccd.effective_pixels;
+  if (scratch.signal.size() != static_cast<std::size_t>(n) ||
+      scratch.work.size() < static_cast<std::size_t>(n + kBlockPad))
+    return fail(size_error("line scratch", scratch.signal.size(), n));
+  const std::uint16_t* r = raw.data() + ccd.leading_elements;
+  std::int32_t* w = scratch.work.data();
+  float* out = scratch.signal.data();
+  const int whole = n / kBlock * kBlock;
+  const float ref_v = *ref;
+  for (int b = 0; b < whole; b += kBlock)
+    convert_block(r + b, dark.empty() ? nullptr : dark.data() + b, w + b, out + b, ref_v);
+  for (int j = whole; j < n; ++j) {
+    w[j] =
+        -static_cast<std::int32_t>(r[j]) - (dark.empty() ? 0 : dark[static_cast<std::size_t>(j)]);
+    out[j] = *ref + static_cast<float>(w[j]);
+  }
+  w[n] = w[n - 1];
+  Blocks bl;
+  blocks_from_int(w, n, *ref, bl);
   PeakOptions opt = options;
-  opt.saturation_adu = std::min(opt.saturation_adu, *ref - opt.saturation_raw_adu);
-  return find_peak(scratch.signal, opt);
+  if (options.saturation_raw_adu >= 0)
+    opt.saturation_adu = std::min(opt.saturation_adu, *ref - opt.saturation_raw_adu);
+  return find_peak_in(scratch.signal, bl, opt);
 }
 
 double position_crb_px(std::span<const double> light, std::span<const double> dlight,

@@ -87,8 +87,8 @@ struct PeakResult {
 // Reusable per-thread buffers for one CCD layout.
 struct LineScratch {
   explicit LineScratch(const CcdGeometry& ccd);
-  std::vector<float> signal;  // effective pixels
-  std::vector<std::int32_t> work;
+  std::vector<float> signal;       // effective pixels, after process_line
+  std::vector<std::int32_t> work;  // integer signal and block padding (internal)
 };
 
 // A dark line (LEDs off) in the signal domain, rounded to whole ADU: the
@@ -101,8 +101,7 @@ Result<std::vector<std::int32_t>> prepare_dark_line(std::span<const std::uint16_
 // Returns the dark reference (mean raw count of the shielded elements).
 // Errors: wrong raw or dark length.
 Result<float> raw_to_signal(std::span<const std::uint16_t> raw, const CcdGeometry& ccd,
-                            std::span<const std::int32_t> dark, std::span<float> signal,
-                            std::span<std::int32_t> work);
+                            std::span<const std::int32_t> dark, std::span<float> signal);
 
 // Finds the line image on a signal line (any length >= 64).
 PeakResult find_peak(std::span<const float> signal, const PeakOptions& options);
