@@ -178,7 +178,7 @@ struct Template {
     t = ta - tc;
     dt = (da - dc) / sigma;
   }
-  double reach() const { return half_w + 8 * sigma + 1; }
+  double reach() const { return half_w + 6 * sigma + 1; }
 };
 
 double matched_filter(std::span<const float> s, double u0, const Template& tp) {
@@ -204,7 +204,7 @@ double matched_filter(std::span<const float> s, double u0, const Template& tp) {
     double step = gp < 0 ? -g / gp : std::copysign(0.5, g);
     step = std::clamp(step, -2.0, 2.0);
     u += step;
-    if (std::abs(step) < 1e-5) break;
+    if (std::abs(step) < 1e-4) break;
   }
   return u;
 }
