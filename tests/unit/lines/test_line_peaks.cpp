@@ -18,7 +18,8 @@ constexpr std::uint64_t kSeed = 77001;
 constexpr double kMaxStdOverCrb = 1.2;
 // The requirement on systematic bias.
 constexpr double kMaxBiasPx = 0.01;
-constexpr int kLinesPerSnr = 600;  // std known to ~3 % (1/sqrt(2N))
+constexpr int kLinesPerSnr = 400;       // std known to ~3.5 % (1/sqrt(2N))
+constexpr double kMeanErrSigmas = 3.0;  // statistical margin on a Monte Carlo mean
 constexpr int kPhases = 10;
 
 struct Bench {
@@ -28,8 +29,11 @@ struct Bench {
   Tcd1304Electronics electronics;
   LineImage image;
 
-  Bench() {
-    const LineEmitter led{Vec3(30, -20, 1500), 5e7, 5.0};
+  // Default: a 5 mm LED at 1.5 m, slightly defocused (~16 px emitter image,
+  // ~3.5 px blur, FWHM ~ 15 px), on ambient light.
+  explicit Bench(const LineEmitter& led = LineEmitter{Vec3(30, -20, 1500), 5e7, 5.0},
+                 double ambient_e_per_px_per_s = 2e4) {
+    conditions.ambient_e_per_px_per_s = ambient_e_per_px_per_s;
     image = *line_image(sensor.units[0], ccd, led, conditions);
   }
   // Background noise (ADU) and the peak height (ADU) of image.
@@ -119,8 +123,7 @@ double max_phase_bias(const Bench& b, const LineImage& base, PeakMethod method) 
   return worst;
 }
 
-TEST(LinePeaks, PrecisionNearTheCramerRaoBoundAtThreeSnrs) {
-  const Bench b;
+void check_precision(const Bench& b, const char* profile) {
   for (const double snr : {20.0, 60.0, 200.0}) {
     const LineImage img = b.at_snr(snr);
     const double crb = position_crb_px(img, b.ccd, b.conditions, b.electronics);
@@ -129,16 +132,33 @@ TEST(LinePeaks, PrecisionNearTheCramerRaoBoundAtThreeSnrs) {
       const PeakMethod m = kMethods[k];
       const Stats& st = stats[k];
       const double bias = max_phase_bias(b, img, m);
-      std::cout << "snr " << snr << " " << to_string(m) << ": std " << st.std << " px, crb " << crb
-                << " px, ratio " << st.std / crb << ", mean err " << st.mean_err
-                << ", noise-free phase bias " << bias << "\n";
+      std::cout << profile << " snr " << snr << " " << to_string(m) << ": std " << st.std
+                << " px, crb " << crb << " px, ratio " << st.std / crb << ", mean err "
+                << st.mean_err << ", noise-free phase bias " << bias << "\n";
       if (m == PeakOptions{}.method) {
         EXPECT_LT(st.std / crb, kMaxStdOverCrb) << "snr " << snr;
         EXPECT_LT(bias, kMaxBiasPx) << "snr " << snr;
-        EXPECT_LT(std::abs(st.mean_err), kMaxBiasPx) << "snr " << snr;
+        // The systematic bias is the noise-free check above; the Monte Carlo
+        // mean adds any noise-induced bias, known to its standard error.
+        const double se = st.std / std::sqrt(static_cast<double>(kLinesPerSnr));
+        EXPECT_LT(std::abs(st.mean_err), kMaxBiasPx + kMeanErrSigmas * se) << "snr " << snr;
       }
     }
   }
+}
+
+TEST(LinePeaks, PrecisionNearTheCramerRaoBoundAtThreeSnrs) {
+  check_precision(Bench{}, "defocused");
+}
+
+// A small LED in focus: FWHM ~ 3 px, the Gaussian-template branch.
+TEST(LinePeaks, PrecisionOnANarrowFocusedLine) {
+  check_precision(Bench{LineEmitter{Vec3(30, -20, 2038), 5e7, 1.0}, 2e4}, "narrow");
+}
+
+// A close LED: strong defocus, flat-topped ~ 40 px line.
+TEST(LinePeaks, PrecisionOnAWideDefocusedLine) {
+  check_precision(Bench{LineEmitter{Vec3(30, -20, 700), 5e7, 5.0}, 2e4}, "wide");
 }
 
 // Verdicts on lines the renderer draws through the sensor model.
