@@ -261,6 +261,39 @@ TEST(LineVerdicts, ImageRunningOffTheCcdEndIsClipped) {
   EXPECT_EQ(r.status, PeakStatus::kClipped) << to_string(r.status);
 }
 
+TEST(DarkLine, SubtractingItRemovesTheDarkSignalPattern) {
+  Scene s;
+  s.conditions.integration_s = 0.1;
+  s.electronics.dsnu_rms = 0.5;  // a strong fixed dark pattern: +-400 e- at 0.1 s
+  s.leds[0].intensity_e_per_s = 5e6;
+  std::mt19937_64 rng(kSeed + 5);
+  const auto dark_raw =
+      render_raw_line(s.sensor.units[0], s.sensor.ccd, {}, s.conditions, s.electronics, rng);
+  const auto lit =
+      render_raw_line(s.sensor.units[0], s.sensor.ccd, s.leds, s.conditions, s.electronics, rng);
+  const auto dark = prepare_dark_line(dark_raw, s.sensor.ccd).value();
+  LineScratch scratch(s.sensor.ccd);
+  const auto without = process_line(lit, s.sensor.ccd, {}, PeakOptions{}, scratch).value();
+  const auto with = process_line(lit, s.sensor.ccd, dark, PeakOptions{}, scratch).value();
+  // The pattern dominates the noise without the dark line; with it only
+  // shot and read noise (of both lines) remain.
+  EXPECT_LT(with.noise, 0.5 * without.noise);
+  EXPECT_EQ(with.status, PeakStatus::kOk) << to_string(with.status);
+  EXPECT_NEAR(with.u_px, s.u_true(), kChosenPeakTolPx);
+}
+
+TEST(DarkLine, WrongLengthsAreErrors) {
+  const CcdGeometry ccd;
+  const std::vector<std::uint16_t> short_raw(3000, 50000);
+  EXPECT_FALSE(prepare_dark_line(short_raw, ccd).has_value());
+  LineScratch scratch(ccd);
+  const std::vector<std::uint16_t> raw(3694, 50000);
+  const std::vector<std::int32_t> dark(100, 0);
+  const auto r = process_line(raw, ccd, dark, PeakOptions{}, scratch);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().message.find("dark line"), std::string::npos) << r.error().message;
+}
+
 TEST(Exposure, OneTrialBringsThePeakToTheTarget) {
   Scene s;
   s.conditions.integration_s = 0.002;

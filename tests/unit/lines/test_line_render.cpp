@@ -106,6 +106,33 @@ TEST(LineRender, BrightImageSaturatesFlatAtFullWell) {
   EXPECT_GE(at_floor, 5);
 }
 
+TEST(LineRender, LinearUnitModelsRenderLikeThePhysicalUnit) {
+  Scene s;
+  const auto& phys = s.sensor.units[2];
+  const UnitModel dlt = UnitModel::from_dlt7(phys.linear());
+  const auto a = line_image(phys, s.sensor.ccd, s.leds[0], s.conditions);
+  const auto b = line_image(dlt, s.sensor.ccd, s.leds[0], s.conditions);
+  ASSERT_TRUE(a && b);
+  // Same projection; depth, range and f recovered from the dlt7 to well below 1 %.
+  EXPECT_NEAR(b->u_px, a->u_px, 1e-6);
+  EXPECT_NEAR(b->emitter_width_px, a->emitter_width_px, 0.01 * a->emitter_width_px);
+  EXPECT_NEAR(b->electrons, a->electrons, 0.01 * a->electrons);
+}
+
+TEST(LineRender, FixedPatternBelongsToTheChipNotTheFrame) {
+  Scene s;
+  s.electronics.prnu_rms = 0.02;
+  const auto one =
+      expected_electrons(s.sensor.units[0], s.sensor.ccd, s.leds, s.conditions, s.electronics);
+  const auto again =
+      expected_electrons(s.sensor.units[0], s.sensor.ccd, s.leds, s.conditions, s.electronics);
+  s.electronics.fixed_pattern_seed += 1;
+  const auto other_chip =
+      expected_electrons(s.sensor.units[0], s.sensor.ccd, s.leds, s.conditions, s.electronics);
+  EXPECT_EQ(one, again);
+  EXPECT_NE(one, other_chip);
+}
+
 TEST(LineRender, RejectsIntegrationBelowTheSensorMinimum) {
   Scene s;
   s.conditions.integration_s = 5e-6;
