@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <random>
 
 #include "ypsrig/solver/reconstruction.hpp"
@@ -76,6 +77,19 @@ TEST(Reconstruction, ParallelUnitsAreIllConditioned) {
   const Sensor s = sensor_from_physical("degenerate", CcdGeometry::tcd1304(), units);
   const auto r = reconstruct(s, readings_of(s, Vec3(5, 5, 2000)));
   EXPECT_EQ(r.status, ReconstructionStatus::kIllConditioned) << to_string(r.status);
+}
+
+TEST(Reconstruction, ConditionIsTheTwoNormConditionNumber) {
+  // The 3-unit fast path estimates it without an SVD; compare with one.
+  const Sensor s = as_built_sensor();
+  constexpr double kRelTol = 1e-3;  // the estimator's documented worst case
+  for (const Vec3& p : {Vec3(0, 0, 2000), Vec3(300, 200, 2000), Vec3(-300, 250, 1500)}) {
+    const auto r = reconstruct(s, readings_of(s, p));
+    ASSERT_EQ(r.status, ReconstructionStatus::kOk);
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(image_jacobian(s, p));
+    const auto sv = svd.singularValues();
+    EXPECT_NEAR(r.condition / (sv(0) / sv(2)), 1.0, kRelTol);
+  }
 }
 
 TEST(Reconstruction, CrbAgreesWithFiniteDifferenceJacobian) {
