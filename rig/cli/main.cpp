@@ -29,6 +29,8 @@ int main(int argc, char** argv) {
   // Subcommands (one file each in rig/cli/).
   add_calibrate_command(app, exit_code);
   add_reconstruct_command(app, exit_code);
+  add_pose_command(app, exit_code);
+  add_fov_command(app, exit_code);
   (void)exit_code;
   try {
     app.parse(argc, argv);
