@@ -130,7 +130,7 @@ TEST(Pose, DirectMonteCarloReachesTheCramerRaoBound) {
   PoseOptions opt;
   opt.sigma_y_mm = sigma;
   double sq_pos = 0, sq_att = 0, crb_pos = 0, crb_att = 0, sq_pos_horn = 0, sq_att_horn = 0;
-  double cov_ratio_pos = 0;
+  double cov_ratio_pos = 0, sum_rms2_px = 0;
   int n = 0;
   while (n < kPoses) {
     const Rigid T = random_pose(rng);
@@ -148,6 +148,7 @@ TEST(Pose, DirectMonteCarloReachesTheCramerRaoBound) {
     sq_att += std::pow(attitude_error(d.T_world_body, T), 2);
     sq_pos_horn += std::pow(position_error(h.T_world_body, T), 2);
     sq_att_horn += std::pow(attitude_error(h.T_world_body, T), 2);
+    sum_rms2_px += d.rms_px * d.rms_px;
     crb_pos += crb->bottomRightCorner<3, 3>().trace();
     crb_att += crb->topLeftCorner<3, 3>().trace();
     cov_ratio_pos +=
@@ -163,6 +164,9 @@ TEST(Pose, DirectMonteCarloReachesTheCramerRaoBound) {
       << "attitude rms " << rms_att << " rad, bound " << bound_att;
   // The reported covariance is the bound evaluated at the estimate.
   EXPECT_NEAR(cov_ratio_pos / n, 1.0, 0.01);
+  // 9 readings, 6 parameters: E[rms^2] = sigma^2 (9 - 6) / 9. Over 1000 poses
+  // the mean of a chi^2_3 / 3 has a relative standard error of 2.6 %.
+  EXPECT_NEAR(sum_rms2_px / n / (0.05 * 0.05 * 3.0 / 9.0), 1.0, 0.12);
   // Horn ignores how the reconstruction's error is shaped: it must not beat the bound.
   EXPECT_GT(rms_pos_horn, rms_pos);
   RecordProperty("direct_position_rms_mm", std::to_string(rms_pos));
@@ -177,6 +181,22 @@ TEST(Pose, DirectMonteCarloReachesTheCramerRaoBound) {
             << rms_pos_horn << " mm, att rms " << rad2deg(rms_att_horn)
             << " deg; horn/direct position " << rms_pos_horn / rms_pos << ", attitude "
             << rms_att_horn / rms_att << "\n";
+}
+
+TEST(Pose, DirectConvergesFromAPoorInitialGuess) {
+  const Sensor s = as_built_sensor();
+  const Rigid T = rigid_from_xyz_rpy(Vec3(60, -40, 70), {deg2rad(150), deg2rad(-7), deg2rad(5)});
+  const auto obs = observe(s, T, ceiling_leds());
+  ASSERT_TRUE(all_seen(obs));
+  PoseOptions opt;
+  // 25 deg of yaw, 8 deg of tilt and 100 mm off: far outside the noise.
+  opt.initial_T_world_body =
+      rigid_from_xyz_rpy(Vec3(140, 20, 20), {deg2rad(125), deg2rad(0), deg2rad(-2)});
+  const PoseResult r = solve_pose_direct(s, obs, opt);
+  ASSERT_EQ(r.status, PoseStatus::kOk) << to_string(r.status);
+  EXPECT_LT(position_error(r.T_world_body, T), kExactPositionMm);
+  EXPECT_LT(attitude_error(r.T_world_body, T), kExactAttitudeRad);
+  EXPECT_LT(r.rms_px, 1e-6);
 }
 
 TEST(Pose, TwoLedsNeedAnAttitudePrior) {
