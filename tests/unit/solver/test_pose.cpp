@@ -130,7 +130,7 @@ TEST(Pose, DirectMonteCarloReachesTheCramerRaoBound) {
   PoseOptions opt;
   opt.sigma_y_mm = sigma;
   double sq_pos = 0, sq_att = 0, crb_pos = 0, crb_att = 0, sq_pos_horn = 0, sq_att_horn = 0;
-  double cov_ratio_pos = 0, sum_rms2_px = 0;
+  double cov_ratio_pos = 0, sum_rms2_px = 0, sq_pos_paper = 0, sq_att_paper = 0;
   int n = 0;
   while (n < kPoses) {
     const Rigid T = random_pose(rng);
@@ -149,6 +149,10 @@ TEST(Pose, DirectMonteCarloReachesTheCramerRaoBound) {
     sq_pos_horn += std::pow(position_error(h.T_world_body, T), 2);
     sq_att_horn += std::pow(attitude_error(h.T_world_body, T), 2);
     sum_rms2_px += d.rms_px * d.rms_px;
+    const PoseResult pp = solve_pose_paper(s, obs, opt);
+    ASSERT_EQ(pp.status, PoseStatus::kOk) << to_string(pp.status);
+    sq_pos_paper += std::pow(position_error(pp.T_world_body, T), 2);
+    sq_att_paper += std::pow(attitude_error(pp.T_world_body, T), 2);
     crb_pos += crb->bottomRightCorner<3, 3>().trace();
     crb_att += crb->topLeftCorner<3, 3>().trace();
     cov_ratio_pos +=
@@ -180,7 +184,11 @@ TEST(Pose, DirectMonteCarloReachesTheCramerRaoBound) {
             << rad2deg(rms_att) << " deg (crb " << rad2deg(bound_att) << "); horn pos rms "
             << rms_pos_horn << " mm, att rms " << rad2deg(rms_att_horn)
             << " deg; horn/direct position " << rms_pos_horn / rms_pos << ", attitude "
-            << rms_att_horn / rms_att << "\n";
+            << rms_att_horn / rms_att << "; paper pos rms " << std::sqrt(sq_pos_paper / n)
+            << " mm, att rms " << rad2deg(std::sqrt(sq_att_paper / n)) << " deg\n";
+  RecordProperty("paper_position_rms_mm", std::to_string(std::sqrt(sq_pos_paper / n)));
+  // The closed-form baseline cannot beat the maximum-likelihood estimate.
+  EXPECT_GT(sq_pos_paper, sq_pos);
 }
 
 TEST(Pose, DirectConvergesFromAPoorInitialGuess) {
