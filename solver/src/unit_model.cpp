@@ -64,6 +64,7 @@ UnitModel UnitModel::from_physical(const PhysicalUnit& u) {
   UnitModel m;
   m.kind_ = UnitModelKind::kPhysical;
   m.physical_ = u;
+  m.frame_ = unit_frame(u);
   m.linear_ = dlt7_from_physical(u);
   return m;
 }
@@ -85,17 +86,17 @@ UnitModel UnitModel::from_lcoef4(const Lcoef4& l) {
 
 std::optional<double> UnitModel::project_mm(const Vec3& p, Vec3* dy_dp) const {
   if (physical_) {
-    const auto a = to_array(*physical_);
-    const UnitFrame fr = unit_frame(*physical_);
+    const PhysicalUnit& pu = *physical_;
+    const UnitFrame& fr = frame_;
     const Vec3 d = p - fr.C;
     const double den = fr.e_z.dot(d);
     if (!(den > 0)) return std::nullopt;
     const double num = fr.e_y.dot(d);
-    const double u = -a[kF] * num / den;
-    const double y = a[kY0] + u + a[kK3] * u * u * u;
+    const double u = -pu.f_mm * num / den;
+    const double y = pu.y0_mm + u + pu.k3_per_mm2 * u * u * u;
     if (dy_dp) {
-      const Vec3 du_dp = -a[kF] * (fr.e_y * den - fr.e_z * num) / (den * den);
-      *dy_dp = (1.0 + 3.0 * a[kK3] * u * u) * du_dp;
+      const Vec3 du_dp = -pu.f_mm * (fr.e_y * den - fr.e_z * num) / (den * den);
+      *dy_dp = (1.0 + 3.0 * pu.k3_per_mm2 * u * u) * du_dp;
     }
     return y;
   }

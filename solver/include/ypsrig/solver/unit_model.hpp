@@ -144,6 +144,7 @@ class UnitModel final {
  private:
   UnitModelKind kind_ = UnitModelKind::kDlt7;
   std::optional<PhysicalUnit> physical_;
+  UnitFrame frame_{};  // cached unit_frame(*physical_): projection is on the pose solver's hot path
   std::optional<Lcoef4> lcoef4_;
   Dlt7 linear_;
 };
