@@ -1,0 +1,46 @@
+// Pose-plan expansion and the checks that need the rig (procedures/README.md).
+//
+// `expand` turns a plan into the concrete, ordered list of stage targets. It
+// is deterministic: a random plan with the same seed, ranges and rig gives
+// the same poses on every run (the generator is std::mt19937_64 with our own
+// uniform mapping, so no library's distribution code can change the draw).
+//
+// The rig supplies two facts the procedure cannot know: the stage's soft
+// limits (and which axes exist), and a predictor of how many LEDs the sensor
+// sees at a target (the field-of-view solver, wired by the caller). Both are
+// plain parameters here, so this code does not depend on the rig file loader.
+//
+// Errors: ConfigError at the pose's source location (list item, CSV line, or
+// the plan node for grid/random). Thread-safe.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include "ypsrig/rig/procedure/procedure.hpp"
+
+namespace ypsrig::rig::procedure {
+
+struct StageEnvelope {
+  // Per axis: [lo, hi] in mm / rad, or nullopt when the stage lacks the axis
+  // (a target must then hold that axis at 0).
+  std::array<std::optional<std::pair<double, double>>, kAxisCount> soft_limits{};
+  // Predicted number of LEDs visible at the target; empty = no FoV check.
+  std::function<int(const StageTarget&)> visible_leds;
+
+  // An envelope with every axis present and these limits (tests, validate).
+  static StageEnvelope unlimited();
+  bool within(const StageTarget& t, Axis* first_violation = nullptr) const;
+};
+
+// Expands a plan; `env` clips random ranges and drives rejection sampling.
+// A random plan that cannot find `count` poses in 1000 * count draws fails.
+std::vector<PlannedPose> expand(const PosePlan& plan, const StageEnvelope& env, int min_leds);
+
+// Expands every plan in the procedure and checks each pose against the soft
+// limits and the visibility requirement; returns every error found.
+std::vector<ConfigError> check_against_rig(const Procedure& p, const StageEnvelope& env);
+
+}  // namespace ypsrig::rig::procedure

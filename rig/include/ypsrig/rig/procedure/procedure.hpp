@@ -1,0 +1,212 @@
+// The procedure language's data model (procedures/README.md is the manual).
+//
+// A Procedure is what a procedure file says, fully parsed and checked for
+// everything that does not depend on the rig: keys, types, limits, pose-plan
+// shapes, retry settings. What depends on the rig (soft limits, which LEDs are
+// visible) is checked by `check_against_rig` (pose_plan.hpp) before the stage
+// moves. Every element keeps the SourceLocation it came from, so a later
+// check can still name file:line:column.
+//
+// Units: poses hold millimetres and radians (files use degrees, keys *_deg);
+// durations are std::chrono. Value types; thread-safe to share once built.
+#pragma once
+
+#include <array>
+#include <chrono>
+#include <memory>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "ypsrig/rig/config/config_error.hpp"
+#include "ypsrig/rig/procedure/limits.hpp"
+
+namespace ypsrig::rig::procedure {
+
+// ---- stage axes and poses -------------------------------------------------
+
+// The stage axes a procedure may command; kinematics come from the rig file.
+enum class Axis { kX, kY, kZ, kYaw, kPitch, kRoll };
+inline constexpr std::size_t kAxisCount = 6;
+// File names: "x", "y", "z" (mm), "yaw_deg", "pitch_deg", "roll_deg".
+const char* axis_key(Axis a);
+std::optional<Axis> axis_from_key(const std::string& key);
+bool axis_is_angle(Axis a);
+
+// A commanded stage position: x, y, z in mm; yaw, pitch, roll in radians.
+// Axes a plan does not mention are 0.
+struct StageTarget {
+  std::array<double, kAxisCount> q{};
+  double& operator[](Axis a) { return q[static_cast<std::size_t>(a)]; }
+  double operator[](Axis a) const { return q[static_cast<std::size_t>(a)]; }
+  bool operator==(const StageTarget&) const = default;
+};
+
+// One expanded pose with where it came from (list item, CSV row, grid node).
+struct PlannedPose {
+  StageTarget target;
+  SourceLocation where;
+};
+
+// ---- pose plans -----------------------------------------------------------
+
+// `list`: explicit poses, as rows in the order of `axes` or as mappings.
+struct ListPlan {
+  std::vector<PlannedPose> poses;
+};
+// `grid`: the Cartesian product of per-axis value lists (first axis slowest).
+struct GridPlan {
+  struct AxisValues {
+    Axis axis;
+    std::vector<double> values;  // mm or rad
+    SourceLocation where;
+  };
+  std::vector<AxisValues> axes;
+};
+// `csv`: a file of poses, header naming axis columns (x, y, z, yaw_deg, ...;
+// other columns are ignored, at least one axis column is required). Resolved
+// relative to the procedure file and read while the procedure is parsed, so
+// its errors (file:line, column) come with the procedure's.
+struct CsvPlan {
+  std::string path;  // as resolved
+  std::vector<PlannedPose> poses;
+};
+// `random`: `count` poses drawn uniformly in the per-axis ranges (clipped to
+// the soft limits), seeded; with inside = field_of_view a draw where fewer
+// than the required LEDs are visible is rejected and drawn again.
+struct RandomPlan {
+  enum class Inside { kSoftLimits, kFieldOfView };
+  struct Range {
+    Axis axis;
+    double lo, hi;  // mm or rad
+    SourceLocation where;
+  };
+  std::size_t count = 0;
+  std::uint64_t seed = 0;
+  Inside inside = Inside::kSoftLimits;
+  std::vector<Range> ranges;
+};
+
+struct PosePlan {
+  std::variant<ListPlan, GridPlan, CsvPlan, RandomPlan> kind;
+  SourceLocation where;
+};
+
+// ---- measurements ---------------------------------------------------------
+
+// Statistic that turns per-pose (or per-LED) samples into one measured value.
+enum class Statistic { kMax, kMin, kMean, kRms, kP95, kCount };
+const char* to_string(Statistic s);
+
+// The metrics the engine computes; a limit names one of them.
+// Step kinds a metric can be measured in (bit mask).
+enum StepMask : unsigned {
+  kInMeasure = 1u << 0,
+  kInCalibrate = 1u << 1,
+  kInRegister = 1u << 2,
+  kInCheck = 1u << 3,
+};
+struct MetricInfo {
+  const char* key;         // e.g. "point_error_mm"
+  const char* unit;        // e.g. "mm"
+  Statistic default_stat;  // how samples reduce when `stat` is not given
+  unsigned steps;          // StepMask bits
+  const char* description;
+};
+// The catalogue, for validation and documentation. nullptr when unknown.
+const MetricInfo* find_metric(const std::string& key);
+const std::vector<MetricInfo>& metric_catalogue();
+
+// A measurement the step declares: "<step name>.<metric>" in the record.
+struct MeasurementSpec {
+  std::string metric;  // catalogue key
+  std::string unit;    // from the catalogue (a file may restate it; it must match)
+  Statistic stat = Statistic::kMax;
+  Limits limits;
+  SourceLocation where;
+};
+
+// ---- retry and steps ------------------------------------------------------
+
+enum class OnExhausted { kFail, kError, kAbort, kContinue };
+const char* to_string(OnExhausted o);
+
+struct RetryPolicy {
+  int limit = 0;  // extra attempts after the first; 0 = no retry
+  std::chrono::milliseconds delay{0};
+  OnExhausted on_exhausted = OnExhausted::kFail;
+  SourceLocation where;
+};
+
+struct HomeStep {
+  std::vector<Axis> axes;  // empty = all axes of the stage
+};
+struct LedsStep {
+  bool on = false;  // only `off` is allowed today: LEDs are lit by measure steps
+};
+struct MeasureStep {
+  PosePlan poses;
+  int repeat = 1;  // passes over the whole plan (repeatability needs >= 2)
+  std::vector<MeasurementSpec> measurements;
+  bool keep_raw_lines = false;  // journal every captured line as a BLOB
+};
+enum class CalibrationModel { kPhysical, kDlt7, kLcoef4 };
+const char* to_string(CalibrationModel m);
+struct CalibrateStep {
+  PosePlan poses;
+  CalibrationModel model = CalibrationModel::kPhysical;
+  std::string output;  // calibration file to write, "" = keep in the run only
+  std::vector<MeasurementSpec> measurements;
+};
+struct RegisterStep {
+  PosePlan poses;
+  double min_rotation_deg = 30.0;  // rotation diversity the pose set must have
+  std::vector<MeasurementSpec> measurements;
+};
+// A measurement at the current stage position, no motion.
+struct CheckStep {
+  std::vector<MeasurementSpec> measurements;
+};
+struct PromptStep {
+  std::string text;
+  std::string pattern;  // ECMAScript regex the answer must match ("" = any)
+  std::string into;     // run field filled: serial, operator, station, or a note key
+};
+struct WaitStep {
+  std::chrono::milliseconds duration{0};
+};
+struct Step;
+struct GroupStep {
+  std::vector<Step> steps;
+};
+
+struct Step {
+  std::string name;  // unique in the procedure; defaults to "<section>[i]"
+  std::variant<HomeStep, LedsStep, MeasureStep, CalibrateStep, RegisterStep, CheckStep, PromptStep,
+               WaitStep, GroupStep>
+      body;
+  std::optional<RetryPolicy> retry;
+  std::optional<std::chrono::milliseconds> timeout;
+  SourceLocation where;
+  // "home", "measure", ... (the step's key in the file).
+  const char* kind() const;
+};
+
+// ---- the procedure --------------------------------------------------------
+
+struct Requirements {
+  std::string sensor = "yps";
+  int min_leds = 3;
+};
+
+struct Procedure {
+  std::string name;
+  std::string version;
+  std::string description;
+  std::string file;  // path as loaded
+  Requirements requires_;
+  std::vector<Step> setup, main, teardown;
+};
+
+}  // namespace ypsrig::rig::procedure

@@ -1,0 +1,183 @@
+#include "ypsrig/rig/procedure/pose_plan.hpp"
+
+#include <fmt/format.h>
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "ypsrig/solver/geometry.hpp"
+
+namespace ypsrig::rig::procedure {
+
+namespace {
+
+// Uniform in [0, 1) from the top 53 bits: the same on every platform.
+double unit_uniform(std::mt19937_64& rng) {
+  return static_cast<double>(rng() >> 11) * 0x1.0p-53;
+}
+
+std::string describe_target(const StageTarget& t) {
+  std::string s;
+  for (std::size_t i = 0; i < kAxisCount; ++i) {
+    const Axis a = static_cast<Axis>(i);
+    const double v = axis_is_angle(a) ? t[a] * 180.0 / M_PI : t[a];
+    s += fmt::format("{}{}={:g}", s.empty() ? "" : " ", axis_key(a), v);
+  }
+  return s;
+}
+
+double display(Axis a, double v) {
+  return axis_is_angle(a) ? v * 180.0 / M_PI : v;
+}
+
+}  // namespace
+
+StageEnvelope StageEnvelope::unlimited() {
+  StageEnvelope e;
+  for (auto& l : e.soft_limits) l = std::pair{-1e9, 1e9};
+  return e;
+}
+
+bool StageEnvelope::within(const StageTarget& t, Axis* first_violation) const {
+  for (std::size_t i = 0; i < kAxisCount; ++i) {
+    const double v = t.q[i];
+    const auto& l = soft_limits[i];
+    const bool ok = l ? (v >= l->first && v <= l->second) : v == 0.0;
+    if (!ok) {
+      if (first_violation) *first_violation = static_cast<Axis>(i);
+      return false;
+    }
+  }
+  return true;
+}
+
+std::vector<PlannedPose> expand(const PosePlan& plan, const StageEnvelope& env, int min_leds) {
+  std::vector<PlannedPose> out;
+  if (const auto* l = std::get_if<ListPlan>(&plan.kind)) return l->poses;
+  if (const auto* c = std::get_if<CsvPlan>(&plan.kind)) return c->poses;
+  if (const auto* g = std::get_if<GridPlan>(&plan.kind)) {
+    std::size_t total = 1;
+    for (const auto& ax : g->axes) total *= ax.values.size();
+    out.reserve(total);
+    std::vector<std::size_t> idx(g->axes.size(), 0);
+    for (std::size_t k = 0; k < total; ++k) {
+      PlannedPose p;
+      p.where = plan.where;
+      for (std::size_t i = 0; i < g->axes.size(); ++i)
+        p.target[g->axes[i].axis] = g->axes[i].values[idx[i]];
+      out.push_back(p);
+      // Odometer with the last axis fastest, so the first axis is the slowest.
+      for (std::size_t i = g->axes.size(); i-- > 0;) {
+        if (++idx[i] < g->axes[i].values.size()) break;
+        idx[i] = 0;
+      }
+    }
+    return out;
+  }
+  const auto& r = std::get<RandomPlan>(plan.kind);
+  std::mt19937_64 rng(r.seed);
+  // Clip each range to the soft limits; an empty intersection is an error.
+  struct Draw {
+    Axis axis;
+    double lo, hi;
+  };
+  std::vector<Draw> draws;
+  for (const auto& rg : r.ranges) {
+    const auto& lim = env.soft_limits[static_cast<std::size_t>(rg.axis)];
+    if (!lim) throw ConfigError(rg.where, axis_key(rg.axis), "", "an axis this rig's stage has");
+    const double lo = std::max(rg.lo, lim->first), hi = std::min(rg.hi, lim->second);
+    if (lo > hi)
+      throw ConfigError(
+          rg.where, axis_key(rg.axis),
+          fmt::format("[{:g}, {:g}]", display(rg.axis, rg.lo), display(rg.axis, rg.hi)),
+          fmt::format("a range overlapping the soft limits [{:g}, {:g}]",
+                      display(rg.axis, lim->first), display(rg.axis, lim->second)));
+    draws.push_back({rg.axis, lo, hi});
+  }
+  const bool fov = r.inside == RandomPlan::Inside::kFieldOfView && env.visible_leds;
+  const std::size_t max_draws = 1000 * r.count;
+  std::size_t drawn = 0;
+  while (out.size() < r.count) {
+    if (drawn++ >= max_draws)
+      throw ConfigError(plan.where, "random", fmt::format("{} of {} poses", out.size(), r.count),
+                        fmt::format("ranges where at least {} LEDs are visible often enough "
+                                    "({} draws tried)",
+                                    min_leds, max_draws));
+    PlannedPose p;
+    p.where = plan.where;
+    for (const auto& d : draws) p.target[d.axis] = d.lo + (d.hi - d.lo) * unit_uniform(rng);
+    if (fov && env.visible_leds(p.target) < min_leds) continue;
+    out.push_back(p);
+  }
+  return out;
+}
+
+namespace {
+
+void check_plan(const PosePlan& plan, const StageEnvelope& env, int min_leds,
+                std::vector<ConfigError>& errors) {
+  std::vector<PlannedPose> poses;
+  try {
+    poses = expand(plan, env, min_leds);
+  } catch (const ConfigError& e) {
+    errors.push_back(e);
+    return;
+  }
+  // Grid and random poses share the plan's location; report each place once
+  // per kind so a bad grid does not produce thousands of lines.
+  bool reported_limit = false, reported_fov = false;
+  const bool shared =
+      std::holds_alternative<GridPlan>(plan.kind) || std::holds_alternative<RandomPlan>(plan.kind);
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const auto& p = poses[i];
+    Axis bad{};
+    if (!env.within(p.target, &bad)) {
+      if (shared && reported_limit) continue;
+      reported_limit = true;
+      const auto& lim = env.soft_limits[static_cast<std::size_t>(bad)];
+      errors.emplace_back(p.where, fmt::format("pose {} {}", i + 1, axis_key(bad)),
+                          describe_target(p.target),
+                          lim ? fmt::format("{} within the soft limits [{:g}, {:g}]", axis_key(bad),
+                                            display(bad, lim->first), display(bad, lim->second))
+                              : fmt::format("{} = 0 (the stage has no such axis)", axis_key(bad)));
+      continue;
+    }
+    if (env.visible_leds) {
+      const int n = env.visible_leds(p.target);
+      if (n < min_leds) {
+        if (shared && reported_fov) continue;
+        reported_fov = true;
+        errors.emplace_back(p.where, fmt::format("pose {}", i + 1),
+                            describe_target(p.target) + fmt::format(" ({} LEDs visible)", n),
+                            fmt::format("a pose where at least {} LEDs are visible", min_leds));
+      }
+    }
+  }
+}
+
+void check_steps(const std::vector<Step>& steps, const StageEnvelope& env, int min_leds,
+                 std::vector<ConfigError>& errors) {
+  for (const auto& s : steps) {
+    std::visit(
+        [&](const auto& b) {
+          using T = std::decay_t<decltype(b)>;
+          if constexpr (std::is_same_v<T, MeasureStep> || std::is_same_v<T, CalibrateStep> ||
+                        std::is_same_v<T, RegisterStep>)
+            check_plan(b.poses, env, min_leds, errors);
+          else if constexpr (std::is_same_v<T, GroupStep>)
+            check_steps(b.steps, env, min_leds, errors);
+        },
+        s.body);
+  }
+}
+
+}  // namespace
+
+std::vector<ConfigError> check_against_rig(const Procedure& p, const StageEnvelope& env) {
+  std::vector<ConfigError> errors;
+  for (const auto* sec : {&p.setup, &p.main, &p.teardown})
+    check_steps(*sec, env, p.requires_.min_leds, errors);
+  return errors;
+}
+
+}  // namespace ypsrig::rig::procedure

@@ -1,0 +1,135 @@
+#include "ypsrig/rig/procedure/procedure.hpp"
+
+#include <type_traits>
+
+namespace ypsrig::rig::procedure {
+
+namespace {
+constexpr const char* kAxisKeys[kAxisCount] = {"x", "y", "z", "yaw_deg", "pitch_deg", "roll_deg"};
+}
+
+const char* axis_key(Axis a) {
+  return kAxisKeys[static_cast<std::size_t>(a)];
+}
+
+std::optional<Axis> axis_from_key(const std::string& key) {
+  for (std::size_t i = 0; i < kAxisCount; ++i)
+    if (key == kAxisKeys[i]) return static_cast<Axis>(i);
+  return std::nullopt;
+}
+
+bool axis_is_angle(Axis a) {
+  return a == Axis::kYaw || a == Axis::kPitch || a == Axis::kRoll;
+}
+
+const char* to_string(Statistic s) {
+  switch (s) {
+    case Statistic::kMax:
+      return "max";
+    case Statistic::kMin:
+      return "min";
+    case Statistic::kMean:
+      return "mean";
+    case Statistic::kRms:
+      return "rms";
+    case Statistic::kP95:
+      return "p95";
+    case Statistic::kCount:
+      return "count";
+  }
+  return "?";
+}
+
+const char* to_string(OnExhausted o) {
+  switch (o) {
+    case OnExhausted::kFail:
+      return "fail";
+    case OnExhausted::kError:
+      return "error";
+    case OnExhausted::kAbort:
+      return "abort";
+    case OnExhausted::kContinue:
+      return "continue";
+  }
+  return "?";
+}
+
+const char* to_string(CalibrationModel m) {
+  switch (m) {
+    case CalibrationModel::kPhysical:
+      return "physical";
+    case CalibrationModel::kDlt7:
+      return "dlt7";
+    case CalibrationModel::kLcoef4:
+      return "lcoef4";
+  }
+  return "?";
+}
+
+const std::vector<MetricInfo>& metric_catalogue() {
+  static const std::vector<MetricInfo> kCatalogue = {
+      {"point_error_mm", "mm", Statistic::kMax, kInMeasure,
+       "distance between each reconstructed LED and its ground truth in the body frame"},
+      {"point_error_x_mm", "mm", Statistic::kMax, kInMeasure,
+       "|X error| of each reconstructed LED"},
+      {"point_error_y_mm", "mm", Statistic::kMax, kInMeasure,
+       "|Y error| of each reconstructed LED"},
+      {"point_error_z_mm", "mm", Statistic::kMax, kInMeasure,
+       "|Z error| of each reconstructed LED"},
+      {"position_error_mm", "mm", Statistic::kMax, kInMeasure,
+       "distance between the solved and the true sensor origin in the world"},
+      {"attitude_error_deg", "deg", Statistic::kMax, kInMeasure,
+       "angle of R_solved^T R_true per pose"},
+      {"point_repeatability_mm", "mm", Statistic::kMax, kInMeasure,
+       "RMS spread of each LED's reconstruction over the repeats of one pose"},
+      {"position_repeatability_mm", "mm", Statistic::kMax, kInMeasure,
+       "RMS spread of the solved position over the repeats of one pose"},
+      {"leds_seen", "1", Statistic::kMin, kInMeasure | kInCheck,
+       "LEDs with a valid reading on every unit, per pose"},
+      {"image_rms_px", "px", Statistic::kMax, kInMeasure, "RMS image residual of the pose solve"},
+      {"valid_poses", "1", Statistic::kCount, kInMeasure | kInCalibrate | kInRegister,
+       "poses that gave a solution"},
+      {"calibration_rms_px", "px", Statistic::kMax, kInCalibrate,
+       "RMS image residual of the calibration fit"},
+      {"registration_rms_mm", "mm", Statistic::kMax, kInRegister,
+       "RMS point residual of the X/Y registration"},
+      {"dark_level_counts", "counts", Statistic::kMax, kInCheck,
+       "mean dark-line level per unit (inverted ADC counts)"},
+      {"peak_snr", "1", Statistic::kMin, kInCheck, "signal-to-noise of each LED's line image"},
+  };
+  return kCatalogue;
+}
+
+const MetricInfo* find_metric(const std::string& key) {
+  for (const auto& m : metric_catalogue())
+    if (key == m.key) return &m;
+  return nullptr;
+}
+
+const char* Step::kind() const {
+  return std::visit(
+      [](const auto& b) -> const char* {
+        using T = std::decay_t<decltype(b)>;
+        if constexpr (std::is_same_v<T, HomeStep>)
+          return "home";
+        else if constexpr (std::is_same_v<T, LedsStep>)
+          return "leds";
+        else if constexpr (std::is_same_v<T, MeasureStep>)
+          return "measure";
+        else if constexpr (std::is_same_v<T, CalibrateStep>)
+          return "calibrate";
+        else if constexpr (std::is_same_v<T, RegisterStep>)
+          return "register";
+        else if constexpr (std::is_same_v<T, CheckStep>)
+          return "check";
+        else if constexpr (std::is_same_v<T, PromptStep>)
+          return "prompt";
+        else if constexpr (std::is_same_v<T, WaitStep>)
+          return "wait";
+        else
+          return "group";
+      },
+      body);
+}
+
+}  // namespace ypsrig::rig::procedure
