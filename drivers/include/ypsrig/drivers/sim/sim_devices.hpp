@@ -1,0 +1,104 @@
+// SimStage, SimLedBank, SimCcdArray — ordinary implementations of the
+// hardware interfaces, standing in front of one shared SimWorld.
+//
+// They behave like the real devices: lifecycle and errors as in the interface
+// headers, soft limits checked by the stage, a timeout costs the caller the
+// timeout on the world's clock, a capture waits integration + readout. The
+// world must outlive them. Each device object is thread-compatible; several
+// devices on one world may live in different threads (the world is
+// thread-safe).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "ypsrig/drivers/led_bank.hpp"
+#include "ypsrig/drivers/linear_ccd_array.hpp"
+#include "ypsrig/drivers/sim/sim_world.hpp"
+#include "ypsrig/drivers/stage.hpp"
+
+namespace ypsrig::drivers::sim {
+
+// How long a device that does not answer makes the caller wait.
+inline constexpr Nanoseconds kSimDeviceTimeout = std::chrono::milliseconds(200);
+
+class SimStage final : public Stage {
+ public:
+  explicit SimStage(SimWorld& world);
+  std::string name() const override { return "sim stage"; }
+  LifecycleState state() const override { return state_; }
+  Result<void> configure() override;
+  Result<void> activate() override;
+  Result<void> deactivate() override;
+  Result<void> cleanup() override;
+
+  const std::vector<AxisKind>& axes() const override;
+  const SoftLimits& soft_limits() const override;
+  Result<StageStatus> poll() override;
+  Result<void> home() override;
+  Result<void> move_to(const StagePose& target) override;
+  Result<void> stop() override;
+  Result<void> quick_stop() override;
+  Result<void> reset_alarm() override;
+
+ private:
+  Result<void> require(LifecycleState s, const char* call) const;
+  Result<void> answer();  // kTimeout (after waiting) when the world says the stage is silent
+
+  SimWorld& world_;
+  LifecycleState state_ = LifecycleState::kUnconfigured;
+};
+
+class SimLedBank final : public LedBank {
+ public:
+  explicit SimLedBank(SimWorld& world);
+  std::string name() const override { return "sim leds"; }
+  LifecycleState state() const override { return state_; }
+  Result<void> configure() override;
+  Result<void> activate() override;
+  Result<void> deactivate() override;
+  Result<void> cleanup() override;
+
+  std::size_t size() const override { return names_.size(); }
+  const std::vector<std::string>& led_names() const override { return names_; }
+  Result<void> set_only(std::size_t index) override;
+  Result<void> all_off() override;
+  Result<std::vector<bool>> read_states() override;
+
+ private:
+  Result<void> answer();
+
+  SimWorld& world_;
+  std::vector<std::string> names_;
+  LifecycleState state_ = LifecycleState::kUnconfigured;
+};
+
+class SimCcdArray final : public LinearCcdArray {
+ public:
+  explicit SimCcdArray(SimWorld& world);
+  std::string name() const override { return "sim ccd"; }
+  LifecycleState state() const override { return state_; }
+  Result<void> configure() override;
+  Result<void> activate() override;
+  Result<void> deactivate() override;
+  Result<void> cleanup() override;
+
+  std::size_t unit_count() const override;
+  const solver::CcdGeometry& geometry() const override;
+  IntegrationLimits integration_limits() const override { return {}; }
+  std::uint16_t full_scale() const override;
+  Result<void> set_integration_time(Microseconds t) override;
+  Microseconds integration_time() const override { return integration_; }
+  Result<LineSet> capture(Nanoseconds timeout) override;
+
+ private:
+  SimWorld& world_;
+  LifecycleState state_ = LifecycleState::kUnconfigured;
+  Microseconds integration_{std::chrono::milliseconds(5)};
+  std::uint64_t sequence_ = 0;  // the board's counter (lost sets consume numbers)
+  std::uint64_t last_delivered_ = 0;
+  bool delivered_any_ = false;
+};
+
+}  // namespace ypsrig::drivers::sim

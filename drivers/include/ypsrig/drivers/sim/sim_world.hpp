@@ -1,0 +1,226 @@
+// SimWorld — the simulated rig's true state, which the simulated devices (and
+// the Modbus simulator server and the emulated USB board) stand in front of.
+//
+// It holds what a real rig hides: the stage's true motion (trapezoidal
+// profiles, settle ringing, encoder quantisation, a random repeatability error
+// per move, small axis geometry errors), the LEDs (position, brightness, on/off,
+// faults), the sensor AS BUILT (its true unit parameters), the true mount
+// X = T_flange_body and base Y = T_world_base, ambient light, and the faults
+// injected on request. From it, the lines each unit sees are rendered: every
+// emitting LED is carried into the body frame through the TRUE geometry,
+//   T_world_body = Y · K_true(q_true) · X,
+// projected by the as-built unit and drawn with the TCD1304 response and noise.
+//
+// What the stage REPORTS (encoder counts, nominal kinematics) is therefore
+// close to, but not exactly, where the sensor is — as on a real rig.
+//
+// Time: the world reads the Clock it was given; motion is a function of that
+// time, evaluated when asked (nothing runs in the background). With a SimClock
+// at scale 0 everything is instant and deterministic.
+//
+// Randomness: one seed; independent streams per purpose (stage repeatability,
+// LED flicker, CCD noise), so the same seed and the same calls give
+// bit-identical lines.
+//
+// Thread safety: every public member function is safe to call from several
+// threads (one internal mutex; the Modbus server thread and the USB emulator
+// thread may share one world). No call blocks on the clock while holding it.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "ypsrig/drivers/axis.hpp"
+#include "ypsrig/drivers/clock.hpp"
+#include "ypsrig/drivers/kinematics.hpp"
+#include "ypsrig/drivers/linear_ccd_array.hpp"
+#include "ypsrig/drivers/stage.hpp"
+#include "ypsrig/solver/sensor.hpp"
+
+namespace ypsrig::drivers::sim {
+
+// Alarm codes the simulated drives raise by themselves (injected alarms carry
+// the caller's code).
+inline constexpr std::uint32_t kAlarmStall = 0x10;       // excessive position deviation
+inline constexpr std::uint32_t kAlarmOverTravel = 0x66;  // hardware travel limit reached
+
+// Dynamics and errors of one simulated axis; values in the axis' unit
+// (mm or rad) and seconds.
+struct AxisDynamics {
+  double max_velocity = 50;                                 // per s
+  double max_acceleration = 250;                            // per s^2
+  double quick_stop_deceleration = 2000;                    // per s^2
+  double homing_velocity = 20;                              // per s
+  double encoder_resolution = 0.0005;                       // one count
+  double in_position_window = 0.002;                        // |encoder - target| for in-position
+  Nanoseconds settle_time = std::chrono::milliseconds(20);  // inside the window this long
+  // Ringing after a profile ends: amplitude * exp(-t / decay) * sin(2 pi f t);
+  // amplitude scales with the move length up to `ringing_amplitude` (full at
+  // `ringing_reference` travel).
+  double ringing_amplitude = 0.02;
+  double ringing_reference = 50;
+  double ringing_frequency_hz = 12;
+  Nanoseconds ringing_decay = std::chrono::milliseconds(40);
+  // 1-sigma of the true carriage position about the encoder reading, drawn
+  // once per completed move (backlash, screw errors the encoder does not see).
+  double repeatability_sigma = 0.002;
+  Nanoseconds stall_detect_time = std::chrono::milliseconds(300);  // stall -> kAlarmStall
+};
+
+struct SimStageSpec {
+  std::vector<AxisKind> axes = {AxisKind::kX, AxisKind::kY, AxisKind::kZ, AxisKind::kYaw};
+  SoftLimits soft_limits;  // what SimStage checks
+  AxisArray<std::optional<AxisRange>>
+      travel;  // hardware travel; reaching it raises kAlarmOverTravel
+  AxisArray<AxisDynamics> dynamics;
+  StageKinematics true_kinematics;  // the stage as built (nominal = all zero)
+  StagePose power_on;               // encoder position at power-on (unhomed)
+  StagePose home;                   // where homing ends
+};
+
+enum class LedFaultKind { kNone, kDead, kWeak, kFlickering };
+struct LedFault {
+  LedFaultKind kind = LedFaultKind::kNone;
+  double weak_factor = 0.2;              // kWeak: emitted fraction
+  double flicker_off_probability = 0.5;  // kFlickering: chance a line set sees it dark
+};
+
+struct SimLed {
+  std::string name;
+  solver::Vec3 position_world_mm = solver::Vec3::Zero();  // TRUE position
+  double brightness = 1.0;  // relative to the nominal LED of SimOptics
+  LedFault fault;
+};
+
+// The optical and electrical response of the capture chain (TCD1304 + board).
+struct SimOptics {
+  // Peak signal, electrons per microsecond of integration, of a brightness-1
+  // LED at 1 m on a unit's optical axis (falls with 1/distance^2 and the
+  // obliquity cos^3 of the lens).
+  double led_peak_e_per_us = 20.0;
+  double line_sigma_px = 1.6;     // Gaussian width of a line image (defocus, lens)
+  double ambient_e_per_us = 0.3;  // uniform ambient light on every pixel
+  double dark_e_per_us = 0.01;    // dark signal
+  double read_noise_e = 60;
+  double e_per_adu = 0.6;
+  double full_well_e = 20000;     // sensor saturation
+  double dark_level_adu = 52000;  // output with no light (the signal falls from here)
+  std::uint16_t full_scale_adu = 65535;
+  double master_clock_hz = 2.0e6;  // readout 4 * raw_elements / fM
+};
+
+// Stray light on one unit: a broad Gaussian hump of extra light.
+struct StrayLight {
+  std::size_t unit = 0;
+  double center_px = 1824;
+  double sigma_px = 400;
+  double peak_e_per_us = 2.0;
+};
+
+// A specular reflection: a ghost of LED `led` mirrored in a plane (world
+// frame), seen with `relative_intensity` of the LED's light.
+struct Reflection {
+  std::size_t led = 0;
+  solver::Vec3 plane_point_world_mm = solver::Vec3::Zero();
+  solver::Vec3 plane_normal_world = solver::Vec3::UnitZ();
+  double relative_intensity = 0.3;
+};
+
+struct SimWorldConfig {
+  SimStageSpec stage;
+  std::vector<SimLed> leds;
+  solver::Sensor sensor_as_built = solver::paper_prototype_sensor();
+  solver::Rigid T_flange_body;  // true mount X
+  solver::Rigid T_world_base;   // true base Y
+  SimOptics optics;
+  std::uint64_t seed = 1;
+};
+
+// One rendered set: raw lines per unit (CcdGeometry::raw_elements each).
+struct RenderedLines {
+  std::vector<std::vector<std::uint16_t>> lines;
+  bool saturated = false;
+};
+
+class SimWorld final {
+ public:
+  // Throws std::invalid_argument on an inconsistent config (a programming or
+  // loader error: e.g. a stage without axes, LED faults out of range).
+  SimWorld(SimWorldConfig config, Clock& clock);
+  SimWorld(const SimWorld&) = delete;
+  SimWorld& operator=(const SimWorld&) = delete;
+
+  Clock& clock() const { return clock_; }
+  const SimWorldConfig& config() const { return config_; }  // immutable after construction
+
+  // ---- stage: the drive's view (no soft limits here; devices check those) ----
+  // Encoder positions, flags and alarms now.
+  StageStatus stage_status();
+  // Drive enable (an enabled drive holds position and accepts moves).
+  void stage_enable(bool on);
+  bool stage_enabled();
+  // Start homing / a move; kState when disabled or busy, kDevice when an alarm
+  // is active (Error::where names the axis and code).
+  Result<void> stage_home();
+  Result<void> stage_move(const StagePose& target);
+  void stage_stop();        // normal deceleration
+  void stage_quick_stop();  // quick-stop deceleration
+  // Clears latched alarms whose cause is gone; kDevice when one remains.
+  Result<void> stage_reset_alarm();
+
+  // ---- LEDs (outputs as commanded; faults act on emission only) ----
+  std::size_t led_count() const { return config_.leds.size(); }
+  void set_led(std::size_t index, bool on);  // precondition: index < led_count()
+  void all_leds_off();
+  std::vector<bool> led_states();
+
+  // ---- CCD: render the line set integrated over `integration`, ending now ----
+  RenderedLines render_lines(Microseconds integration);
+  // Readout time of one line set (4 * raw_elements / master clock).
+  Nanoseconds readout_time() const;
+
+  // ---- truth (what a real rig cannot know) ----
+  StagePose true_axis_positions();      // carriage positions, repeatability error included
+  solver::Rigid true_T_world_flange();  // Y · K_true(q_true)
+  solver::Rigid true_T_world_body();    // Y · K_true(q_true) · X
+  // LED positions in the body frame now, through the true geometry.
+  solver::Vec3 true_led_in_body(std::size_t index);
+
+  // ---- fault injection (each one stays until cleared, unless noted) ----
+  void inject_stall(AxisKind axis);                      // axis stops; kAlarmStall follows
+  void inject_alarm(AxisKind axis, std::uint32_t code);  // latched until stage_reset_alarm()
+  void set_stage_timeout(bool on);                       // the stage stops answering
+  void set_led_fault(std::size_t index, LedFault fault);
+  void set_led_timeout(bool on);      // the LED module stops answering
+  void set_ambient(double e_per_us);  // ambient light level
+  void add_stray_light(const StrayLight& s);
+  void add_reflection(const Reflection& r);
+  void drop_frames(int count);    // the next `count` line sets are lost (consumed by the board)
+  void set_ccd_timeout(bool on);  // the board stops answering
+  // Removes every injected cause (stall, timeouts, LED faults, stray light,
+  // reflections, pending drops; ambient back to the config). Latched alarms
+  // stay until reset.
+  void clear_faults();
+
+  // Fault state, for the device implementations.
+  bool stage_timeout();
+  bool led_timeout();
+  bool ccd_timeout();
+  bool consume_dropped_frame();  // true (once per pending drop) if this set is lost
+
+ private:
+  struct Impl;
+
+  SimWorldConfig config_;
+  Clock& clock_;
+  std::unique_ptr<Impl> impl_;  // everything mutable, behind the mutex
+  mutable std::mutex mu_;
+};
+
+}  // namespace ypsrig::drivers::sim

@@ -1,0 +1,82 @@
+#include "ypsrig/drivers/stage.hpp"
+
+#include <cstdio>
+
+namespace ypsrig::drivers {
+
+const char* to_string(MotionState s) {
+  switch (s) {
+    case MotionState::kIdle:
+      return "idle";
+    case MotionState::kHoming:
+      return "homing";
+    case MotionState::kMoving:
+      return "moving";
+    case MotionState::kAlarm:
+      return "alarm";
+  }
+  return "?";
+}
+
+bool StageStatus::homed() const {
+  for (const auto& a : axes)
+    if (!a.homed) return false;
+  return !axes.empty();
+}
+
+bool StageStatus::settled() const {
+  if (motion != MotionState::kIdle) return false;
+  for (const auto& a : axes)
+    if (!a.in_position || a.moving) return false;
+  return true;
+}
+
+std::optional<StageAlarm> StageStatus::alarm() const {
+  for (const auto& a : axes)
+    if (a.alarm_code != 0) return StageAlarm{a.axis, a.alarm_code, {}};
+  return std::nullopt;
+}
+
+namespace {
+std::string hex(std::uint32_t v) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "0x%X", v);
+  return buf;
+}
+}  // namespace
+
+Result<StageStatus> wait_until_settled(Stage& stage, Clock& clock, Nanoseconds timeout,
+                                       Nanoseconds period) {
+  const Nanoseconds deadline = clock.now() + timeout;
+  for (;;) {
+    auto st = stage.poll();
+    if (!st) return fail(st.error());
+    if (auto alarm = st->alarm()) {
+      return fail(Error{
+          ErrorCode::kDevice,
+          std::string("alarm ") + hex(alarm->code) + " on axis " + to_string(alarm->axis) +
+              (alarm->text.empty() ? "" : " (" + alarm->text + ")") + " while waiting to settle",
+          false, stage.name(), std::string("axis ") + to_string(alarm->axis)});
+    }
+    if (st->settled()) return st;
+    if (clock.now() >= deadline) {
+      return fail(Error{ErrorCode::kTimeout,
+                        "not settled after " + std::to_string(timeout.count() / 1000000) + " ms (" +
+                            to_string(st->motion) + ", at " + describe(st->actual, stage.axes()) +
+                            ")",
+                        true, stage.name(), "wait_until_settled"});
+    }
+    clock.sleep_for(period);
+  }
+}
+
+Error soft_limit_error(const std::string& device, AxisKind axis, double value,
+                       const AxisRange& range) {
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "target %s = %.6g %s is outside the soft limits [%.6g, %.6g]",
+                to_string(axis), value, unit_of(axis), range.min, range.max);
+  return Error{ErrorCode::kInvalidArgument, buf, false, device,
+               std::string("soft limit ") + to_string(axis)};
+}
+
+}  // namespace ypsrig::drivers
