@@ -1,0 +1,560 @@
+#include "ypsrig/rig/journal/journal.hpp"
+
+#include <openssl/evp.h>
+#include <sqlite3.h>
+
+#include <fmt/format.h>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <fstream>
+#include <limits>
+#include <map>
+
+namespace ypsrig::rig::journal {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+constexpr const char* kSchema = R"sql(
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS runs (
+  id INTEGER PRIMARY KEY,
+  procedure_name TEXT NOT NULL, procedure_version TEXT NOT NULL,
+  serial TEXT NOT NULL, station TEXT NOT NULL, operator TEXT NOT NULL,
+  software_version TEXT NOT NULL,
+  procedure_path TEXT NOT NULL, procedure_sha256 TEXT NOT NULL,
+  rig_path TEXT NOT NULL, rig_sha256 TEXT NOT NULL,
+  sensor_path TEXT NOT NULL, sensor_sha256 TEXT NOT NULL,
+  calibration_date TEXT NOT NULL, command_line TEXT NOT NULL,
+  started_utc TEXT NOT NULL, finished_utc TEXT,
+  outcome TEXT NOT NULL DEFAULT 'RUNNING', message TEXT NOT NULL DEFAULT '');
+CREATE TABLE IF NOT EXISTS steps (
+  run_id INTEGER NOT NULL REFERENCES runs(id), step TEXT NOT NULL, attempt INTEGER NOT NULL,
+  kind TEXT NOT NULL, outcome TEXT NOT NULL, message TEXT NOT NULL,
+  started_ns INTEGER NOT NULL, finished_ns INTEGER,
+  PRIMARY KEY (run_id, step, attempt));
+CREATE TABLE IF NOT EXISTS measurements (
+  id INTEGER PRIMARY KEY, run_id INTEGER NOT NULL REFERENCES runs(id),
+  step TEXT NOT NULL, attempt INTEGER NOT NULL, name TEXT NOT NULL, value REAL, unit TEXT NOT NULL,
+  lim_min REAL, lim_max REAL, lim_equals REAL, tolerance REAL NOT NULL, marginal_band REAL NOT NULL,
+  statistic TEXT NOT NULL, outcome TEXT NOT NULL, marginal INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS poses (
+  id INTEGER PRIMARY KEY, run_id INTEGER NOT NULL REFERENCES runs(id),
+  step TEXT NOT NULL, attempt INTEGER NOT NULL, idx INTEGER NOT NULL, rep INTEGER NOT NULL,
+  cmd_x REAL, cmd_y REAL, cmd_z REAL, cmd_yaw REAL, cmd_pitch REAL, cmd_roll REAL,
+  act_x REAL, act_y REAL, act_z REAL, act_yaw REAL, act_pitch REAL, act_roll REAL,
+  true_x REAL, true_y REAL, true_z REAL, true_qw REAL, true_qx REAL, true_qy REAL, true_qz REAL,
+  sol_x REAL, sol_y REAL, sol_z REAL, sol_qw REAL, sol_qx REAL, sol_qy REAL, sol_qz REAL,
+  status TEXT NOT NULL, t_ns INTEGER NOT NULL,
+  UNIQUE (run_id, step, attempt, idx));
+CREATE TABLE IF NOT EXISTS observations (
+  pose_id INTEGER NOT NULL REFERENCES poses(id), led INTEGER NOT NULL, unit INTEGER NOT NULL,
+  u_px REAL, status TEXT NOT NULL, PRIMARY KEY (pose_id, led, unit)) WITHOUT ROWID;
+CREATE TABLE IF NOT EXISTS raw_lines (
+  pose_id INTEGER NOT NULL REFERENCES poses(id), led INTEGER NOT NULL, unit INTEGER NOT NULL,
+  counts BLOB NOT NULL, PRIMARY KEY (pose_id, led, unit)) WITHOUT ROWID;
+INSERT OR IGNORE INTO meta VALUES ('schema_version', '1');
+)sql";
+
+std::string hex(const unsigned char* d, unsigned n) {
+  static const char* k = "0123456789abcdef";
+  std::string s(2 * n, '0');
+  for (unsigned i = 0; i < n; ++i) {
+    s[2 * i] = k[d[i] >> 4];
+    s[2 * i + 1] = k[d[i] & 15];
+  }
+  return s;
+}
+
+}  // namespace
+
+// ---- statements -------------------------------------------------------------
+
+// One prepared statement: bind by position (1-based), step, read columns.
+class Stmt {
+ public:
+  Stmt(sqlite3* db, const char* sql) : db_(db), sql_(sql) {
+    rc_ = sqlite3_prepare_v3(db, sql, -1, SQLITE_PREPARE_PERSISTENT, &s_, nullptr);
+  }
+  ~Stmt() { sqlite3_finalize(s_); }
+  Stmt(const Stmt&) = delete;
+  Stmt& operator=(const Stmt&) = delete;
+
+  bool ok() const { return rc_ == SQLITE_OK; }  // prepared
+  Stmt& reset() {
+    sqlite3_reset(s_);
+    sqlite3_clear_bindings(s_);
+    i_ = 0;
+    return *this;
+  }
+  Stmt& bind(std::int64_t v) {
+    sqlite3_bind_int64(s_, ++i_, v);
+    return *this;
+  }
+  Stmt& bind(int v) { return bind(static_cast<std::int64_t>(v)); }
+  Stmt& bind(double v) {
+    if (std::isnan(v))
+      sqlite3_bind_null(s_, ++i_);
+    else
+      sqlite3_bind_double(s_, ++i_, v);
+    return *this;
+  }
+  Stmt& bind(const std::optional<double>& v) { return bind(v ? *v : kNaN); }
+  Stmt& bind(const std::string& v) {
+    sqlite3_bind_text(s_, ++i_, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
+    return *this;
+  }
+  Stmt& bind_blob(const void* p, std::size_t n) {
+    sqlite3_bind_blob(s_, ++i_, p, static_cast<int>(n), SQLITE_STATIC);
+    return *this;
+  }
+  // SQLITE_ROW, SQLITE_DONE or an error code.
+  int step() { return sqlite3_step(s_); }
+  std::int64_t i64(int c) const { return sqlite3_column_int64(s_, c); }
+  double real(int c) const {
+    return sqlite3_column_type(s_, c) == SQLITE_NULL ? kNaN : sqlite3_column_double(s_, c);
+  }
+  std::optional<double> opt(int c) const {
+    if (sqlite3_column_type(s_, c) == SQLITE_NULL) return std::nullopt;
+    return sqlite3_column_double(s_, c);
+  }
+  std::string text(int c) const {
+    const auto* p = sqlite3_column_text(s_, c);
+    return p ? reinterpret_cast<const char*>(p) : "";
+  }
+  std::vector<std::uint16_t> blob_u16(int c) const {
+    const auto* p = static_cast<const unsigned char*>(sqlite3_column_blob(s_, c));
+    const int n = sqlite3_column_bytes(s_, c);
+    std::vector<std::uint16_t> out(static_cast<std::size_t>(n) / 2);
+    for (std::size_t k = 0; k < out.size(); ++k)
+      out[k] = static_cast<std::uint16_t>(p[2 * k] | (p[2 * k + 1] << 8));  // little-endian
+    return out;
+  }
+  Error error() const {
+    return Error{ErrorCode::kIo, fmt::format("sqlite: {}", sqlite3_errmsg(db_)), false, "journal",
+                 sql_};
+  }
+
+ private:
+  sqlite3* db_;
+  const char* sql_;
+  sqlite3_stmt* s_ = nullptr;
+  int rc_ = SQLITE_OK;  // of prepare
+  int i_ = 0;
+};
+
+struct Journal::Impl {
+  std::string path;
+  sqlite3* db = nullptr;
+  std::map<const char*, std::unique_ptr<Stmt>> cache;
+
+  ~Impl() {
+    cache.clear();
+    if (db) sqlite3_close(db);
+  }
+  Error err(const std::string& what) const {
+    return Error{ErrorCode::kIo, fmt::format("sqlite: {}: {}", what, sqlite3_errmsg(db)), false,
+                 "journal", path};
+  }
+  Result<void> exec(const char* sql) {
+    // A statement left on a row keeps a read open and would block COMMIT.
+    for (auto& [k, st] : cache) st->reset();
+    char* msg = nullptr;
+    if (sqlite3_exec(db, sql, nullptr, nullptr, &msg) != SQLITE_OK) {
+      Error e{ErrorCode::kIo, fmt::format("sqlite: {}", msg ? msg : "?"), false, "journal", sql};
+      sqlite3_free(msg);
+      return fail(e);
+    }
+    return {};
+  }
+  // Statements are prepared once and reused: the per-pose cost is binding only.
+  Stmt& stmt(const char* sql) {
+    auto& s = cache[sql];
+    if (!s) s = std::make_unique<Stmt>(db, sql);
+    return s->reset();
+  }
+  Result<void> done(Stmt& s) {
+    if (!s.ok()) return fail(s.error());
+    if (s.step() != SQLITE_DONE) return fail(s.error());
+    s.reset();
+    return {};
+  }
+};
+
+const char* to_string(Outcome o) {
+  switch (o) {
+    case Outcome::kRunning:
+      return "RUNNING";
+    case Outcome::kPass:
+      return "PASS";
+    case Outcome::kFail:
+      return "FAIL";
+    case Outcome::kError:
+      return "ERROR";
+    case Outcome::kAborted:
+      return "ABORTED";
+  }
+  return "?";
+}
+
+std::optional<Outcome> outcome_from_string(const std::string& s) {
+  for (Outcome o :
+       {Outcome::kRunning, Outcome::kPass, Outcome::kFail, Outcome::kError, Outcome::kAborted})
+    if (s == to_string(o)) return o;
+  return std::nullopt;
+}
+
+Journal::Journal(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Journal::~Journal() = default;
+Journal::Journal(Journal&&) noexcept = default;
+Journal& Journal::operator=(Journal&&) noexcept = default;
+const std::string& Journal::path() const {
+  return impl_->path;
+}
+
+Result<Journal> Journal::open(const std::string& path, Durability d) {
+  auto impl = std::make_unique<Impl>();
+  impl->path = path;
+  if (sqlite3_open_v2(path.c_str(), &impl->db,
+                      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
+                      nullptr) != SQLITE_OK)
+    return fail(impl->err("cannot open " + path));
+  sqlite3_busy_timeout(impl->db, 5000);
+  for (const char* pragma : {"PRAGMA journal_mode=WAL;", "PRAGMA foreign_keys=ON;"})
+    if (auto r = impl->exec(pragma); !r) return fail(r.error());
+  if (auto r = impl->exec(d == Durability::kPowerLoss ? "PRAGMA synchronous=FULL;"
+                                                      : "PRAGMA synchronous=NORMAL;");
+      !r)
+    return fail(r.error());
+  if (auto r = impl->exec(kSchema); !r) return fail(r.error());
+  Journal j(std::move(impl));
+  auto mode = j.journal_mode();
+  if (!mode) return fail(mode.error());
+  if (*mode != "wal")
+    return fail(Error{ErrorCode::kIo,
+                      "the journal could not switch to WAL mode (got " + *mode +
+                          "); is the file on a network file system?",
+                      false, "journal", path});
+  return j;
+}
+
+Result<std::string> Journal::journal_mode() {
+  auto& s = impl_->stmt("PRAGMA journal_mode;");
+  if (!s.ok() || s.step() != SQLITE_ROW) return fail(s.error());
+  return s.text(0);
+}
+
+Result<RunId> Journal::begin_run(const RunIdentity& id) {
+  auto& s = impl_->stmt(
+      "INSERT INTO runs (procedure_name, procedure_version, serial, station, operator, "
+      "software_version, procedure_path, procedure_sha256, rig_path, rig_sha256, sensor_path, "
+      "sensor_sha256, calibration_date, command_line, started_utc) "
+      "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+  s.bind(id.procedure_name).bind(id.procedure_version).bind(id.serial).bind(id.station);
+  s.bind(id.operator_name).bind(id.software_version).bind(id.procedure_path);
+  s.bind(id.procedure_sha256).bind(id.rig_path).bind(id.rig_sha256).bind(id.sensor_path);
+  s.bind(id.sensor_sha256).bind(id.calibration_date).bind(id.command_line);
+  s.bind(id.started_utc.empty() ? utc_now() : id.started_utc);
+  if (auto r = impl_->done(s); !r) return fail(r.error());
+  return static_cast<RunId>(sqlite3_last_insert_rowid(impl_->db));
+}
+
+Result<void> Journal::finish_run(RunId run, Outcome outcome, const std::string& message) {
+  auto& s = impl_->stmt("UPDATE runs SET outcome=?, message=?, finished_utc=? WHERE id=?");
+  s.bind(std::string(to_string(outcome))).bind(message).bind(utc_now()).bind(run);
+  if (auto r = impl_->done(s); !r) return r;
+  if (sqlite3_changes(impl_->db) != 1)
+    return fail(ErrorCode::kInvalidArgument, fmt::format("run {} is not in the journal", run));
+  return {};
+}
+
+namespace {
+constexpr const char* kRunColumns =
+    "SELECT id, procedure_name, procedure_version, serial, station, operator, software_version, "
+    "procedure_path, procedure_sha256, rig_path, rig_sha256, sensor_path, sensor_sha256, "
+    "calibration_date, command_line, started_utc, finished_utc, outcome, message FROM runs";
+
+RunSummary read_run(const Stmt& s) {
+  RunSummary r;
+  r.id = s.i64(0);
+  auto& i = r.identity;
+  i.procedure_name = s.text(1);
+  i.procedure_version = s.text(2);
+  i.serial = s.text(3);
+  i.station = s.text(4);
+  i.operator_name = s.text(5);
+  i.software_version = s.text(6);
+  i.procedure_path = s.text(7);
+  i.procedure_sha256 = s.text(8);
+  i.rig_path = s.text(9);
+  i.rig_sha256 = s.text(10);
+  i.sensor_path = s.text(11);
+  i.sensor_sha256 = s.text(12);
+  i.calibration_date = s.text(13);
+  i.command_line = s.text(14);
+  i.started_utc = s.text(15);
+  r.finished_utc = s.text(16);
+  r.outcome = outcome_from_string(s.text(17)).value_or(Outcome::kError);
+  r.message = s.text(18);
+  return r;
+}
+}  // namespace
+
+Result<RunSummary> Journal::run(RunId run) {
+  static const std::string sql = std::string(kRunColumns) + " WHERE id=?";
+  auto& s = impl_->stmt(sql.c_str());
+  s.bind(run);
+  const int rc = s.step();
+  if (rc == SQLITE_DONE)
+    return fail(ErrorCode::kInvalidArgument, fmt::format("run {} is not in the journal", run));
+  if (rc != SQLITE_ROW) return fail(s.error());
+  return read_run(s);
+}
+
+Result<std::vector<RunSummary>> Journal::runs() {
+  static const std::string sql = std::string(kRunColumns) + " ORDER BY id";
+  auto& s = impl_->stmt(sql.c_str());
+  std::vector<RunSummary> out;
+  int rc;
+  while ((rc = s.step()) == SQLITE_ROW) out.push_back(read_run(s));
+  if (rc != SQLITE_DONE) return fail(s.error());
+  return out;
+}
+
+Result<void> Journal::begin_step(RunId run, const StepRecord& st) {
+  auto& s = impl_->stmt(
+      "INSERT INTO steps (run_id, step, attempt, kind, outcome, message, started_ns) "
+      "VALUES (?,?,?,?,?,?,?)");
+  s.bind(run).bind(st.step).bind(st.attempt).bind(st.kind);
+  s.bind(std::string(to_string(Outcome::kRunning))).bind(st.message).bind(st.started_ns);
+  return impl_->done(s);
+}
+
+Result<void> Journal::finish_step(RunId run, const StepRecord& st) {
+  auto& s = impl_->stmt(
+      "UPDATE steps SET outcome=?, message=?, finished_ns=? WHERE run_id=? AND step=? AND "
+      "attempt=?");
+  s.bind(std::string(to_string(st.outcome))).bind(st.message).bind(st.finished_ns);
+  s.bind(run).bind(st.step).bind(st.attempt);
+  if (auto r = impl_->done(s); !r) return r;
+  if (sqlite3_changes(impl_->db) != 1)
+    return fail(
+        ErrorCode::kInvalidArgument,
+        fmt::format("step '{}' attempt {} of run {} was never begun", st.step, st.attempt, run));
+  return {};
+}
+
+Result<std::vector<StepRecord>> Journal::steps(RunId run) {
+  auto& s = impl_->stmt(
+      "SELECT step, kind, attempt, outcome, message, started_ns, finished_ns FROM steps "
+      "WHERE run_id=? ORDER BY started_ns, rowid");
+  s.bind(run);
+  std::vector<StepRecord> out;
+  int rc;
+  while ((rc = s.step()) == SQLITE_ROW) {
+    StepRecord r;
+    r.step = s.text(0);
+    r.kind = s.text(1);
+    r.attempt = static_cast<int>(s.i64(2));
+    r.outcome = outcome_from_string(s.text(3)).value_or(Outcome::kError);
+    r.message = s.text(4);
+    r.started_ns = s.i64(5);
+    r.finished_ns = s.i64(6);
+    out.push_back(r);
+  }
+  if (rc != SQLITE_DONE) return fail(s.error());
+  return out;
+}
+
+Result<void> Journal::add_measurement(RunId run, const MeasurementRecord& m) {
+  auto& s = impl_->stmt(
+      "INSERT INTO measurements (run_id, step, attempt, name, value, unit, lim_min, lim_max, "
+      "lim_equals, tolerance, marginal_band, statistic, outcome, marginal) "
+      "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+  s.bind(run).bind(m.step).bind(m.attempt).bind(m.name).bind(m.value).bind(m.unit);
+  s.bind(m.min).bind(m.max).bind(m.equals).bind(m.tolerance).bind(m.marginal_band);
+  s.bind(m.statistic).bind(std::string(to_string(m.outcome))).bind(int(m.marginal));
+  return impl_->done(s);
+}
+
+Result<std::vector<MeasurementRecord>> Journal::measurements(RunId run) {
+  auto& s = impl_->stmt(
+      "SELECT step, attempt, name, value, unit, lim_min, lim_max, lim_equals, tolerance, "
+      "marginal_band, statistic, outcome, marginal FROM measurements WHERE run_id=? ORDER BY id");
+  s.bind(run);
+  std::vector<MeasurementRecord> out;
+  int rc;
+  while ((rc = s.step()) == SQLITE_ROW) {
+    MeasurementRecord m;
+    m.step = s.text(0);
+    m.attempt = static_cast<int>(s.i64(1));
+    m.name = s.text(2);
+    m.value = s.real(3);
+    m.unit = s.text(4);
+    m.min = s.opt(5);
+    m.max = s.opt(6);
+    m.equals = s.opt(7);
+    m.tolerance = s.real(8);
+    m.marginal_band = s.real(9);
+    m.statistic = s.text(10);
+    m.outcome = outcome_from_string(s.text(11)).value_or(Outcome::kError);
+    m.marginal = s.i64(12) != 0;
+    out.push_back(m);
+  }
+  if (rc != SQLITE_DONE) return fail(s.error());
+  return out;
+}
+
+Result<void> Journal::commit_pose(RunId run, const PoseRecord& p) {
+  if (auto r = impl_->exec("BEGIN IMMEDIATE;"); !r) return r;
+  auto body = [&]() -> Result<void> {
+    auto& s = impl_->stmt(
+        "INSERT INTO poses (run_id, step, attempt, idx, rep, cmd_x, cmd_y, cmd_z, cmd_yaw, "
+        "cmd_pitch, cmd_roll, act_x, act_y, act_z, act_yaw, act_pitch, act_roll, true_x, true_y, "
+        "true_z, true_qw, true_qx, true_qy, true_qz, sol_x, sol_y, sol_z, sol_qw, sol_qx, sol_qy, "
+        "sol_qz, status, t_ns) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,"
+        "?,?,?,?)");
+    s.bind(run).bind(p.step).bind(p.attempt).bind(p.index).bind(p.repeat);
+    for (double v : p.commanded) s.bind(v);
+    for (double v : p.actual) s.bind(v);
+    for (double v : p.truth) s.bind(v);
+    for (double v : p.solved) s.bind(v);
+    s.bind(p.status).bind(p.t_ns);
+    if (!s.ok() || s.step() != SQLITE_DONE) {
+      if (sqlite3_extended_errcode(impl_->db) == SQLITE_CONSTRAINT_UNIQUE)
+        return fail(ErrorCode::kInvalidArgument,
+                    fmt::format("pose {} of step '{}' attempt {} of run {} is already committed",
+                                p.index, p.step, p.attempt, run));
+      return fail(s.error());
+    }
+    const std::int64_t pose_id = sqlite3_last_insert_rowid(impl_->db);
+    for (const auto& o : p.observations) {
+      auto& so = impl_->stmt(
+          "INSERT INTO observations (pose_id, led, unit, u_px, status) VALUES (?,?,?,?,?)");
+      so.bind(pose_id).bind(o.led).bind(o.unit).bind(o.u_px).bind(o.status);
+      if (auto r = impl_->done(so); !r) return r;
+    }
+    for (const auto& l : p.raw_lines) {
+      std::vector<unsigned char> bytes(l.counts.size() * 2);
+      for (std::size_t k = 0; k < l.counts.size(); ++k) {
+        bytes[2 * k] = static_cast<unsigned char>(l.counts[k] & 0xff);
+        bytes[2 * k + 1] = static_cast<unsigned char>(l.counts[k] >> 8);
+      }
+      auto& sr = impl_->stmt("INSERT INTO raw_lines (pose_id, led, unit, counts) VALUES (?,?,?,?)");
+      sr.bind(pose_id).bind(l.led).bind(l.unit).bind_blob(bytes.data(), bytes.size());
+      if (auto r = impl_->done(sr); !r) return r;
+    }
+    return {};
+  };
+  if (auto r = body(); !r) {
+    (void)impl_->exec("ROLLBACK;");
+    return r;
+  }
+  return impl_->exec("COMMIT;");
+}
+
+Result<std::vector<PoseRecord>> Journal::poses(RunId run, const std::string& step, int attempt,
+                                               bool with_raw) {
+  std::vector<PoseRecord> out;
+  std::vector<std::int64_t> ids;
+  {
+    auto& s = impl_->stmt(
+        "SELECT id, idx, rep, cmd_x, cmd_y, cmd_z, cmd_yaw, cmd_pitch, cmd_roll, act_x, act_y, "
+        "act_z, act_yaw, act_pitch, act_roll, true_x, true_y, true_z, true_qw, true_qx, true_qy, "
+        "true_qz, sol_x, sol_y, sol_z, sol_qw, sol_qx, sol_qy, sol_qz, status, t_ns FROM poses "
+        "WHERE run_id=? AND step=? AND attempt=? ORDER BY idx");
+    s.bind(run).bind(step).bind(attempt);
+    int rc;
+    while ((rc = s.step()) == SQLITE_ROW) {
+      PoseRecord p;
+      p.step = step;
+      p.attempt = attempt;
+      ids.push_back(s.i64(0));
+      p.index = s.i64(1);
+      p.repeat = static_cast<int>(s.i64(2));
+      int c = 3;
+      for (double& v : p.commanded) v = s.real(c++);
+      for (double& v : p.actual) v = s.real(c++);
+      for (double& v : p.truth) v = s.real(c++);
+      for (double& v : p.solved) v = s.real(c++);
+      p.status = s.text(c++);
+      p.t_ns = s.i64(c);
+      out.push_back(std::move(p));
+    }
+    if (rc != SQLITE_DONE) return fail(s.error());
+  }
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    auto& s = impl_->stmt(
+        "SELECT led, unit, u_px, status FROM observations WHERE pose_id=? ORDER BY led, unit");
+    s.bind(ids[k]);
+    int rc;
+    while ((rc = s.step()) == SQLITE_ROW)
+      out[k].observations.push_back(
+          {static_cast<int>(s.i64(0)), static_cast<int>(s.i64(1)), s.real(2), s.text(3)});
+    if (rc != SQLITE_DONE) return fail(s.error());
+    if (!with_raw) continue;
+    auto& r =
+        impl_->stmt("SELECT led, unit, counts FROM raw_lines WHERE pose_id=? ORDER BY led, unit");
+    r.bind(ids[k]);
+    while ((rc = r.step()) == SQLITE_ROW)
+      out[k].raw_lines.push_back(
+          {static_cast<int>(r.i64(0)), static_cast<int>(r.i64(1)), r.blob_u16(2)});
+    if (rc != SQLITE_DONE) return fail(r.error());
+  }
+  return out;
+}
+
+Result<std::int64_t> Journal::pose_count(RunId run) {
+  auto& s = impl_->stmt("SELECT count(*) FROM poses WHERE run_id=?");
+  s.bind(run);
+  if (s.step() != SQLITE_ROW) return fail(s.error());
+  return s.i64(0);
+}
+
+Result<std::int64_t> Journal::observation_count(RunId run) {
+  auto& s = impl_->stmt(
+      "SELECT count(*) FROM observations o JOIN poses p ON o.pose_id = p.id WHERE p.run_id=?");
+  s.bind(run);
+  if (s.step() != SQLITE_ROW) return fail(s.error());
+  return s.i64(0);
+}
+
+Result<std::optional<ResumePoint>> Journal::resume_point(RunId run) {
+  auto& s =
+      impl_->stmt("SELECT step, attempt, idx FROM poses WHERE run_id=? ORDER BY id DESC LIMIT 1");
+  s.bind(run);
+  const int rc = s.step();
+  if (rc == SQLITE_DONE) return std::optional<ResumePoint>{};
+  if (rc != SQLITE_ROW) return fail(s.error());
+  return std::optional<ResumePoint>{ResumePoint{s.text(0), static_cast<int>(s.i64(1)), s.i64(2)}};
+}
+
+Result<std::string> sha256_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return fail(Error{ErrorCode::kIo, "cannot read " + path, false, "", path});
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return sha256_hex(bytes);
+}
+
+std::string sha256_hex(const std::string& bytes) {
+  unsigned char md[EVP_MAX_MD_SIZE];
+  unsigned n = 0;
+  EVP_Digest(bytes.data(), bytes.size(), md, &n, EVP_sha256(), nullptr);
+  return hex(md, n);
+}
+
+std::string utc_now() {
+  const auto now = std::chrono::system_clock::now();
+  const auto t = std::chrono::system_clock::to_time_t(now);
+  const auto ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
+  return fmt::format("{}.{:03d}Z", buf, ms);
+}
+
+}  // namespace ypsrig::rig::journal
