@@ -41,6 +41,7 @@
 #include "ypsrig/drivers/kinematics.hpp"
 #include "ypsrig/drivers/linear_ccd_array.hpp"
 #include "ypsrig/drivers/stage.hpp"
+#include "ypsrig/solver/line_render.hpp"
 #include "ypsrig/solver/sensor.hpp"
 
 namespace ypsrig::drivers::sim {
@@ -98,21 +99,17 @@ struct SimLed {
   LedFault fault;
 };
 
-// The optical and electrical response of the capture chain (TCD1304 + board).
+// The optical and electrical response of the capture chain; the lines are
+// drawn by solver/line_render.hpp with these parameters.
 struct SimOptics {
-  // Peak signal, electrons per microsecond of integration, of a brightness-1
-  // LED at 1 m on a unit's optical axis (falls with 1/distance^2 and the
-  // obliquity cos^3 of the lens).
-  double led_peak_e_per_us = 20.0;
-  double line_sigma_px = 1.6;     // Gaussian width of a line image (defocus, lens)
-  double ambient_e_per_us = 0.3;  // uniform ambient light on every pixel
-  double dark_e_per_us = 0.01;    // dark signal
-  double read_noise_e = 60;
-  double e_per_adu = 0.6;
-  double full_well_e = 20000;     // sensor saturation
-  double dark_level_adu = 52000;  // output with no light (the signal falls from here)
-  std::uint16_t full_scale_adu = 65535;
-  double master_clock_hz = 2.0e6;  // readout 4 * raw_elements / fM
+  solver::Tcd1304Electronics electronics;  // fixed_pattern_seed is offset by the unit index
+  solver::LensOptics lens;                 // the same lens on every unit
+  // Photoelectrons per second of a brightness-1 LED's whole line image at 1 m
+  // on axis (LineEmitter::intensity_e_per_s).
+  double led_intensity_e_per_s = 5e7;
+  double led_diameter_mm = 5.0;          // emitting disc of every LED
+  double ambient_e_per_px_per_s = 2000;  // uniform ambient light on every effective pixel
+  double master_clock_hz = 2.0e6;        // readout of one set takes 4 * raw_elements / fM
 };
 
 // Stray light on one unit: a broad Gaussian hump of extra light.
@@ -120,12 +117,13 @@ struct StrayLight {
   std::size_t unit = 0;
   double center_px = 1824;
   double sigma_px = 400;
-  double peak_e_per_us = 2.0;
+  double peak_e_per_px_per_s = 1e5;
 };
 
-// A specular reflection: a ghost of LED `led` mirrored in a plane (world
-// frame), seen with `relative_intensity` of the LED's light.
-struct Reflection {
+// A specular reflection in the scene: a ghost of LED `led` mirrored in a plane
+// (world frame), as bright as `relative_intensity` of the LED. Every unit sees
+// it, at the mirrored position (a geometrically consistent wrong LED).
+struct MirrorReflection {
   std::size_t led = 0;
   solver::Vec3 plane_point_world_mm = solver::Vec3::Zero();
   solver::Vec3 plane_normal_world = solver::Vec3::UnitZ();
@@ -153,6 +151,7 @@ class SimWorld final {
   // Throws std::invalid_argument on an inconsistent config (a programming or
   // loader error: e.g. a stage without axes, LED faults out of range).
   SimWorld(SimWorldConfig config, Clock& clock);
+  ~SimWorld();
   SimWorld(const SimWorld&) = delete;
   SimWorld& operator=(const SimWorld&) = delete;
 
@@ -197,15 +196,17 @@ class SimWorld final {
   void inject_alarm(AxisKind axis, std::uint32_t code);  // latched until stage_reset_alarm()
   void set_stage_timeout(bool on);                       // the stage stops answering
   void set_led_fault(std::size_t index, LedFault fault);
-  void set_led_timeout(bool on);      // the LED module stops answering
-  void set_ambient(double e_per_us);  // ambient light level
+  void set_led_timeout(bool on);            // the LED module stops answering
+  void set_ambient(double e_per_px_per_s);  // ambient light level
   void add_stray_light(const StrayLight& s);
-  void add_reflection(const Reflection& r);
+  void add_reflection(const MirrorReflection& r);
+  // A ghost inside the unit optics (lens barrel, window), on every unit.
+  void set_lens_reflection(std::optional<solver::Reflection> r);
   void drop_frames(int count);    // the next `count` line sets are lost (consumed by the board)
   void set_ccd_timeout(bool on);  // the board stops answering
-  // Removes every injected cause (stall, timeouts, LED faults, stray light,
-  // reflections, pending drops; ambient back to the config). Latched alarms
-  // stay until reset.
+  // Removes every injected cause (stall, timeouts, LED faults and brightness
+  // back to the config, stray light, reflections, pending drops, ambient back
+  // to the config). Latched alarms stay until reset.
   void clear_faults();
 
   // Fault state, for the device implementations.

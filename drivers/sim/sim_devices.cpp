@@ -1,0 +1,290 @@
+#include "ypsrig/drivers/sim/sim_devices.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace ypsrig::drivers::sim {
+
+namespace {
+
+Error timeout_error(const std::string& device, const char* call) {
+  return Error{ErrorCode::kTimeout,
+               "no answer within " + std::to_string(kSimDeviceTimeout.count() / 1000000) + " ms",
+               true, device, call};
+}
+
+bool configured_or_active(LifecycleState s) {
+  return s == LifecycleState::kConfigured || s == LifecycleState::kActive;
+}
+
+// The four lifecycle transitions are the same for every sim device: `answer`
+// is the device's "is anybody there" check, run only where I/O would happen.
+template <typename Answer>
+Result<void> transition(LifecycleState& state, LifecycleState from, LifecycleState to,
+                        const std::string& device, const char* call, const char* required,
+                        Answer&& answer) {
+  if (state != from) return fail(state_error(device, call, state, required));
+  if (auto a = answer(); !a) return a;
+  state = to;
+  return {};
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- stage ----
+
+SimStage::SimStage(SimWorld& world) : world_(world) {}
+
+Result<void> SimStage::require(LifecycleState s, const char* call) const {
+  if (state_ == s) return {};
+  return fail(state_error(name(), call, state_, to_string(s)));
+}
+
+Result<void> SimStage::answer() {
+  if (!world_.stage_timeout()) return {};
+  world_.clock().sleep_for(kSimDeviceTimeout);
+  return fail(timeout_error(name(), "stage"));
+}
+
+Result<void> SimStage::configure() {
+  return transition(state_, LifecycleState::kUnconfigured, LifecycleState::kConfigured, name(),
+                    "configure", "unconfigured", [&] { return answer(); });
+}
+
+Result<void> SimStage::activate() {
+  return transition(state_, LifecycleState::kConfigured, LifecycleState::kActive, name(),
+                    "activate", "configured", [&]() -> Result<void> {
+                      if (auto a = answer(); !a) return a;
+                      world_.stage_enable(true);
+                      return {};
+                    });
+}
+
+Result<void> SimStage::deactivate() {
+  return transition(state_, LifecycleState::kActive, LifecycleState::kConfigured, name(),
+                    "deactivate", "active", [&]() -> Result<void> {
+                      if (auto a = answer(); !a) return a;
+                      world_.stage_enable(false);  // decelerates, then holds disabled
+                      return {};
+                    });
+}
+
+Result<void> SimStage::cleanup() {
+  return transition(state_, LifecycleState::kConfigured, LifecycleState::kUnconfigured, name(),
+                    "cleanup", "configured", [] { return Result<void>{}; });
+}
+
+const std::vector<AxisKind>& SimStage::axes() const {
+  return world_.config().stage.axes;
+}
+const SoftLimits& SimStage::soft_limits() const {
+  return world_.config().stage.soft_limits;
+}
+
+Result<StageStatus> SimStage::poll() {
+  if (!configured_or_active(state_))
+    return fail(state_error(name(), "poll", state_, "configured or active"));
+  if (auto a = answer(); !a) return fail(a.error());
+  return world_.stage_status();
+}
+
+Result<void> SimStage::home() {
+  if (auto r = require(LifecycleState::kActive, "home"); !r) return r;
+  if (auto a = answer(); !a) return a;
+  return world_.stage_home();
+}
+
+Result<void> SimStage::move_to(const StagePose& target) {
+  if (auto r = require(LifecycleState::kActive, "move_to"); !r) return r;
+  const auto& have = axes();
+  for (AxisKind a : kAllAxes) {
+    const double v = target.get(a);
+    const bool present = std::find(have.begin(), have.end(), a) != have.end();
+    if (!std::isfinite(v))
+      return fail(Error{ErrorCode::kInvalidArgument,
+                        std::string("target ") + to_string(a) + " is not a finite number", false,
+                        name(), std::string("axis ") + to_string(a)});
+    if (!present && v != 0)
+      return fail(Error{ErrorCode::kInvalidArgument,
+                        std::string("target ") + to_string(a) + " = " + std::to_string(v) +
+                            " but this stage has no " + to_string(a) + " axis (must be 0)",
+                        false, name(), std::string("axis ") + to_string(a)});
+  }
+  if (auto bad = soft_limits().first_violation(target, have))
+    return fail(soft_limit_error(name(), *bad, target.get(*bad), *soft_limits().range[*bad]));
+  if (auto a = answer(); !a) return a;
+  const StageStatus st = world_.stage_status();
+  if (!st.homed())
+    return fail(Error{ErrorCode::kState, "the stage is not homed (home() first)", false, name(),
+                      "move_to"});
+  return world_.stage_move(target);
+}
+
+Result<void> SimStage::stop() {
+  if (auto r = require(LifecycleState::kActive, "stop"); !r) return r;
+  if (auto a = answer(); !a) return a;
+  world_.stage_stop();
+  return {};
+}
+
+Result<void> SimStage::quick_stop() {
+  if (!configured_or_active(state_))
+    return fail(state_error(name(), "quick_stop", state_, "configured or active"));
+  if (auto a = answer(); !a) return a;
+  world_.stage_quick_stop();
+  return {};
+}
+
+Result<void> SimStage::reset_alarm() {
+  if (auto r = require(LifecycleState::kActive, "reset_alarm"); !r) return r;
+  if (auto a = answer(); !a) return a;
+  return world_.stage_reset_alarm();
+}
+
+// ----------------------------------------------------------------- LEDs ----
+
+SimLedBank::SimLedBank(SimWorld& world) : world_(world) {
+  for (const auto& l : world_.config().leds) names_.push_back(l.name);
+}
+
+Result<void> SimLedBank::answer() {
+  if (!world_.led_timeout()) return {};
+  world_.clock().sleep_for(kSimDeviceTimeout);
+  return fail(timeout_error(name(), "leds"));
+}
+
+Result<void> SimLedBank::configure() {
+  return transition(state_, LifecycleState::kUnconfigured, LifecycleState::kConfigured, name(),
+                    "configure", "unconfigured", [&] { return answer(); });
+}
+
+Result<void> SimLedBank::activate() {
+  return transition(state_, LifecycleState::kConfigured, LifecycleState::kActive, name(),
+                    "activate", "configured", [&] { return answer(); });
+}
+
+Result<void> SimLedBank::deactivate() {
+  return transition(state_, LifecycleState::kActive, LifecycleState::kConfigured, name(),
+                    "deactivate", "active", [&]() -> Result<void> {
+                      if (auto a = answer(); !a) return a;
+                      world_.all_leds_off();
+                      return {};
+                    });
+}
+
+Result<void> SimLedBank::cleanup() {
+  return transition(state_, LifecycleState::kConfigured, LifecycleState::kUnconfigured, name(),
+                    "cleanup", "configured", [] { return Result<void>{}; });
+}
+
+Result<void> SimLedBank::set_only(std::size_t index) {
+  if (state_ != LifecycleState::kActive)
+    return fail(state_error(name(), "set_only", state_, "active"));
+  if (index >= size())
+    return fail(Error{ErrorCode::kInvalidArgument,
+                      "LED index " + std::to_string(index) + " out of range (the bank has " +
+                          std::to_string(size()) + ")",
+                      false, name(), "set_only"});
+  if (auto a = answer(); !a) return a;
+  world_.all_leds_off();
+  world_.set_led(index, true);
+  return {};
+}
+
+Result<void> SimLedBank::all_off() {
+  if (state_ != LifecycleState::kActive)
+    return fail(state_error(name(), "all_off", state_, "active"));
+  if (auto a = answer(); !a) return a;
+  world_.all_leds_off();
+  return {};
+}
+
+Result<std::vector<bool>> SimLedBank::read_states() {
+  if (!configured_or_active(state_))
+    return fail(state_error(name(), "read_states", state_, "configured or active"));
+  if (auto a = answer(); !a) return fail(a.error());
+  return world_.led_states();
+}
+
+// ------------------------------------------------------------------ CCD ----
+
+SimCcdArray::SimCcdArray(SimWorld& world) : world_(world) {}
+
+Result<void> SimCcdArray::configure() {
+  return transition(state_, LifecycleState::kUnconfigured, LifecycleState::kConfigured, name(),
+                    "configure", "unconfigured", [] { return Result<void>{}; });
+}
+Result<void> SimCcdArray::activate() {
+  return transition(state_, LifecycleState::kConfigured, LifecycleState::kActive, name(),
+                    "activate", "configured", [] { return Result<void>{}; });
+}
+Result<void> SimCcdArray::deactivate() {
+  return transition(state_, LifecycleState::kActive, LifecycleState::kConfigured, name(),
+                    "deactivate", "active", [] { return Result<void>{}; });
+}
+Result<void> SimCcdArray::cleanup() {
+  return transition(state_, LifecycleState::kConfigured, LifecycleState::kUnconfigured, name(),
+                    "cleanup", "configured", [] { return Result<void>{}; });
+}
+
+std::size_t SimCcdArray::unit_count() const {
+  return world_.config().sensor_as_built.size();
+}
+const solver::CcdGeometry& SimCcdArray::geometry() const {
+  return world_.config().sensor_as_built.ccd;
+}
+std::uint16_t SimCcdArray::full_scale() const {
+  return static_cast<std::uint16_t>(world_.config().optics.electronics.adc_max());
+}
+
+Result<void> SimCcdArray::set_integration_time(Microseconds t) {
+  if (!configured_or_active(state_))
+    return fail(state_error(name(), "set_integration_time", state_, "configured or active"));
+  const IntegrationLimits lim = integration_limits();
+  if (t < lim.min || t > lim.max)
+    return fail(Error{ErrorCode::kInvalidArgument,
+                      "integration time " + std::to_string(t.count()) + " us outside [" +
+                          std::to_string(lim.min.count()) + ", " + std::to_string(lim.max.count()) +
+                          "] us",
+                      false, name(), "integration_time"});
+  integration_ = t;
+  return {};
+}
+
+Result<LineSet> SimCcdArray::capture(Nanoseconds timeout) {
+  if (state_ != LifecycleState::kActive)
+    return fail(state_error(name(), "capture", state_, "active"));
+  Clock& clock = world_.clock();
+  const Nanoseconds start = clock.now();
+  const Nanoseconds frame = Nanoseconds(integration_) + world_.readout_time();
+  for (;;) {
+    if (world_.ccd_timeout() || clock.now() - start + frame > timeout) {
+      const Nanoseconds left = timeout - (clock.now() - start);
+      clock.sleep_for(left);
+      return fail(
+          Error{ErrorCode::kTimeout,
+                "no complete line set within " + std::to_string(timeout.count() / 1000) + " us",
+                true, name(), "capture"});
+    }
+    // Integration starts now (after the call), the lines are read out after it.
+    clock.sleep_for(Nanoseconds(integration_));
+    const Nanoseconds end_of_integration = clock.now();
+    RenderedLines r = world_.render_lines(integration_);
+    clock.sleep_for(world_.readout_time());
+    const std::uint64_t seq = sequence_++;
+    if (world_.consume_dropped_frame()) continue;  // lost in transport; the board counted it
+    LineSet s;
+    s.sequence = seq;
+    s.timestamp = end_of_integration;
+    s.integration = integration_;
+    if (r.saturated) s.flags |= kLineSetSaturated;
+    if (delivered_any_ && seq != last_delivered_ + 1) s.flags |= kLineSetSequenceGap;
+    s.lines = std::move(r.lines);
+    last_delivered_ = seq;
+    delivered_any_ = true;
+    return s;
+  }
+}
+
+}  // namespace ypsrig::drivers::sim
