@@ -1,0 +1,149 @@
+// The sequencer: runs a validated procedure's steps and decides the outcome.
+//
+// Outcomes (OpenHTF's vocabulary): a measurement outside its limits is FAIL;
+// an unexpected error (device, I/O, timeout) is ERROR; a run stopped on
+// request is ABORTED; otherwise PASS. A pass inside a marginal band is still
+// PASS and is flagged.
+//
+// Control flow:
+// - setup, then main, then teardown. Teardown ALWAYS runs once setup has
+//   started, except after abort(). A non-PASS setup step skips main.
+// - In main a FAIL does not stop the run (every measurement gets recorded);
+//   an ERROR or ABORTED ends main and goes to teardown.
+// - Retry (of a step, or of a group `steps:`) re-runs it after `delay` while
+//   it ends FAIL or ERROR, up to `limit` extra attempts; when exhausted the
+//   last outcome stands (on_exhausted: fail / error), or the run is stopped
+//   with teardown (abort), or the step is recorded but does not count
+//   (continue). ABORTED is never retried.
+// - Timeouts are cooperative on the injected Clock: the executor checks
+//   StepContext::interruption() between operations (poses, LEDs); a step
+//   still running past its deadline ends ERROR "timeout" (retryable).
+// - terminate(): the current step stops at its next check, teardown runs,
+//   the run is ABORTED. abort(): the same stop, but straight to the safe
+//   state without teardown. Both are thread-safe (RunControl), e.g. from a
+//   signal handler thread.
+// - EVERY exit path (normal end, FAIL, ERROR, abort, an exception from the
+//   executor) ends with StepExecutor::safe_state(): LEDs off, stage stopped.
+//
+// The journal (optional) gets each step attempt and measurement as it ends;
+// poses are committed by the executor. Thread-compatible (one run at a time).
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <iosfwd>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ypsrig/drivers/clock.hpp"
+#include "ypsrig/rig/journal/journal.hpp"
+#include "ypsrig/rig/procedure/procedure.hpp"
+
+namespace ypsrig::rig::engine {
+
+using drivers::Nanoseconds;
+using journal::Outcome;
+
+// Stop requests from outside the run (operator, signal handler). Thread-safe.
+class RunControl {
+ public:
+  void request_terminate() { terminate_.store(true); }
+  void request_abort() { abort_.store(true); }
+  bool terminate_requested() const { return terminate_.load(); }
+  bool abort_requested() const { return abort_.load(); }
+  bool stop_requested() const { return terminate_requested() || abort_requested(); }
+
+ private:
+  std::atomic<bool> terminate_{false}, abort_{false};
+};
+
+// What an executor sees while it runs one attempt of one leaf step.
+struct StepContext {
+  const procedure::Step& step;
+  int attempt = 1;  // 1-based, per step name over the whole run
+  drivers::Clock& clock;
+  Nanoseconds deadline;  // on clock; Nanoseconds::max() = none
+  const RunControl& control;
+  journal::Journal* journal = nullptr;  // nullable
+  journal::RunId run = 0;
+  // Poses of this step attempt already in the journal (resume): skip them.
+  std::int64_t first_pose = 0;
+  // In teardown only abort stops a step (terminate is what started teardown).
+  bool in_teardown = false;
+
+  // kAborted when a stop was requested, kTimeout (retryable) past the
+  // deadline; nullopt to carry on. Call between operations.
+  std::optional<Error> interruption() const;
+};
+
+// Executes the hardware steps (home, leds, measure, calibrate, register,
+// check); the sequencer itself does wait, prompt and groups.
+class StepExecutor {
+ public:
+  virtual ~StepExecutor() = default;
+  // Returns one value per MeasurementSpec the step declares, in order (NaN
+  // when it could not be measured: that measurement FAILs), or the error
+  // that stopped the step (ERROR; kAborted -> ABORTED).
+  virtual Result<std::vector<double>> execute(StepContext& ctx) = 0;
+  // Drives the hardware to its safe state: LEDs off, stage stopped. Called on
+  // every exit path; must not throw and must work in any device state.
+  virtual void safe_state() noexcept = 0;
+};
+
+struct MeasurementResult {
+  procedure::MeasurementSpec spec;
+  double value = 0;
+  procedure::Verdict verdict;
+};
+
+struct StepReport {
+  std::string step, kind, section;
+  int attempts = 0;
+  Outcome outcome = Outcome::kRunning;
+  bool counts = true;  // false for on_exhausted: continue
+  std::string message;
+  std::vector<MeasurementResult> measurements;  // of the last attempt
+  bool marginal() const;
+};
+
+struct RunReport {
+  Outcome outcome = Outcome::kRunning;
+  std::string message;  // the first problem, for the operator
+  bool teardown_ran = false;
+  std::vector<StepReport> steps;  // in execution order (groups: their children after them)
+  std::map<std::string, std::string> fields;  // prompt answers by `into`
+  bool marginal() const;
+};
+
+struct SequencerOptions {
+  // Prompt answers by the prompt's `into` field or its step name. In batch
+  // mode a prompt without an answer is an ERROR; otherwise it asks on `out`
+  // and reads a line from `in`.
+  std::map<std::string, std::string> answers;
+  bool batch = true;
+  std::istream* in = nullptr;
+  std::ostream* out = nullptr;
+  // Called after every step attempt (progress display).
+  std::function<void(const StepReport&)> on_step;
+};
+
+class Sequencer {
+ public:
+  // All references must outlive the Sequencer; `journal` may be null.
+  Sequencer(const procedure::Procedure& procedure, StepExecutor& executor, drivers::Clock& clock,
+            RunControl& control, journal::Journal* journal = nullptr, journal::RunId run = 0);
+  RunReport run(const SequencerOptions& options = {});
+
+ private:
+  struct Impl;
+  const procedure::Procedure& procedure_;
+  StepExecutor& executor_;
+  drivers::Clock& clock_;
+  RunControl& control_;
+  journal::Journal* journal_;
+  journal::RunId run_;
+};
+
+}  // namespace ypsrig::rig::engine
