@@ -1,0 +1,96 @@
+// HardwareExecutor — the measurement path of DESIGN.md, step by step, on the
+// hardware interfaces (Stage, LedBank, LinearCcdArray, Clock). Real drivers
+// and the sim devices are used the same way; the caller wires them.
+//
+// One pose of a measure step:
+//  1. (planned and checked before the run: pose_plan.hpp)
+//  2. move_to, wait until settled; the stage's actual axis positions are the
+//     ground truth: T_world_body = Y · K(q_actual) · X (RigModel).
+//  3. all LEDs off, capture the dark line set;
+//  4. for each LED predicted visible: that LED alone on, capture, find the
+//     line image on every unit (dark subtracted; sub-pixel with a verdict);
+//  5. reconstruct each LED in the body frame; solve the pose directly from
+//     the image readings;
+//  6. compare with the ground truth (point errors, position, attitude);
+//  7. commit the pose (every unit's reading of every LED) to the journal in
+//     one transaction before the next pose starts.
+// Step kinds: home, leds, measure, check. calibrate and register return
+// kState "not available in this version" (they are not built yet).
+//
+// Lifecycle: the devices must be kActive (bring_up() does configure +
+// activate). safe_state() works in any state and never throws.
+// Errors: the device's Result error (its code, device and where), kAborted /
+// kTimeout from the step's interruption(). Thread-compatible.
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include "ypsrig/drivers/clock.hpp"
+#include "ypsrig/drivers/kinematics.hpp"
+#include "ypsrig/drivers/led_bank.hpp"
+#include "ypsrig/drivers/linear_ccd_array.hpp"
+#include "ypsrig/drivers/stage.hpp"
+#include "ypsrig/rig/engine/sequencer.hpp"
+#include "ypsrig/rig/procedure/pose_plan.hpp"
+#include "ypsrig/solver/line_peaks.hpp"
+#include "ypsrig/solver/sensor.hpp"
+
+namespace ypsrig::rig::engine {
+
+// What the sequencer knows about the rig (the rig file's content).
+struct RigModel {
+  solver::Sensor sensor;                    // the model measured with (nominal or calibrated)
+  std::vector<solver::Vec3> leds_world_mm;  // index = LedBank index
+  solver::Rigid T_flange_body;              // X, mount
+  solver::Rigid T_world_base;               // Y, base
+  drivers::StageKinematics kinematics;      // nominal unless calibrated
+
+  solver::Rigid T_world_body(const drivers::StagePose& q) const;
+};
+
+struct Devices {
+  drivers::Stage& stage;
+  drivers::LedBank& leds;
+  drivers::LinearCcdArray& ccd;
+  drivers::Clock& clock;
+};
+
+struct PathOptions {
+  Nanoseconds settle_timeout = std::chrono::seconds(30);
+  Nanoseconds home_timeout = std::chrono::seconds(120);
+  Nanoseconds capture_timeout = std::chrono::seconds(1);
+  solver::PeakOptions peaks;
+};
+
+// Conversions between the procedure's and the drivers' stage positions (same
+// axis order, mm and rad).
+drivers::StagePose to_stage_pose(const procedure::StageTarget& t);
+procedure::StageTarget to_target(const drivers::StagePose& q);
+
+class HardwareExecutor final : public StepExecutor {
+ public:
+  HardwareExecutor(Devices devices, RigModel model, PathOptions options = {});
+
+  // configure() + activate() every device that is not active yet.
+  Result<void> bring_up();
+  // Soft limits and the field-of-view predictor for check_against_rig.
+  procedure::StageEnvelope envelope() const;
+
+  Result<std::vector<double>> execute(StepContext& ctx) override;
+  void safe_state() noexcept override;
+
+  const RigModel& model() const { return model_; }
+
+ private:
+  struct Samples;
+  Result<std::vector<double>> measure(StepContext& ctx, const procedure::MeasureStep& m);
+  Result<std::vector<double>> check(StepContext& ctx, const procedure::CheckStep& c);
+  Result<void> home(StepContext& ctx, const procedure::HomeStep& h);
+
+  Devices dev_;
+  RigModel model_;
+  PathOptions opt_;
+};
+
+}  // namespace ypsrig::rig::engine

@@ -1,0 +1,172 @@
+// The measurement path on the simulated rig (real sim devices, real peak
+// finder, reconstruction and pose solver), through the sequencer and into
+// the journal.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+
+#include "../drivers/sim_test_world.hpp"
+#include "ypsrig/drivers/sim/sim_devices.hpp"
+#include "ypsrig/rig/engine/measurement_path.hpp"
+#include "ypsrig/rig/procedure/loader.hpp"
+
+namespace ypsrig::rig::engine {
+namespace {
+
+namespace fs = std::filesystem;
+using drivers::sim::SimWorld;
+
+// The paper claims ~1-3 mm point accuracy at 2 m; the measure steps below
+// use its 3 mm bound.
+const char* kProcedure =
+    "procedure: sim-accuracy\nversion: 1\n"
+    "setup:\n  - {name: home, home: all}\n"
+    "main:\n"
+    "  - measure:\n"
+    "      name: static\n"
+    "      poses: {grid: {x: [-50, 50], z: [20, 100]}}\n"
+    "      repeat: 2\n"
+    "      limits:\n"
+    "        point_error_mm: {max: 3.0, marginal: 1.5}\n"
+    "        position_error_mm: {max: 5.0}\n"
+    "        attitude_error_deg: {max: 0.2}\n"
+    "        leds_seen: {min: 3}\n"
+    "        point_repeatability_mm: {max: 0.5}\n"
+    "        valid_poses: {equals: 8}\n"
+    "  - check: {name: dark, limits: {dark_level_counts: {max: 2000}, leds_seen: {min: 3}}}\n"
+    "teardown:\n  - {name: off, leds: off}\n";
+
+struct SimRig {
+  explicit SimRig(const drivers::sim::SimWorldConfig& cfg) : world(cfg, clock) {}
+  drivers::SimClock clock;
+  SimWorld world;
+  drivers::sim::SimStage stage{world};
+  drivers::sim::SimLedBank leds{world};
+  drivers::sim::SimCcdArray ccd{world};
+};
+
+RigModel true_model(const drivers::sim::SimWorldConfig& cfg) {
+  RigModel m;
+  m.sensor = cfg.sensor_as_built;
+  for (const auto& l : cfg.leds) m.leds_world_mm.push_back(l.position_world_mm);
+  m.T_flange_body = cfg.T_flange_body;
+  m.T_world_base = cfg.T_world_base;
+  return m;
+}
+
+// True when the bank reads back every LED off.
+bool all_leds_off(drivers::LedBank& bank) {
+  auto states = bank.read_states();
+  if (!states) return false;
+  return std::count(states->begin(), states->end(), true) == 0;
+}
+
+class MeasurementPath : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    db_ = fs::temp_directory_path() /
+          ("ypsrig-path-" + std::to_string(::getpid()) + "-" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".db");
+    fs::remove(db_);
+  }
+  void TearDown() override {
+    for (const char* ext : {"", "-wal", "-shm"}) fs::remove(db_.string() + ext);
+  }
+  fs::path db_;
+};
+
+TEST_F(MeasurementPath, AWellModelledSensorPassesAndEveryReadingIsJournaled) {
+  const auto cfg = drivers::sim::testing::test_world_config();
+  SimRig rig(cfg);
+  HardwareExecutor exec({rig.stage, rig.leds, rig.ccd, rig.clock}, true_model(cfg));
+  ASSERT_TRUE(exec.bring_up());
+  const auto proc = procedure::load_procedure_string(kProcedure, "sim.yaml");
+  const auto problems = procedure::check_against_rig(proc, exec.envelope());
+  ASSERT_TRUE(problems.empty()) << problems.front().what();
+
+  auto j = journal::Journal::open(db_.string());
+  ASSERT_TRUE(j);
+  const auto run = *j->begin_run({});
+  RunControl control;
+  Sequencer seq(proc, exec, rig.clock, control, &*j, run);
+  const auto rep = seq.run();
+  ASSERT_EQ(rep.outcome, Outcome::kPass) << rep.message;
+  const auto& ms = rep.steps.at(1).measurements;
+  ASSERT_EQ(ms.size(), 6u);
+  for (const auto& m : ms) RecordProperty(m.spec.metric, std::to_string(m.value));
+  EXPECT_LT(ms[0].value, 3.0) << "point error, mm";
+
+  EXPECT_EQ(*j->pose_count(run), 8) << "4 grid poses x 2 repeats";
+  EXPECT_EQ(*j->observation_count(run), 8 * 9 * 3) << "9 LEDs x 3 units at every pose";
+  const auto poses = *j->poses(run, "static", 1);
+  EXPECT_EQ(poses[0].status, "ok");
+  EXPECT_NEAR(poses[0].commanded[0], -50, 1e-12);
+  EXPECT_NEAR(poses[0].actual[0], -50, 0.01) << "settled within the in-position window";
+  // LEDs off and stage stopped at the end.
+  EXPECT_TRUE(all_leds_off(rig.leds));
+  EXPECT_EQ(rig.stage.poll()->motion, drivers::MotionState::kIdle);
+}
+
+TEST_F(MeasurementPath, ABadlyBuiltSensorFailsOnPointError) {
+  auto cfg = drivers::sim::testing::test_world_config();
+  const RigModel model = true_model(cfg);  // what the rig believes: the good sensor
+  std::vector<solver::PhysicalUnit> units = solver::nominal_y_units(solver::YLayout{});
+  units[0].f_mm += 1.5;  // a lens mounted 1.5 mm too high
+  units[2].y0_mm = 0.3;  // and a CCD glued 0.3 mm off
+  cfg.sensor_as_built = solver::sensor_from_physical("bad", solver::CcdGeometry::tcd1304(), units);
+  SimRig rig(cfg);
+  HardwareExecutor exec({rig.stage, rig.leds, rig.ccd, rig.clock}, model);
+  ASSERT_TRUE(exec.bring_up());
+  const auto proc = procedure::load_procedure_string(kProcedure, "sim.yaml");
+  RunControl control;
+  Sequencer seq(proc, exec, rig.clock, control);
+  const auto rep = seq.run();
+  EXPECT_EQ(rep.outcome, Outcome::kFail) << rep.message;
+  const auto& ms = rep.steps.at(1).measurements;
+  ASSERT_EQ(ms.size(), 6u);
+  EXPECT_EQ(ms[0].spec.metric, "point_error_mm");
+  EXPECT_FALSE(ms[0].verdict.pass) << "point error " << ms[0].value << " mm";
+  EXPECT_TRUE(ms[3].verdict.pass) << "it still sees every LED";
+}
+
+TEST_F(MeasurementPath, AbortMidStepEndsWithLedsOffAndStageStopped) {
+  const auto cfg = drivers::sim::testing::test_world_config();
+  SimRig rig(cfg);
+  HardwareExecutor exec({rig.stage, rig.leds, rig.ccd, rig.clock}, true_model(cfg));
+  ASSERT_TRUE(exec.bring_up());
+  const auto proc = procedure::load_procedure_string(kProcedure, "sim.yaml");
+  RunControl control;
+  SequencerOptions o;
+  o.on_step = [&](const StepReport& s) {
+    if (s.step == "home") control.request_abort();
+  };
+  Sequencer seq(proc, exec, rig.clock, control);
+  const auto rep = seq.run(o);
+  EXPECT_EQ(rep.outcome, Outcome::kAborted);
+  EXPECT_FALSE(rep.teardown_ran);
+  EXPECT_TRUE(all_leds_off(rig.leds));
+  EXPECT_EQ(rig.stage.poll()->motion, drivers::MotionState::kIdle);
+}
+
+TEST_F(MeasurementPath, StageErrorIsAnErrorOutcome) {
+  const auto cfg = drivers::sim::testing::test_world_config();
+  SimRig rig(cfg);
+  HardwareExecutor exec({rig.stage, rig.leds, rig.ccd, rig.clock}, true_model(cfg));
+  ASSERT_TRUE(exec.bring_up());
+  const auto proc = procedure::load_procedure_string(kProcedure, "sim.yaml");
+  RunControl control;
+  SequencerOptions o;
+  o.on_step = [&](const StepReport& s) {
+    if (s.step == "home") rig.world.inject_alarm(drivers::AxisKind::kX, 0x42);
+  };
+  Sequencer seq(proc, exec, rig.clock, control);
+  const auto rep = seq.run(o);
+  EXPECT_EQ(rep.outcome, Outcome::kError);
+  EXPECT_TRUE(rep.teardown_ran);
+  EXPECT_TRUE(all_leds_off(rig.leds));
+}
+
+}  // namespace
+}  // namespace ypsrig::rig::engine
