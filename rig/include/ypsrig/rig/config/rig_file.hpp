@@ -1,0 +1,95 @@
+// Rig description files (fixtures/rigs/*.yaml; schema in fixtures/README.md,
+// section "Rig files"): which implementation stands behind each device, the
+// stage's axes and soft limits, the LEDs and their world positions, the
+// nominal sensor, the mount X and base Y if known — and, for simulated
+// devices, the simulated world's truth (as-built sensor, true X and Y, stage
+// dynamics and geometry errors, LED brightness and faults, optics, seed).
+//
+// Units in files: mm, degrees (keys end in _deg, or an axis key yaw_deg /
+// pitch_deg / roll_deg whose values are degrees); converted here to mm and
+// radians. Relative paths are resolved against the rig file's directory.
+//
+// Drivers other than `sim` (modbus, usb) are recognised; their own keys are
+// left to their parsers, which get the device's YamlNode (`node`).
+// Errors: ConfigError with file:line:column, key, value and what was expected.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ypsrig/drivers/axis.hpp"
+#include "ypsrig/drivers/sim/sim_world.hpp"
+#include "ypsrig/rig/config/yaml_reader.hpp"
+#include "ypsrig/solver/geometry.hpp"
+#include "ypsrig/solver/sensor.hpp"
+
+namespace ypsrig::rig {
+
+struct StageDescription {
+  std::string driver;                   // "sim" | "modbus"
+  std::vector<drivers::AxisKind> axes;  // kinematic order
+  drivers::SoftLimits soft_limits;      // mm / rad; one range per axis (required)
+  // driver == "sim": dynamics, travel, TRUE geometry errors, power-on and home.
+  // (axes and soft_limits are copied in.)
+  std::optional<drivers::sim::SimStageSpec> sim;
+  std::optional<YamlNode> node;  // the `stage` mapping, for the driver's own keys
+};
+
+struct LedDescription {
+  std::string name;
+  solver::Vec3 position_world_mm = solver::Vec3::Zero();  // as surveyed (sim: the truth)
+  double brightness = 1.0;                                // sim only: relative emission
+  drivers::sim::LedFault fault;                           // sim only: a built-in fault
+};
+
+struct LedsDescription {
+  std::string driver;                // "sim" | "modbus"
+  std::vector<LedDescription> leds;  // index = LedBank index
+  std::optional<YamlNode> node;
+};
+
+struct CcdDescription {
+  std::string driver;                                 // "sim" | "usb"
+  std::optional<drivers::sim::SimOptics> sim_optics;  // driver == "sim"
+  std::optional<YamlNode> node;
+};
+
+// The simulated world's truth (section `world`); present when any device is sim.
+struct WorldDescription {
+  std::uint64_t seed = 1;
+  solver::Sensor sensor_as_built;
+  solver::Rigid T_flange_body;  // true mount X
+  solver::Rigid T_world_base;   // true base Y
+};
+
+struct RigDescription {
+  std::string name;
+  std::string file;  // the rig file, as given
+  StageDescription stage;
+  LedsDescription leds;
+  CcdDescription ccd;
+  std::string sensor_file;             // resolved path of the nominal sensor file
+  solver::Sensor sensor;               // the nominal sensor (what the procedure believes)
+  std::optional<solver::Rigid> mount;  // nominal X = T_flange_body, if known
+  std::optional<solver::Rigid> base;   // nominal Y = T_world_base, if known
+  std::optional<WorldDescription> world;
+
+  bool any_sim() const {
+    return stage.driver == "sim" || leds.driver == "sim" || ccd.driver == "sim";
+  }
+};
+
+RigDescription load_rig_file(const std::string& path);
+// From text (tests); relative paths resolve against `base_dir`.
+RigDescription parse_rig(const YamlNode& root, const std::string& base_dir);
+
+// `{xyz: [x, y, z], rpy_deg: [roll, pitch, yaw]}` (mm, degrees;
+// R = Rz(yaw) · Ry(pitch) · Rx(roll)).
+solver::Rigid parse_placement(const YamlNode& node);
+
+// The SimWorld configuration of a rig whose devices are simulated. Throws
+// ConfigError (at the rig's `world` key) when the description has no world.
+drivers::sim::SimWorldConfig sim_world_config(const RigDescription& rig);
+
+}  // namespace ypsrig::rig

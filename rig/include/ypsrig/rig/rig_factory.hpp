@@ -1,0 +1,39 @@
+// The one place that turns a RigDescription into device objects: it picks,
+// per device, the implementation the rig file names (sim now; modbus and usb
+// as their drivers land — they extend build_rig here).
+//
+// Ownership: RigDevices owns everything it built; devices refer to the clock
+// and the world, which it destroys last. Devices come back UNCONFIGURED (no
+// I/O has happened). Errors: ConfigError (at the driver key) for a driver this
+// build cannot construct.
+#pragma once
+
+#include <memory>
+
+#include "ypsrig/drivers/clock.hpp"
+#include "ypsrig/drivers/led_bank.hpp"
+#include "ypsrig/drivers/linear_ccd_array.hpp"
+#include "ypsrig/drivers/sim/sim_world.hpp"
+#include "ypsrig/drivers/stage.hpp"
+#include "ypsrig/rig/config/rig_file.hpp"
+
+namespace ypsrig::rig {
+
+struct RigFactoryOptions {
+  // Real seconds per simulated second for a rig with simulated devices
+  // (0 = instant, the default for tests and batch runs; 1 = real time).
+  double sim_clock_scale = 0.0;
+};
+
+struct RigDevices {
+  // Declaration order = construction order; destroyed in reverse.
+  std::unique_ptr<drivers::Clock> clock;  // SimClock when any device is sim, else SteadyClock
+  std::unique_ptr<drivers::sim::SimWorld> world;  // when any device is sim
+  std::unique_ptr<drivers::Stage> stage;
+  std::unique_ptr<drivers::LedBank> leds;
+  std::unique_ptr<drivers::LinearCcdArray> ccd;
+};
+
+RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options = {});
+
+}  // namespace ypsrig::rig
