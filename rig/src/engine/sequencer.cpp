@@ -108,7 +108,7 @@ struct Sequencer::Impl {
       if (!m.verdict.pass) {
         out = Outcome::kFail;
         if (rep.message.empty())
-          rep.message = fmt::format("{} = {:g} {} outside {}", m.spec.metric, v, m.spec.unit,
+          rep.message = fmt::format("{} = {:g} {} outside {}", m.spec.name, v, m.spec.unit,
                                     m.spec.limits.describe());
       }
       rep.measurements.push_back(m);
@@ -203,7 +203,7 @@ struct Sequencer::Impl {
           journal::MeasurementRecord mr;
           mr.step = step.name;
           mr.attempt = attempt;
-          mr.name = m.spec.metric;
+          mr.name = m.spec.name;
           mr.value = m.value;
           mr.unit = m.spec.unit;
           mr.min = m.spec.limits.min;

@@ -232,16 +232,24 @@ Statistic parse_stat(const YamlNode& n) {
   n.fail("a statistic: max, min, mean, rms, p95 or count");
 }
 
-MeasurementSpec parse_limit(const std::string& metric, const YamlNode& n, const YamlNode& parent,
+MeasurementSpec parse_limit(const std::string& key, const YamlNode& n, const YamlNode& parent,
                             unsigned step_mask, const char* step_kind) {
   MeasurementSpec m;
-  m.where = key_location(parent, metric);
+  m.where = key_location(parent, key);
+  m.name = key;
+  if (!std::regex_match(key, std::regex("[a-z][a-z0-9_]*")))
+    throw ConfigError(m.where, n.path(), key,
+                      "a measurement name of lower-case letters, digits and '_'");
+  std::string metric = key;
+  if (n.is_map())
+    if (auto mt = n.find("metric")) metric = mt->as_string("a measurement of the catalogue");
   const MetricInfo* info = find_metric(metric);
   if (!info) {
     std::string known;
     for (const auto& i : metric_catalogue())
       known += std::string(known.empty() ? "" : ", ") + i.key;
-    throw ConfigError(m.where, n.path(), metric, "a known measurement: " + known);
+    throw ConfigError(n.is_map() && n.has("metric") ? n.at("metric").location() : m.where, n.path(),
+                      metric, "a known measurement: " + known);
   }
   if (!(info->steps & step_mask))
     throw ConfigError(m.where, n.path(), metric,
@@ -249,7 +257,8 @@ MeasurementSpec parse_limit(const std::string& metric, const YamlNode& n, const 
   m.metric = info->key;
   m.unit = info->unit;
   m.stat = info->default_stat;
-  n.expect_keys({"min", "max", "range", "equals", "tolerance", "marginal", "stat", "unit"});
+  n.expect_keys(
+      {"min", "max", "range", "equals", "tolerance", "marginal", "stat", "unit", "metric"});
   Limits& l = m.limits;
   if (auto u = n.find("unit"); u && u->as_string() != info->unit)
     u->fail(std::string("the unit of ") + info->key + ": '" + info->unit + "'");
@@ -288,6 +297,7 @@ MeasurementSpec parse_limit(const std::string& metric, const YamlNode& n, const 
 std::vector<MeasurementSpec> parse_limits(const YamlNode& n, unsigned mask, const char* kind) {
   std::vector<MeasurementSpec> out;
   for (const auto& [key, v] : n.entries()) out.push_back(parse_limit(key, v, n, mask, kind));
+  if (out.empty()) n.fail("at least one measurement");
   return out;
 }
 

@@ -95,7 +95,7 @@ TEST_F(MeasurementPath, AWellModelledSensorPassesAndEveryReadingIsJournaled) {
   ASSERT_EQ(rep.outcome, Outcome::kPass) << rep.message;
   const auto& ms = rep.steps.at(1).measurements;
   ASSERT_EQ(ms.size(), 6u);
-  for (const auto& m : ms) RecordProperty(m.spec.metric, std::to_string(m.value));
+  for (const auto& m : ms) RecordProperty(m.spec.name, std::to_string(m.value));
   EXPECT_LT(ms[0].value, 3.0) << "point error, mm";
 
   EXPECT_EQ(*j->pose_count(run), 8) << "4 grid poses x 2 repeats";

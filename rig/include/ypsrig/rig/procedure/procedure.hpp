@@ -118,8 +118,11 @@ struct MetricInfo {
 const MetricInfo* find_metric(const std::string& key);
 const std::vector<MetricInfo>& metric_catalogue();
 
-// A measurement the step declares: "<step name>.<metric>" in the record.
+// A measurement the step declares. `name` is its key in the file and in the
+// record; `metric` the catalogue entry it measures (the same unless the file
+// says `metric:`, so one metric can be limited by two statistics).
 struct MeasurementSpec {
+  std::string name;
   std::string metric;  // catalogue key
   std::string unit;    // from the catalogue (a file may restate it; it must match)
   Statistic stat = Statistic::kMax;

@@ -1,0 +1,72 @@
+// `ypsrig validate FILE...` — checks procedure and sensor files without
+// touching hardware. The kind of a file is its top-level key (`procedure:`,
+// `sensor:`), so rig and register-map files join by adding a branch here.
+// Prints every error (file:line:column: key: got 'value', expected ...) and
+// exits 2 when any file is bad, 0 when all are good.
+#include <iostream>
+
+#include "cli.hpp"
+#include "ypsrig/rig/config/sensor_file.hpp"
+#include "ypsrig/rig/config/yaml_reader.hpp"
+#include "ypsrig/rig/procedure/loader.hpp"
+
+namespace ypsrig::cli {
+
+namespace {
+
+std::size_t count_steps(const std::vector<rig::procedure::Step>& steps) {
+  std::size_t n = 0;
+  for (const auto& s : steps) {
+    ++n;
+    if (const auto* g = std::get_if<rig::procedure::GroupStep>(&s.body)) n += count_steps(g->steps);
+  }
+  return n;
+}
+
+// Errors of one file (empty = good); prints a one-line summary when good.
+std::vector<rig::ConfigError> validate_file(const std::string& path, std::ostream& out) {
+  try {
+    const auto doc = rig::YamlNode::load_file(path);
+    if (doc.is_map() && doc.has("procedure")) {
+      auto r = rig::procedure::parse_procedure(doc);
+      if (r.errors.empty()) {
+        const auto& p = r.procedure;
+        out << path << ": ok (procedure '" << p.name << "' version " << p.version << ", "
+            << count_steps(p.setup) << " setup / " << count_steps(p.main) << " main / "
+            << count_steps(p.teardown) << " teardown steps)\n";
+      }
+      return r.errors;
+    }
+    if (doc.is_map() && doc.has("sensor")) {
+      const auto s = rig::parse_sensor(doc);
+      out << path << ": ok (sensor '" << s.name << "', " << s.size() << " units)\n";
+      return {};
+    }
+    return {rig::ConfigError(doc.location(), "", "",
+                             "a procedure or sensor file (top-level key "
+                             "'procedure' or 'sensor')")};
+  } catch (const rig::ConfigError& e) {
+    return {e};
+  }
+}
+
+}  // namespace
+
+void add_validate_command(CLI::App& app, int& exit_code) {
+  auto* cmd = app.add_subcommand("validate", "Check procedure and sensor files (no hardware)");
+  auto files = std::make_shared<std::vector<std::string>>();
+  cmd->add_option("FILE", *files, "files to check")->required()->check(CLI::ExistingFile);
+  cmd->callback([files, &exit_code] {
+    exit_code = guarded([&] {
+      int bad = 0;
+      for (const auto& f : *files) {
+        const auto errors = validate_file(f, std::cout);
+        for (const auto& e : errors) std::cerr << e.what() << "\n";
+        bad += errors.empty() ? 0 : 1;
+      }
+      return bad ? kExitBadInput : kExitPass;
+    });
+  });
+}
+
+}  // namespace ypsrig::cli

@@ -1,0 +1,75 @@
+// `ypsrig validate` end to end: exit codes and the file:line:column messages.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Run {
+  int code;
+  std::string output;  // stdout and stderr
+};
+
+Run ypsrig(const std::string& args) {
+  const std::string cmd = std::string(YPSRIG_EXE) + " " + args + " 2>&1";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  Run r{-1, ""};
+  if (!p) return r;
+  std::array<char, 512> buf{};
+  while (std::fgets(buf.data(), buf.size(), p)) r.output += buf.data();
+  const int st = ::pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+class ValidateCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("ypsrig-validate-" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string write(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ / name) << text;
+    return (dir_ / name).string();
+  }
+  fs::path dir_;
+};
+
+TEST_F(ValidateCli, ShippedProceduresAndSensorsAreValid) {
+  const std::string src = YPSRIG_SOURCE_DIR;
+  std::string files;
+  for (const auto& e : fs::directory_iterator(src + "/procedures"))
+    if (e.path().extension() == ".yaml") files += " " + e.path().string();
+  files += " " + src + "/fixtures/sensors/yps-paper.yaml";
+  const auto r = ypsrig("validate" + files);
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("acceptance.yaml: ok (procedure"), std::string::npos) << r.output;
+}
+
+TEST_F(ValidateCli, EveryBadFileIsReportedWithLineAndColumn) {
+  const auto good = write("good.yaml", "procedure: g\nversion: 1\nmain:\n  - home: all\n");
+  const auto bad =
+      write("bad.yaml", "procedure: b\nversion: 1\nmain:\n  - hoem: all\n  - wait: x\n");
+  const auto r = ypsrig("validate " + good + " " + bad);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(good + ": ok"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(bad + ":4:5:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(bad + ":5:11:"), std::string::npos) << r.output;
+}
+
+TEST_F(ValidateCli, UnknownKindOfFile) {
+  const auto other = write("other.yaml", "something: else\n");
+  const auto r = ypsrig("validate " + other);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("a procedure or sensor file"), std::string::npos) << r.output;
+}
+
+}  // namespace
