@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   int exit_code = kExitPass;
   // Subcommands (one file each in rig/cli/).
   add_validate_command(app, exit_code);
+  add_run_command(app, exit_code);
   (void)exit_code;
   try {
     app.parse(argc, argv);

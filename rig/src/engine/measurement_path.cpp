@@ -171,6 +171,7 @@ Result<std::vector<double>> HardwareExecutor::execute(StepContext& ctx) {
   }
   if (const auto* m = std::get_if<procedure::MeasureStep>(&body)) return measure(ctx, *m);
   if (const auto* c = std::get_if<procedure::CheckStep>(&body)) return check(ctx, *c);
+  if (const auto* r = std::get_if<procedure::RegisterStep>(&body)) return register_xy(ctx, *r);
   return fail(
       Error{ErrorCode::kState,
             fmt::format("'{}' steps are not available in this version of ypsrig", ctx.step.kind()),
@@ -229,101 +230,112 @@ Result<std::vector<double>> HardwareExecutor::check(StepContext& ctx,
   return s.values(c.measurements);
 }
 
+// Steps 2-4 of the measurement path at one target: move, settle, dark set,
+// flash each predicted LED, find the line images.
+Result<HardwareExecutor::Acquired> HardwareExecutor::acquire(StepContext& ctx,
+                                                             const drivers::StagePose& target,
+                                                             bool keep_raw) {
+  const auto& ccd = dev_.ccd.geometry();
+  const std::size_t units = model_.sensor.size();
+  Acquired a;
+  if (auto r = dev_.stage.move_to(target); !r) return fail(with_step(r.error(), ctx.step.name));
+  auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.settle_timeout);
+  if (!st) return fail(with_step(st.error(), ctx.step.name));
+  a.actual = st->actual;
+  a.T_model = model_.T_world_body(st->actual);
+  auto& rec = a.record;
+  rec.step = ctx.step.name;
+  rec.attempt = ctx.attempt;
+  rec.commanded = axis_values(target);
+  rec.actual = axis_values(st->actual);
+  rec.truth = pose_values(a.T_model);
+  rec.t_ns = dev_.clock.now().count();
+  rec.solved.fill(kNaN);
+
+  if (auto r = dev_.leds.all_off(); !r) return fail(r.error());
+  auto dark_set = dev_.ccd.capture(opt_.capture_timeout);
+  if (!dark_set) return fail(dark_set.error());
+  std::vector<std::vector<std::int32_t>> dark;
+  for (std::size_t u = 0; u < dark_set->lines.size(); ++u) {
+    auto d = solver::prepare_dark_line(dark_set->lines[u], ccd);
+    if (!d) return fail(d.error());
+    dark.push_back(std::move(*d));
+    if (keep_raw) rec.raw_lines.push_back({-1, int(u), dark_set->lines[u]});
+  }
+  solver::LineScratch scratch(ccd);
+  for (std::size_t led : solver::visible_leds(model_.sensor, a.T_model, model_.leds_world_mm)) {
+    if (auto e = ctx.interruption()) return fail(*e);
+    if (auto r = dev_.leds.set_only(led); !r) return fail(r.error());
+    auto set = dev_.ccd.capture(opt_.capture_timeout);
+    if (auto r = dev_.leds.all_off(); !r) return fail(r.error());
+    if (!set) return fail(set.error());
+    solver::LedObservation o;
+    o.p_world_mm = model_.leds_world_mm[led];
+    o.y_mm.assign(units, std::nullopt);
+    bool all = true;
+    for (std::size_t u = 0; u < set->lines.size() && u < units; ++u) {
+      auto pk = solver::process_line(set->lines[u], ccd, dark[u], opt_.peaks, scratch);
+      if (!pk) return fail(pk.error());
+      const bool ok = pk->status == solver::PeakStatus::kOk;
+      rec.observations.push_back(
+          {int(led), int(u), ok ? pk->u_px : kNaN, solver::to_string(pk->status)});
+      if (ok) o.y_mm[u] = ccd.y_from_u(pk->u_px);
+      all = all && ok;
+      if (keep_raw) rec.raw_lines.push_back({int(led), int(u), set->lines[u]});
+    }
+    a.seen += all ? 1 : 0;
+    a.complete.push_back(all);
+    a.leds.push_back(led);
+    a.obs.push_back(std::move(o));
+  }
+  return a;
+}
+
 Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
                                                       const procedure::MeasureStep& m) {
   // Soft limits and visibility were checked before the run; the plan expands
   // the same way here (it is deterministic).
   const auto plan = procedure::expand(m.poses, envelope(), 0);
-  const auto& ccd = dev_.ccd.geometry();
-  const std::size_t units = model_.sensor.size();
-  solver::LineScratch scratch(ccd);
+  for (const auto& p : plan)
+    for (const auto& r : registered_)
+      if (p.target == r)
+        return fail(
+            Error{ErrorCode::kInvalidArgument,
+                  "a pose of the registration set cannot evaluate accuracy (" + p.where.str() + ")",
+                  false, "", ctx.step.name});
   Samples s;
   std::int64_t index = -1;
-
   for (int rep = 0; rep < m.repeat; ++rep) {
     for (std::size_t pi = 0; pi < plan.size(); ++pi) {
       ++index;
       if (index < ctx.first_pose) continue;
       if (auto e = ctx.interruption()) return fail(*e);
-      const auto target = to_stage_pose(plan[pi].target);
-      // 2. Move and settle; the actual positions are the ground truth.
-      if (auto r = dev_.stage.move_to(target); !r) return fail(with_step(r.error(), ctx.step.name));
-      auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.settle_timeout);
-      if (!st) return fail(with_step(st.error(), ctx.step.name));
-      const solver::Rigid T_true = model_.T_world_body(st->actual);
-      const auto planned = solver::visible_leds(model_.sensor, T_true, model_.leds_world_mm);
-
-      journal::PoseRecord rec;
-      rec.step = ctx.step.name;
-      rec.attempt = ctx.attempt;
+      auto a = acquire(ctx, to_stage_pose(plan[pi].target), m.keep_raw_lines);
+      if (!a) return fail(a.error());
+      const solver::Rigid& T_true = a->T_model;
+      auto& rec = a->record;
       rec.index = index;
       rec.repeat = rep;
-      rec.commanded = axis_values(target);
-      rec.actual = axis_values(st->actual);
-      rec.truth = pose_values(T_true);
-      rec.t_ns = dev_.clock.now().count();
-
-      // 3. Dark line set.
-      if (auto r = dev_.leds.all_off(); !r) return fail(r.error());
-      auto dark_set = dev_.ccd.capture(opt_.capture_timeout);
-      if (!dark_set) return fail(dark_set.error());
-      std::vector<std::vector<std::int32_t>> dark;
-      for (std::size_t u = 0; u < dark_set->lines.size(); ++u) {
-        auto d = solver::prepare_dark_line(dark_set->lines[u], ccd);
-        if (!d) return fail(d.error());
-        dark.push_back(std::move(*d));
-        if (m.keep_raw_lines) rec.raw_lines.push_back({-1, int(u), dark_set->lines[u]});
+      // 5. Reconstruct each LED; 6. compare with the ground truth.
+      for (std::size_t k = 0; k < a->obs.size(); ++k) {
+        if (!a->complete[k]) continue;
+        const auto rc = solver::reconstruct(model_.sensor, a->obs[k].y_mm);
+        if (rc.status != solver::ReconstructionStatus::kOk) continue;
+        const solver::Vec3 truth_body = T_true.R.transpose() * (a->obs[k].p_world_mm - T_true.t);
+        const solver::Vec3 d = rc.p_body - truth_body;
+        s.add("point_error_mm", d.norm());
+        s.add("point_error_x_mm", std::abs(d.x()));
+        s.add("point_error_y_mm", std::abs(d.y()));
+        s.add("point_error_z_mm", std::abs(d.z()));
+        s.led_points[{pi, int(a->leds[k])}].push_back(rc.p_body);
       }
-
-      // 4. Flash each planned LED.
-      std::vector<solver::LedObservation> obs;
-      std::vector<std::size_t> obs_led;
-      int seen = 0;
-      for (std::size_t led : planned) {
-        if (auto e = ctx.interruption()) return fail(*e);
-        if (auto r = dev_.leds.set_only(led); !r) return fail(r.error());
-        auto set = dev_.ccd.capture(opt_.capture_timeout);
-        if (auto r = dev_.leds.all_off(); !r) return fail(r.error());
-        if (!set) return fail(set.error());
-        solver::LedObservation o;
-        o.p_world_mm = model_.leds_world_mm[led];
-        o.y_mm.assign(units, std::nullopt);
-        bool all = true;
-        for (std::size_t u = 0; u < set->lines.size() && u < units; ++u) {
-          auto pk = solver::process_line(set->lines[u], ccd, dark[u], opt_.peaks, scratch);
-          if (!pk) return fail(pk.error());
-          const bool ok = pk->status == solver::PeakStatus::kOk;
-          rec.observations.push_back(
-              {int(led), int(u), ok ? pk->u_px : kNaN, solver::to_string(pk->status)});
-          if (ok) o.y_mm[u] = ccd.y_from_u(pk->u_px);
-          all = all && ok;
-          if (m.keep_raw_lines) rec.raw_lines.push_back({int(led), int(u), set->lines[u]});
-        }
-        seen += all ? 1 : 0;
-        // 5. Reconstruct the LED in the body frame; 6. compare with the truth.
-        if (all) {
-          const auto rc = solver::reconstruct(model_.sensor, o.y_mm);
-          if (rc.status == solver::ReconstructionStatus::kOk) {
-            const solver::Vec3 truth_body = T_true.R.transpose() * (o.p_world_mm - T_true.t);
-            const solver::Vec3 d = rc.p_body - truth_body;
-            s.add("point_error_mm", d.norm());
-            s.add("point_error_x_mm", std::abs(d.x()));
-            s.add("point_error_y_mm", std::abs(d.y()));
-            s.add("point_error_z_mm", std::abs(d.z()));
-            s.led_points[{pi, int(led)}].push_back(rc.p_body);
-          }
-        }
-        obs.push_back(std::move(o));
-        obs_led.push_back(led);
-      }
-      s.add("leds_seen", seen);
-
-      // 5. Solve the pose from the image readings.
+      s.add("leds_seen", a->seen);
+      // 5. The pose, directly from the image readings; the stage's nominal
+      // pose is the starting point (a real rig knows it too).
       solver::PoseOptions po;
-      po.initial_T_world_body = T_true;  // the stage knows roughly where the sensor is
-      const auto pose = solver::solve_pose_direct(model_.sensor, obs, po);
+      po.initial_T_world_body = T_true;
+      const auto pose = solver::solve_pose_direct(model_.sensor, a->obs, po);
       rec.status = solver::to_string(pose.status);
-      rec.solved.fill(kNaN);
       if (pose.status == solver::PoseStatus::kOk) {
         rec.solved = pose_values(pose.T_world_body);
         s.add("valid_poses", 1);
@@ -333,7 +345,6 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
         s.add("image_rms_px", pose.rms_px);
         s.positions[pi].push_back(pose.T_world_body.t);
       }
-
       // 7. Durable before the next pose starts.
       if (ctx.journal)
         if (auto r = ctx.journal->commit_pose(ctx.run, rec); !r) return fail(r.error());
@@ -341,6 +352,119 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
   }
   s.finish_repeatability();
   return s.values(m.measurements);
+}
+
+namespace {
+
+solver::Vec3 log_so3(const solver::Mat3& R) {
+  const Eigen::AngleAxisd aa(R);
+  return aa.angle() * aa.axis();
+}
+
+solver::Rigid perturb(const solver::Rigid& T, const Eigen::Matrix<double, 6, 1>& d) {
+  const double a = d.head<3>().norm();
+  const solver::Mat3 dR =
+      a > 0 ? Eigen::AngleAxisd(a, d.head<3>() / a).toRotationMatrix() : solver::Mat3::Identity();
+  return {T.R * dR, T.t + d.tail<3>()};
+}
+
+// Rotation residuals are scaled to mm at this lever arm (the LED distance).
+constexpr double kLeverMm = 1000.0;
+// Pulls the unobservable combinations (e.g. X and Y shifted together along a
+// yaw axis) to the nominal values without biasing the observable ones.
+constexpr double kPriorWeight = 1e-4;
+
+}  // namespace
+
+// X and Y from poses with rotation diversity: minimise over (X, Y)
+// sum_i |Log(S_i^-1 · Y · K_i · X)|^2 (rotation at kLeverMm, translation mm),
+// S_i the solved sensor pose, K_i the stage's nominal kinematics.
+Result<std::vector<double>> HardwareExecutor::register_xy(StepContext& ctx,
+                                                          const procedure::RegisterStep& r) {
+  const auto plan = procedure::expand(r.poses, envelope(), 0);
+  std::vector<solver::Rigid> K, S;
+  Samples s;
+  for (std::size_t pi = 0; pi < plan.size(); ++pi) {
+    if (auto e = ctx.interruption()) return fail(*e);
+    auto a = acquire(ctx, to_stage_pose(plan[pi].target), false);
+    if (!a) return fail(a.error());
+    auto& rec = a->record;
+    rec.index = static_cast<std::int64_t>(pi);
+    solver::PoseOptions po;
+    po.initial_T_world_body = a->T_model;
+    const auto pose = solver::solve_pose_direct(model_.sensor, a->obs, po);
+    rec.status = solver::to_string(pose.status);
+    if (pose.status == solver::PoseStatus::kOk) {
+      rec.solved = pose_values(pose.T_world_body);
+      K.push_back(model_.kinematics.T_base_flange(a->actual));
+      S.push_back(pose.T_world_body);
+      s.add("valid_poses", 1);
+    }
+    if (ctx.journal)
+      if (auto c = ctx.journal->commit_pose(ctx.run, rec); !c) return fail(c.error());
+  }
+  if (S.size() < 3)
+    return fail(Error{ErrorCode::kIllConditioned,
+                      fmt::format("registration needs >= 3 solved poses, got {}", S.size()), false,
+                      "", ctx.step.name});
+  double diversity = 0;
+  for (std::size_t i = 0; i < K.size(); ++i)
+    for (std::size_t j = i + 1; j < K.size(); ++j)
+      diversity = std::max(diversity, Eigen::AngleAxisd(K[i].R.transpose() * K[j].R).angle());
+  if (diversity * 180.0 / M_PI < r.min_rotation_deg)
+    return fail(Error{ErrorCode::kInvalidArgument,
+                      fmt::format("the registration poses span {:.1f} deg of rotation, "
+                                  "min_rotation_deg is {:g}",
+                                  diversity * 180.0 / M_PI, r.min_rotation_deg),
+                      false, "", ctx.step.name});
+
+  solver::Rigid X = model_.T_flange_body, Y = model_.T_world_base;
+  const solver::Rigid X0 = X, Y0 = Y;
+  const auto n = static_cast<Eigen::Index>(S.size());
+  auto residuals = [&](const solver::Rigid& Xc, const solver::Rigid& Yc) {
+    Eigen::VectorXd res(6 * n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const auto& Si = S[static_cast<std::size_t>(i)];
+      const solver::Rigid E = Si.inverse() * Yc * K[static_cast<std::size_t>(i)] * Xc;
+      res.segment<3>(6 * i) = kLeverMm * log_so3(E.R);
+      res.segment<3>(6 * i + 3) = E.t;
+    }
+    return res;
+  };
+  for (int it = 0; it < 20; ++it) {
+    const Eigen::VectorXd r0 = residuals(X, Y);
+    Eigen::MatrixXd J(6 * n, 12);
+    constexpr double h = 1e-7;
+    for (int k = 0; k < 12; ++k) {
+      Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+      d[k % 6] = h;
+      const Eigen::VectorXd r1 = k < 6 ? residuals(perturb(X, d), Y) : residuals(X, perturb(Y, d));
+      J.col(k) = (r1 - r0) / h;
+    }
+    // Prior towards the nominal X0, Y0 (first order) keeps the null space put.
+    Eigen::Matrix<double, 12, 1> prior;
+    prior.head<3>() = kLeverMm * log_so3(X0.R.transpose() * X.R);
+    prior.segment<3>(3) = X.t - X0.t;
+    prior.segment<3>(6) = kLeverMm * log_so3(Y0.R.transpose() * Y.R);
+    prior.tail<3>() = Y.t - Y0.t;
+    Eigen::Matrix<double, 12, 12> P = Eigen::Matrix<double, 12, 12>::Identity() * kPriorWeight;
+    for (int k : {0, 1, 2, 6, 7, 8}) P(k, k) *= kLeverMm * kLeverMm;
+    const Eigen::Matrix<double, 12, 12> H = J.transpose() * J + P;
+    Eigen::Matrix<double, 12, 1> g = J.transpose() * r0;
+    for (int k = 0; k < 12; ++k) g[k] += kPriorWeight * prior[k] * ((k % 6) < 3 ? kLeverMm : 1.0);
+    const Eigen::Matrix<double, 12, 1> step = -H.ldlt().solve(g);
+    X = perturb(X, step.head<6>());
+    Y = perturb(Y, step.tail<6>());
+    if (step.norm() < 1e-10) break;
+  }
+  const Eigen::VectorXd rf = residuals(X, Y);
+  double ss = 0;
+  for (Eigen::Index i = 0; i < n; ++i) ss += rf.segment<3>(6 * i + 3).squaredNorm();
+  s.add("registration_rms_mm", std::sqrt(ss / double(n)));
+  model_.T_flange_body = X;
+  model_.T_world_base = Y;
+  for (const auto& p : plan) registered_.push_back(p.target);
+  return s.values(r.measurements);
 }
 
 }  // namespace ypsrig::rig::engine

@@ -14,8 +14,14 @@
 //  6. compare with the ground truth (point errors, position, attitude);
 //  7. commit the pose (every unit's reading of every LED) to the journal in
 //     one transaction before the next pose starts.
-// Step kinds: home, leds, measure, check. calibrate and register return
-// kState "not available in this version" (they are not built yet).
+// Step kinds: home, leds, measure, check, register. calibrate returns kState
+// "not available in this version" (not built yet).
+//
+// register: X (mount) and Y (base) are estimated from the solved sensor poses
+// of its plan (rotation diversity >= min_rotation_deg required) and replace
+// the model's for the rest of the run; a later measure step whose plan holds
+// any pose of the registration set is refused (kInvalidArgument), so
+// accuracy is always evaluated on a disjoint pose set.
 //
 // Lifecycle: the devices must be kActive (bring_up() does configure +
 // activate). safe_state() works in any state and never throws.
@@ -34,6 +40,7 @@
 #include "ypsrig/rig/engine/sequencer.hpp"
 #include "ypsrig/rig/procedure/pose_plan.hpp"
 #include "ypsrig/solver/line_peaks.hpp"
+#include "ypsrig/solver/pose.hpp"
 #include "ypsrig/solver/sensor.hpp"
 
 namespace ypsrig::rig::engine {
@@ -84,6 +91,17 @@ class HardwareExecutor final : public StepExecutor {
 
  private:
   struct Samples;
+  struct Acquired {
+    drivers::StagePose actual;
+    solver::Rigid T_model;  // Y · K(actual) · X of the current model
+    journal::PoseRecord record;
+    std::vector<solver::LedObservation> obs;
+    std::vector<std::size_t> leds;  // LED index of each obs
+    std::vector<bool> complete;     // every unit read it
+    int seen = 0;
+  };
+  Result<Acquired> acquire(StepContext& ctx, const drivers::StagePose& target, bool keep_raw);
+  Result<std::vector<double>> register_xy(StepContext& ctx, const procedure::RegisterStep& r);
   Result<std::vector<double>> measure(StepContext& ctx, const procedure::MeasureStep& m);
   Result<std::vector<double>> check(StepContext& ctx, const procedure::CheckStep& c);
   Result<void> home(StepContext& ctx, const procedure::HomeStep& h);
@@ -91,6 +109,7 @@ class HardwareExecutor final : public StepExecutor {
   Devices dev_;
   RigModel model_;
   PathOptions opt_;
+  std::vector<procedure::StageTarget> registered_;  // the registration set
 };
 
 }  // namespace ypsrig::rig::engine

@@ -1,0 +1,238 @@
+// `ypsrig run PROCEDURE --rig RIG ...` — a run of a procedure on a rig: the
+// one place where concrete devices (rig_factory) meet the sequencer.
+//
+// Order: load and validate the procedure and the rig; check every pose
+// against the soft limits and the field of view (all before the stage
+// moves); open the journal and record the run's identity; bring the devices
+// up; run; record the outcome; write the run record; devices back to safe.
+// Exit codes: 0 PASS, 1 FAIL, 2 bad input, 3 ERROR or ABORTED.
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "cli.hpp"
+#include "ypsrig/rig/config/config_error.hpp"
+#include "ypsrig/rig/config/csv.hpp"
+#include "ypsrig/rig/config/rig_file.hpp"
+#include "ypsrig/rig/engine/measurement_path.hpp"
+#include "ypsrig/rig/engine/sequencer.hpp"
+#include "ypsrig/rig/journal/journal.hpp"
+#include "ypsrig/rig/procedure/loader.hpp"
+#include "ypsrig/rig/procedure/pose_plan.hpp"
+#include "ypsrig/rig/rig_factory.hpp"
+
+namespace ypsrig::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+using rig::engine::Outcome;
+
+struct RunArgs {
+  std::string procedure, rig, serial, out = "runs", db, station = "unknown", operator_name;
+  std::vector<std::string> answers;
+  bool batch = false;
+  long long resume = 0;
+};
+
+std::string sha_or_empty(const std::string& path) {
+  if (path.empty()) return "";
+  auto h = rig::journal::sha256_file(path);
+  return h ? *h : "";
+}
+
+nlohmann::json record_json(const rig::journal::RunSummary& run, const rig::engine::RunReport& rep) {
+  nlohmann::json j;
+  const auto& id = run.identity;
+  j["run"] = run.id;
+  j["outcome"] = to_string(rep.outcome);
+  j["marginal"] = rep.marginal();
+  j["message"] = rep.message;
+  j["identity"] = {{"procedure", id.procedure_name},
+                   {"procedure_version", id.procedure_version},
+                   {"serial", id.serial},
+                   {"station", id.station},
+                   {"operator", id.operator_name},
+                   {"software_version", id.software_version},
+                   {"procedure_sha256", id.procedure_sha256},
+                   {"rig_sha256", id.rig_sha256},
+                   {"sensor_sha256", id.sensor_sha256},
+                   {"calibration_date", id.calibration_date},
+                   {"started_utc", id.started_utc}};
+  for (const auto& s : rep.steps) {
+    nlohmann::json st = {{"step", s.step},
+                         {"kind", s.kind},
+                         {"section", s.section},
+                         {"attempts", s.attempts},
+                         {"outcome", to_string(s.outcome)},
+                         {"counts", s.counts},
+                         {"message", s.message}};
+    for (const auto& m : s.measurements) {
+      nlohmann::json mj = {{"name", m.spec.name},
+                           {"metric", m.spec.metric},
+                           {"unit", m.spec.unit},
+                           {"statistic", rig::procedure::to_string(m.spec.stat)},
+                           {"limits", m.spec.limits.describe()},
+                           {"outcome", m.verdict.pass ? "PASS" : "FAIL"},
+                           {"marginal", m.verdict.marginal}};
+      if (std::isfinite(m.value))
+        mj["value"] = m.value;
+      else
+        mj["value"] = nullptr;
+      st["measurements"].push_back(mj);
+    }
+    j["steps"].push_back(st);
+  }
+  return j;
+}
+
+int exit_for(Outcome o) {
+  switch (o) {
+    case Outcome::kPass:
+      return kExitPass;
+    case Outcome::kFail:
+      return kExitFail;
+    default:
+      return kExitAborted;
+  }
+}
+
+int run_command(const RunArgs& a) {
+  if (a.resume != 0) {
+    std::cerr << "ypsrig: --resume is not available in this version (the journal keeps the "
+                 "resume point; continuing a run is not built yet)\n";
+    return kExitBadInput;
+  }
+  // 1. Everything is validated before any device is touched.
+  auto parsed = rig::procedure::parse_procedure_file(a.procedure);
+  if (!parsed.errors.empty()) {
+    for (const auto& e : parsed.errors) std::cerr << e.what() << "\n";
+    return kExitBadInput;
+  }
+  const auto& proc = parsed.procedure;
+  const rig::RigDescription desc = rig::load_rig_file(a.rig);
+  rig::RigDevices devices = rig::build_rig(desc);
+
+  rig::engine::RigModel model;
+  model.sensor = desc.sensor;
+  for (const auto& l : desc.leds.leds) model.leds_world_mm.push_back(l.position_world_mm);
+  model.T_flange_body = desc.mount.value_or(solver::Rigid{});
+  model.T_world_base = desc.base.value_or(solver::Rigid{});
+  rig::engine::HardwareExecutor exec({*devices.stage, *devices.leds, *devices.ccd, *devices.clock},
+                                     model);
+  const auto problems = rig::procedure::check_against_rig(proc, exec.envelope());
+  if (!problems.empty()) {
+    for (const auto& e : problems) std::cerr << e.what() << "\n";
+    return kExitBadInput;
+  }
+
+  // 2. The journal and the run's identity.
+  std::map<std::string, std::string> answers;
+  if (!a.serial.empty()) answers["serial"] = a.serial;
+  if (!a.operator_name.empty()) answers["operator"] = a.operator_name;
+  for (const auto& kv : a.answers) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw rig::ConfigError({"--answer", 0, 0}, "--answer", kv, "KEY=VALUE");
+    answers[kv.substr(0, eq)] = kv.substr(eq + 1);
+  }
+  fs::create_directories(a.out);
+  const std::string db = a.db.empty() ? (fs::path(a.out) / "journal.db").string() : a.db;
+  auto journal = rig::journal::Journal::open(db);
+  if (!journal) throw std::runtime_error(journal.error().describe());
+  rig::journal::RunIdentity id;
+  id.procedure_name = proc.name;
+  id.procedure_version = proc.version;
+  id.serial = a.serial;
+  id.station = a.station;
+  id.operator_name = a.operator_name;
+  id.software_version = YPSRIG_VERSION;
+  id.procedure_path = a.procedure;
+  id.procedure_sha256 = sha_or_empty(a.procedure);
+  id.rig_path = a.rig;
+  id.rig_sha256 = sha_or_empty(a.rig);
+  id.sensor_path = desc.sensor_file;
+  id.sensor_sha256 = sha_or_empty(desc.sensor_file);
+  id.command_line = "ypsrig run " + a.procedure + " --rig " + a.rig;
+  auto run_id = journal->begin_run(id);
+  if (!run_id) throw std::runtime_error(run_id.error().describe());
+
+  // 3. Devices up, run, record.
+  if (auto r = exec.bring_up(); !r) {
+    exec.safe_state();
+    (void)journal->finish_run(*run_id, Outcome::kError, r.error().describe());
+    std::cerr << "ypsrig: cannot bring the rig up: " << r.error().describe() << "\n";
+    return kExitAborted;
+  }
+  rig::engine::RunControl control;
+  rig::engine::SequencerOptions opt;
+  opt.answers = answers;
+  opt.batch = a.batch;
+  opt.in = &std::cin;
+  opt.out = &std::cout;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::size_t done = 0;
+  if (!a.batch)
+    opt.on_step = [&](const rig::engine::StepReport& s) {
+      const double el =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::cout << "[" << ++done << "] " << s.section << " " << s.step << " (" << s.kind
+                << ", attempt " << s.attempts << "): " << to_string(s.outcome)
+                << (s.marginal() ? " marginal" : "") << "  " << el << " s"
+                << (s.message.empty() ? "" : "  -- " + s.message) << "\n";
+    };
+  rig::engine::Sequencer seq(proc, exec, *devices.clock, control, &*journal, *run_id);
+  const auto rep = seq.run(opt);
+  if (auto r = journal->finish_run(*run_id, rep.outcome, rep.message); !r)
+    std::cerr << "ypsrig: journal: " << r.error().describe() << "\n";
+  for (drivers::Device* d : {static_cast<drivers::Device*>(devices.ccd.get()),
+                             static_cast<drivers::Device*>(devices.leds.get()),
+                             static_cast<drivers::Device*>(devices.stage.get())})
+    if (d->state() == drivers::LifecycleState::kActive) (void)d->deactivate();
+
+  auto summary = journal->run(*run_id);
+  const std::string record =
+      (fs::path(a.out) / ("run-" + std::to_string(*run_id) + ".json")).string();
+  if (summary) {
+    rig::AtomicOutput out(record);
+    out.stream() << record_json(*summary, rep).dump(2) << "\n";
+    out.commit();
+  }
+  if (a.batch) {
+    std::cout << "outcome=" << to_string(rep.outcome) << " marginal=" << (rep.marginal() ? 1 : 0)
+              << " run=" << *run_id << " journal=" << db << " record=" << record << "\n";
+  } else {
+    std::cout << "\n"
+              << proc.name << " on " << desc.name << ": " << to_string(rep.outcome)
+              << (rep.marginal() ? " (marginal)" : "")
+              << (rep.message.empty() ? "" : "  -- " + rep.message) << "\n"
+              << "record:  " << record << "\njournal: " << db << " (run " << *run_id << ")\n";
+  }
+  return exit_for(rep.outcome);
+}
+
+}  // namespace
+
+void add_run_command(CLI::App& app, int& exit_code) {
+  auto* cmd = app.add_subcommand("run", "Run a procedure on a rig");
+  auto a = std::make_shared<RunArgs>();
+  cmd->add_option("PROCEDURE", a->procedure, "procedure file")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--rig", a->rig, "rig file")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--serial", a->serial, "serial number of the unit (answers the serial prompt)");
+  cmd->add_option("--out", a->out, "directory for the journal and the run record")
+      ->capture_default_str();
+  cmd->add_option("--db", a->db, "journal database (default OUT/journal.db)");
+  cmd->add_option("--station", a->station, "station name for the record")->capture_default_str();
+  cmd->add_option("--operator", a->operator_name, "operator for the record");
+  cmd->add_option("--answer", a->answers, "answer a prompt: KEY=VALUE (repeatable)");
+  cmd->add_flag("--batch", a->batch, "no progress output; prompts only from --serial/--answer");
+  cmd->add_option("--resume", a->resume, "continue run RUN of the journal");
+  cmd->callback([a, &exit_code] { exit_code = guarded([&] { return run_command(*a); }); });
+}
+
+}  // namespace ypsrig::cli
