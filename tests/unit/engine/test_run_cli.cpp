@@ -1,0 +1,132 @@
+// `ypsrig run` end to end on the simulated rig: the shipped acceptance
+// procedure PASSes for a calibrated sensor, FAILs (exit 1) with the right
+// measurements failing when the sensor model is wrong, and refuses bad
+// input (exit 2) before anything moves.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+const std::string kSrc = YPSRIG_SOURCE_DIR;
+
+struct Run {
+  int code;
+  std::string output;
+};
+
+Run ypsrig(const std::string& args) {
+  const std::string cmd = std::string(YPSRIG_EXE) + " " + args + " 2>&1";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  Run r{-1, ""};
+  if (!p) return r;
+  std::array<char, 512> buf{};
+  while (std::fgets(buf.data(), buf.size(), p)) r.output += buf.data();
+  const int st = ::pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+class RunCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("ypsrig-run-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // sim.yaml with the sequencer's sensor model replaced by the world's
+  // as-built sensor: what a calibration would have produced.
+  std::string calibrated_rig() {
+    std::string rig = slurp(kSrc + "/fixtures/rigs/sim.yaml");
+    const auto at = rig.find("    sensor: yps-sim-as-built");
+    std::istringstream block(rig.substr(at));
+    std::ofstream sensor(dir_ / "as-built.yaml");
+    for (std::string line; std::getline(block, line);) sensor << line.substr(4) << "\n";
+    rig.replace(rig.find("sensor: ../sensors/yps-paper.yaml"),
+                std::string("sensor: ../sensors/yps-paper.yaml").size(), "sensor: as-built.yaml");
+    rig.replace(rig.find("positions: sim-ceiling-leds.csv"),
+                std::string("positions: sim-ceiling-leds.csv").size(),
+                "positions: " + kSrc + "/fixtures/rigs/sim-ceiling-leds.csv");
+    std::ofstream(dir_ / "rig.yaml") << rig;
+    return (dir_ / "rig.yaml").string();
+  }
+  nlohmann::json record(const std::string& output) {
+    const auto at = output.find("record=");
+    if (at == std::string::npos) return {};
+    std::string path = output.substr(at + 7);
+    path = path.substr(0, path.find_first_of(" \n"));
+    return nlohmann::json::parse(slurp(path));
+  }
+  fs::path dir_;
+};
+
+const std::string kAcceptance = kSrc + "/procedures/acceptance.yaml";
+
+TEST_F(RunCli, AcceptanceOfACalibratedSensorPasses) {
+  const auto r = ypsrig("run " + kAcceptance + " --rig " + calibrated_rig() +
+                        " --serial YPS-000001 --batch --out " + (dir_ / "out").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("outcome=PASS"), std::string::npos) << r.output;
+  const auto rec = record(r.output);
+  EXPECT_EQ(rec["identity"]["serial"], "YPS-000001");
+  EXPECT_EQ(rec["identity"]["procedure_sha256"].get<std::string>().size(), 64u);
+  EXPECT_EQ(rec["identity"]["rig_sha256"].get<std::string>().size(), 64u);
+  EXPECT_TRUE(fs::exists(dir_ / "out" / "journal.db"));
+}
+
+TEST_F(RunCli, AnUncalibratedSensorFailsOnRegistrationAndAccuracy) {
+  // sim.yaml measures with the nominal sensor; the world's is built with
+  // ~0.1 mm / 0.1 deg errors, which the procedure must catch.
+  const auto r = ypsrig("run " + kAcceptance + " --rig " + kSrc +
+                        "/fixtures/rigs/sim.yaml --serial YPS-000002 --batch --out " +
+                        (dir_ / "out").string());
+  ASSERT_EQ(r.code, 1) << r.output;
+  const auto rec = record(r.output);
+  std::map<std::string, std::string> outcome;
+  for (const auto& s : rec["steps"])
+    for (const auto& m : s.value("measurements", nlohmann::json::array()))
+      outcome[s["step"].get<std::string>() + "." + m["name"].get<std::string>()] = m["outcome"];
+  EXPECT_EQ(outcome["registration.registration_rms_mm"], "FAIL");
+  EXPECT_EQ(outcome["accuracy-low.point_error_mm"], "FAIL");
+  EXPECT_EQ(outcome["accuracy-low.leds_seen"], "PASS") << "it still sees the LEDs";
+  EXPECT_EQ(outcome["lights-and-dark.dark_level_counts"], "PASS");
+}
+
+TEST_F(RunCli, BadInputIsRefusedBeforeAnythingMoves) {
+  std::ofstream(dir_ / "far.yaml") << "procedure: far\nversion: 1\nmain:\n"
+                                      "  - measure: {poses: {list: [[0, 0, 500, 0]]}}\n";
+  const auto r = ypsrig("run " + (dir_ / "far.yaml").string() + " --rig " + kSrc +
+                        "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("far.yaml:4:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("soft limits [0, 200]"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir_ / "out" / "journal.db")) << "no run was started";
+}
+
+TEST_F(RunCli, BatchPromptWithoutAnswerIsAnError) {
+  const auto r = ypsrig("run " + kAcceptance + " --rig " + kSrc +
+                        "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string());
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("outcome=ERROR"), std::string::npos) << r.output;
+}
+
+}  // namespace
