@@ -6,12 +6,19 @@
 // moves); open the journal and record the run's identity; bring the devices
 // up; run; record the outcome; write the run record; devices back to safe.
 // Exit codes: 0 PASS, 1 FAIL, 2 bad input, 3 ERROR or ABORTED.
+#include <pthread.h>
+#include <signal.h>
+#include <unistd.h>
+
 #include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <thread>
+
+#include <fmt/format.h>
 
 #include "cli.hpp"
 #include "ypsrig/rig/config/config_error.hpp"
@@ -89,6 +96,43 @@ nlohmann::json record_json(const rig::journal::RunSummary& run, const rig::engin
   return j;
 }
 
+// Ctrl-C (or SIGTERM) once: terminate (the current step stops, teardown
+// runs); twice: abort (straight to the safe state). The signals are taken by
+// a thread with sigwait, so no handler and no global state is involved.
+class StopSignals {
+ public:
+  explicit StopSignals(rig::engine::RunControl& control) {
+    sigemptyset(&set_);
+    for (int s : {SIGINT, SIGTERM, SIGUSR1}) sigaddset(&set_, s);
+    pthread_sigmask(SIG_BLOCK, &set_, &old_);
+    thread_ = std::thread([this, &control] {
+      for (int presses = 0;;) {
+        int sig = 0;
+        if (sigwait(&set_, &sig) != 0 || sig == SIGUSR1) return;
+        if (++presses == 1) {
+          std::cerr << "\nypsrig: stopping after the current operation (teardown runs); "
+                       "again to abort\n";
+          control.request_terminate();
+        } else {
+          std::cerr << "\nypsrig: aborting\n";
+          control.request_abort();
+        }
+      }
+    });
+  }
+  ~StopSignals() {
+    pthread_kill(thread_.native_handle(), SIGUSR1);
+    thread_.join();
+    pthread_sigmask(SIG_SETMASK, &old_, nullptr);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+
+ private:
+  sigset_t set_{}, old_{};
+  std::thread thread_;
+};
+
 int exit_for(Outcome o) {
   switch (o) {
     case Outcome::kPass:
@@ -101,6 +145,9 @@ int exit_for(Outcome o) {
 }
 
 int run_command(const RunArgs& a) {
+  // From the start, so that a Ctrl-C at any moment ends in the safe state.
+  rig::engine::RunControl control;
+  StopSignals stop(control);
   if (a.resume != 0) {
     std::cerr << "ypsrig: --resume is not available in this version (the journal keeps the "
                  "resume point; continuing a run is not built yet)\n";
@@ -167,7 +214,6 @@ int run_command(const RunArgs& a) {
     std::cerr << "ypsrig: cannot bring the rig up: " << r.error().describe() << "\n";
     return kExitAborted;
   }
-  rig::engine::RunControl control;
   rig::engine::SequencerOptions opt;
   opt.answers = answers;
   opt.batch = a.batch;
@@ -183,6 +229,24 @@ int run_command(const RunArgs& a) {
                 << ", attempt " << s.attempts << "): " << to_string(s.outcome)
                 << (s.marginal() ? " marginal" : "") << "  " << el << " s"
                 << (s.message.empty() ? "" : "  -- " + s.message) << "\n";
+    };
+  // Progress: pose k of n, elapsed and ETA of the step (real time).
+  const bool tty = ::isatty(STDOUT_FILENO) != 0;
+  std::string progress_step;
+  auto step_t0 = t0;
+  if (!a.batch)
+    opt.on_pose = [&](const std::string& step, std::int64_t k, std::int64_t n) {
+      const auto now = std::chrono::steady_clock::now();
+      if (step != progress_step) {
+        progress_step = step;
+        step_t0 = now;
+      }
+      const double el = std::chrono::duration<double>(now - step_t0).count();
+      const double eta = k > 0 ? el / double(k) * double(n - k) : 0.0;
+      if (tty || k == n)
+        std::cout << (tty ? "\r" : "") << "    " << step << ": pose " << k << " of " << n << ", "
+                  << fmt::format("{:.1f} s elapsed, ETA {:.1f} s", el, eta) << (k == n ? "\n" : "")
+                  << std::flush;
     };
   rig::engine::Sequencer seq(proc, exec, *devices.clock, control, &*journal, *run_id);
   const auto rep = seq.run(opt);

@@ -348,6 +348,7 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
       // 7. Durable before the next pose starts.
       if (ctx.journal)
         if (auto r = ctx.journal->commit_pose(ctx.run, rec); !r) return fail(r.error());
+      ctx.pose_done(index + 1, static_cast<std::int64_t>(plan.size()) * m.repeat);
     }
   }
   s.finish_repeatability();
@@ -402,6 +403,7 @@ Result<std::vector<double>> HardwareExecutor::register_xy(StepContext& ctx,
     }
     if (ctx.journal)
       if (auto c = ctx.journal->commit_pose(ctx.run, rec); !c) return fail(c.error());
+    ctx.pose_done(static_cast<std::int64_t>(pi) + 1, static_cast<std::int64_t>(plan.size()));
   }
   if (S.size() < 3)
     return fail(Error{ErrorCode::kIllConditioned,

@@ -83,8 +83,8 @@ struct Sequencer::Impl {
   Outcome attempt_leaf(const Step& step, int attempt, Nanoseconds deadline, StepReport& rep) {
     rep.measurements.clear();
     rep.message.clear();
-    StepContext ctx{step,       attempt, s.clock_, deadline,   s.control_,
-                    s.journal_, s.run_,  0,        in_teardown};
+    StepContext ctx{step,       attempt, s.clock_, deadline,    s.control_,
+                    s.journal_, s.run_,  0,        in_teardown, &opt.on_pose};
 
     if (const auto* w = std::get_if<procedure::WaitStep>(&step.body)) {
       const Nanoseconds end = s.clock_.now() + w->duration;

@@ -13,6 +13,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "ypsrig/rig/journal/journal.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -26,6 +28,18 @@ struct Run {
 Run ypsrig(const std::string& args) {
   const std::string cmd = std::string(YPSRIG_EXE) + " " + args + " 2>&1";
   FILE* p = ::popen(cmd.c_str(), "r");
+  Run r{-1, ""};
+  if (!p) return r;
+  std::array<char, 512> buf{};
+  while (std::fgets(buf.data(), buf.size(), p)) r.output += buf.data();
+  const int st = ::pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+// A shell command line (for job control in a test).
+Run ypsrig_sh(const std::string& line) {
+  FILE* p = ::popen(("sh -c '" + line + "' 2>&1").c_str(), "r");
   Run r{-1, ""};
   if (!p) return r;
   std::array<char, 512> buf{};
@@ -127,6 +141,32 @@ TEST_F(RunCli, BatchPromptWithoutAnswerIsAnError) {
                         "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string());
   EXPECT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("outcome=ERROR"), std::string::npos) << r.output;
+}
+
+TEST_F(RunCli, StopSignalTerminatesWithTeardownAndKeepsEveryPose) {
+  // SIGTERM once the run is under way (SIGINT would do the same, but a shell
+  // without job control starts background jobs with SIGINT ignored).
+  const std::string db = (dir_ / "out" / "journal.db").string();
+  const auto r =
+      ypsrig_sh("( " + std::string(YPSRIG_EXE) + " run " + kAcceptance + " --rig " +
+                calibrated_rig() + " --serial YPS-000004 --batch --out " + (dir_ / "out").string() +
+                " & p=$!; "
+                // Until a few poses are in the WAL (bounded: 200 x 50 ms).
+                "for i in $(seq 200); do [ $(stat -c %s " +
+                db +
+                "-wal 2>/dev/null || "
+                "echo 0) -gt 200000 ] && break; sleep 0.05; done; "
+                "kill -TERM $p; wait $p )");
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("outcome=ABORTED"), std::string::npos) << r.output;
+  auto j = ypsrig::rig::journal::Journal::open(db);
+  ASSERT_TRUE(j);
+  const auto steps = j->steps(1);
+  ASSERT_TRUE(steps);
+  ASSERT_FALSE(steps->empty());
+  EXPECT_EQ(steps->back().step, "park") << "teardown ran";
+  EXPECT_EQ(steps->back().outcome, ypsrig::rig::journal::Outcome::kPass);
+  EXPECT_GT(*j->pose_count(1), 0) << "what was measured before the stop is kept";
 }
 
 }  // namespace

@@ -72,6 +72,14 @@ struct StepContext {
   std::int64_t first_pose = 0;
   // In teardown only abort stops a step (terminate is what started teardown).
   bool in_teardown = false;
+  // Progress of a step with poses: called after pose `done` of `total` is
+  // committed (nullable; SequencerOptions::on_pose).
+  const std::function<void(const std::string& step, std::int64_t done, std::int64_t total)>*
+      on_pose = nullptr;
+
+  void pose_done(std::int64_t done, std::int64_t total) const {
+    if (on_pose && *on_pose) (*on_pose)(step.name, done, total);
+  }
 
   // kAborted when a stop was requested, kTimeout (retryable) past the
   // deadline; nullopt to carry on. Call between operations.
@@ -127,6 +135,8 @@ struct SequencerOptions {
   std::ostream* out = nullptr;
   // Called after every step attempt (progress display).
   std::function<void(const StepReport&)> on_step;
+  // Called after every committed pose of a measure or register step.
+  std::function<void(const std::string& step, std::int64_t done, std::int64_t total)> on_pose;
 };
 
 class Sequencer {
