@@ -40,8 +40,6 @@ struct Piece {
   double t0, p0, v0, a, dur;  // s, unit, unit/s, unit/s^2, s
 };
 
-}  // namespace
-
 // Mutable state of one axis. Times are seconds of the world's clock.
 struct AxisState {
   AxisKind axis = AxisKind::kX;
@@ -166,6 +164,8 @@ struct AxisState {
     settled_time = end_time + dt_env + seconds(dyn.settle_time);
   }
 };
+
+}  // namespace
 
 struct SimWorld::Impl {
   std::vector<AxisState> axes;  // in kinematic order, the stage's axes only

@@ -189,6 +189,20 @@ TYPED_TEST_P(StageContract, RefusesAxesItDoesNotHaveAndNonFiniteTargets) {
   }
 }
 
+TYPED_TEST_P(StageContract, MoveWhileBusyIsRefused) {
+  this->bring_up();
+  if (this->HasFatalFailure()) return;
+  Stage& s = this->stage();
+  ASSERT_TRUE(s.move_to(this->h.reachable_target()));
+  auto again = s.move_to(this->h.reachable_target());
+  ASSERT_FALSE(again) << "a second move was accepted while the first one runs";
+  EXPECT_EQ(again.error().code, ErrorCode::kState) << again.error().describe();
+  auto home = s.home();
+  ASSERT_FALSE(home) << "homing was accepted while a move runs";
+  EXPECT_EQ(home.error().code, ErrorCode::kState) << home.error().describe();
+  EXPECT_TRUE(wait_until_settled(s, this->h.clock(), this->h.move_timeout()));
+}
+
 TYPED_TEST_P(StageContract, StopEndsAMoveEarly) {
   this->bring_up();
   if (this->HasFatalFailure()) return;
@@ -292,8 +306,9 @@ REGISTER_TYPED_TEST_SUITE_P(StageContract, DescribesItselfWithoutIo,
                             EveryVerbIsRefusedBeforeConfigure, ConfiguredIsReadOnly,
                             MoveBeforeHomingIsRefused, HomesAndMovesToTarget,
                             SoftLimitsAreCheckedBeforeAnyMotion,
-                            RefusesAxesItDoesNotHaveAndNonFiniteTargets, StopEndsAMoveEarly,
-                            QuickStopHaltsMotion, AlarmIsReportedWithItsCodeAndBlocksMotion,
+                            RefusesAxesItDoesNotHaveAndNonFiniteTargets, MoveWhileBusyIsRefused,
+                            StopEndsAMoveEarly, QuickStopHaltsMotion,
+                            AlarmIsReportedWithItsCodeAndBlocksMotion,
                             StalledAxisNeverReportsSettledAtTarget, TimeoutIsRetryable,
                             DeactivateStopsAndDisablesCommands);
 

@@ -204,9 +204,9 @@ class SimWorld final {
   void set_lens_reflection(std::optional<solver::Reflection> r);
   void drop_frames(int count);    // the next `count` line sets are lost (consumed by the board)
   void set_ccd_timeout(bool on);  // the board stops answering
-  // Removes every injected cause (stall, timeouts, LED faults and brightness
-  // back to the config, stray light, reflections, pending drops, ambient back
-  // to the config). Latched alarms stay until reset.
+  // Removes every injected cause (stall, timeouts, LED faults back to the
+  // config, stray light, reflections, pending drops, ambient back to the
+  // config). Latched alarms stay until reset.
   void clear_faults();
 
   // Fault state, for the device implementations.
