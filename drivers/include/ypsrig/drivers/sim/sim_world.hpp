@@ -52,7 +52,8 @@ inline constexpr std::uint32_t kAlarmStall = 0x10;       // excessive position d
 inline constexpr std::uint32_t kAlarmOverTravel = 0x66;  // hardware travel limit reached
 
 // Dynamics and errors of one simulated axis; values in the axis' unit
-// (mm or rad) and seconds.
+// (mm or rad) and seconds. The defaults suit a prismatic axis in mm; give a
+// revolute axis values in rad (the rig loader has defaults for both).
 struct AxisDynamics {
   double max_velocity = 50;                                 // per s
   double max_acceleration = 250;                            // per s^2
@@ -69,7 +70,8 @@ struct AxisDynamics {
   double ringing_frequency_hz = 12;
   Nanoseconds ringing_decay = std::chrono::milliseconds(40);
   // 1-sigma of the true carriage position about the encoder reading, drawn
-  // once per completed move (backlash, screw errors the encoder does not see).
+  // anew for every move of the axis (backlash, screw errors the encoder does
+  // not see).
   double repeatability_sigma = 0.002;
   Nanoseconds stall_detect_time = std::chrono::milliseconds(300);  // stall -> kAlarmStall
 };
@@ -77,8 +79,8 @@ struct AxisDynamics {
 struct SimStageSpec {
   std::vector<AxisKind> axes = {AxisKind::kX, AxisKind::kY, AxisKind::kZ, AxisKind::kYaw};
   SoftLimits soft_limits;  // what SimStage checks
-  AxisArray<std::optional<AxisRange>>
-      travel;  // hardware travel; reaching it raises kAlarmOverTravel
+  // Hardware travel; a move beyond it stops at the end with kAlarmOverTravel.
+  AxisArray<std::optional<AxisRange>> travel;
   AxisArray<AxisDynamics> dynamics;
   StageKinematics true_kinematics;  // the stage as built (nominal = all zero)
   StagePose power_on;               // encoder position at power-on (unhomed)
