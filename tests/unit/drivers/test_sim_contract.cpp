@@ -6,6 +6,8 @@
 #include "../../contract/stage_contract.hpp"
 #include "sim_test_world.hpp"
 #include "ypsrig/drivers/sim/sim_devices.hpp"
+#include "ypsrig/rig/config/rig_file.hpp"
+#include "ypsrig/rig/rig_factory.hpp"
 
 namespace ypsrig::drivers::sim {
 namespace {
@@ -83,11 +85,39 @@ struct SimCcdHarness {
   }
 };
 
+// The devices of fixtures/rigs/sim.yaml, as the rig factory builds them.
+struct SimRigFileStageHarness {
+  rig::RigDevices d = rig::build_rig(
+      rig::load_rig_file(std::string(YPSRIG_SOURCE_DIR) + "/fixtures/rigs/sim.yaml"));
+  Stage& stage() { return *d.stage; }
+  Clock& clock() { return *d.clock; }
+  Nanoseconds move_timeout() const { return 60s; }
+  double position_tolerance(AxisKind a) const {
+    const AxisDynamics& dyn = d.world->config().stage.dynamics[a];
+    return dyn.in_position_window + dyn.encoder_resolution;
+  }
+  StagePose reachable_target() const { return {-210, 140, 160, -2.5, 0, 0}; }
+  bool inject_alarm(AxisKind a, std::uint32_t code) {
+    d.world->inject_alarm(a, code);
+    return true;
+  }
+  bool inject_stall(AxisKind a) {
+    d.world->inject_stall(a);
+    return true;
+  }
+  bool inject_timeout(bool on) {
+    d.world->set_stage_timeout(on);
+    return true;
+  }
+  void clear_faults() { d.world->clear_faults(); }
+};
+
 }  // namespace
 }  // namespace ypsrig::drivers::sim
 
 namespace ypsrig::drivers::contract {
-INSTANTIATE_TYPED_TEST_SUITE_P(Sim, StageContract, ::testing::Types<sim::SimStageHarness>);
+using SimStages = ::testing::Types<sim::SimStageHarness, sim::SimRigFileStageHarness>;
+INSTANTIATE_TYPED_TEST_SUITE_P(Sim, StageContract, SimStages);
 INSTANTIATE_TYPED_TEST_SUITE_P(Sim, LedBankContract, ::testing::Types<sim::SimLedHarness>);
 INSTANTIATE_TYPED_TEST_SUITE_P(Sim, LinearCcdArrayContract, ::testing::Types<sim::SimCcdHarness>);
 }  // namespace ypsrig::drivers::contract
