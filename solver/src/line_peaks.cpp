@@ -339,8 +339,9 @@ PeakResult find_peak_in(std::span<const float> s, const Blocks& bl, const PeakOp
   tmp = bl.sigma;
   const double noise = std::max(median_of(tmp, nb), 1e-3);
   res.noise = noise;
-  int p = best_block * kBlock;
-  for (int i = p; i < p + kBlock; ++i)
+  const int first = best_block * kBlock;  // the bound must not move with p
+  int p = first;
+  for (int i = first; i < first + kBlock; ++i)
     if (s[static_cast<std::size_t>(i)] > s[static_cast<std::size_t>(p)]) p = i;
   for (int i = nb * kBlock; i < n; ++i)  // tail beyond the last whole block
     if (s[static_cast<std::size_t>(i)] > s[static_cast<std::size_t>(p)]) p = i;
