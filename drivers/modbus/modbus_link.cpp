@@ -343,7 +343,7 @@ Result<void> ModbusLink::write_registers(int unit, int address,
   return {};
 }
 
-Result<void> ModbusLink::write_bits(int unit, int address, std::span<const bool> bits) {
+Result<void> ModbusLink::write_bits(int unit, int address, const std::vector<bool>& bits) {
   const int count = static_cast<int>(bits.size());
   if (count < 1 || address < 0 || address + count > 65536)
     return fail(Error{ErrorCode::kInvalidArgument, "bit range outside 0..65535", false,

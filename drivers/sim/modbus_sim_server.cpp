@@ -124,6 +124,14 @@ bool KinematicDevices::led(int i) {
 void KinematicDevices::arm_alarm(int i, milliseconds after, int code) {
   std::lock_guard lock(mutex_);
   Axis& a = axes_.at(static_cast<std::size_t>(i));
+  if (after.count() == 0) {  // at once, moving or not
+    advance(a, Clock::now());
+    a.moving = false;
+    a.target = a.pos;
+    a.alarm = true;
+    a.alarm_code = code;
+    return;
+  }
   a.alarm_after = after;
   a.armed_code = code;
 }
@@ -131,6 +139,19 @@ void KinematicDevices::arm_alarm(int i, milliseconds after, int code) {
 void KinematicDevices::arm_stall(int i) {
   std::lock_guard lock(mutex_);
   axes_.at(static_cast<std::size_t>(i)).stall_armed = true;
+}
+
+void KinematicDevices::clear_faults() {
+  std::lock_guard lock(mutex_);
+  for (auto& a : axes_) {
+    a.stall_armed = false;
+    a.alarm_after.reset();
+    if (a.stalled) {
+      a.stalled = false;
+      a.moving = false;
+      a.target = a.pos;
+    }
+  }
 }
 
 // ---------------------------------------------------------------------------
@@ -358,7 +379,11 @@ void ModbusSimServer::apply_fault_registers(Image& img) {
   f.alarm_after_ms = r[6];
   f.alarm_code = r[7];
   f.stall_axis = static_cast<int>(r[8]) - 1;
-  std::fill(r, r + 9, std::uint16_t{0});  // one-shot: the plan now holds them
+  if (r[9] == 1) {  // clear every pending fault
+    f = FaultPlan{};
+    devices_.clear_faults();
+  }
+  std::fill(r, r + 10, std::uint16_t{0});  // one-shot: the plan now holds them
   if (f.alarm_axis >= 0 && f.alarm_axis < devices_.axis_count())
     devices_.arm_alarm(f.alarm_axis, milliseconds(f.alarm_after_ms), f.alarm_code);
   if (f.stall_axis >= 0 && f.stall_axis < devices_.axis_count()) devices_.arm_stall(f.stall_axis);
@@ -387,7 +412,7 @@ void ModbusSimServer::react(Image& img, int unit, const std::uint8_t* req, int h
       devices_.set_led(i, m->tab_bits[i] != 0);
     return;
   }
-  if (addr <= kFaultBase + 8 && addr + count > kFaultBase) apply_fault_registers(img);
+  if (addr <= kFaultBase + 9 && addr + count > kFaultBase) apply_fault_registers(img);
 
   const std::vector<Trigger> triggers = find_triggers(map_);
   const int target_f = source_field(map_, mb::ValueSource::kTarget);

@@ -285,7 +285,7 @@ mb::RegisterMap parse_register_map(const YamlNode& root) {
   map.completion.done_timeout = get_ms(comp, "done_timeout_ms", map.completion.done_timeout, 1);
 
   if (auto m = root.find("motion")) {
-    m->expect_keys({"speed", "accel", "decel", "poll_ms", "settle_ms"});
+    m->expect_keys({"speed", "accel", "decel", "poll_ms", "settle_ms", "tolerance"});
     auto& mo = map.motion;
     mo.speed = m->get_double("speed", mo.speed, "a positive speed per s");
     mo.accel = m->get_double("accel", mo.accel, "a positive acceleration per s^2");
@@ -293,6 +293,8 @@ mb::RegisterMap parse_register_map(const YamlNode& root) {
     if (!(mo.speed > 0 && mo.accel > 0 && mo.decel > 0)) m->fail("positive speed, accel and decel");
     mo.poll_interval = get_ms(*m, "poll_ms", mo.poll_interval, 1, 10000);
     mo.settle = get_ms(*m, "settle_ms", mo.settle, 0, 60000);
+    mo.tolerance = m->get_double("tolerance", mo.tolerance, "a position tolerance (mm or deg)");
+    if (!(mo.tolerance > 0)) m->at("tolerance").fail("a positive tolerance");
   }
 
   // Fields polled for conditions: those whose bits the completion rule or a wait reads.

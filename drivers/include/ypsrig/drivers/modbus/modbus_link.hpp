@@ -116,7 +116,7 @@ class ModbusLink final {
   // fc06 for one word, fc16 (split at the limit) for more.
   Result<void> write_registers(int unit, int address, std::span<const std::uint16_t> words);
   // fc05 for one coil, fc15 (split at the limit) for more.
-  Result<void> write_bits(int unit, int address, std::span<const bool> bits);
+  Result<void> write_bits(int unit, int address, const std::vector<bool>& bits);
 
   LinkStats stats() const;
   const LinkConfig& config() const { return config_; }

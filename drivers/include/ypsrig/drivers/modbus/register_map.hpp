@@ -130,6 +130,7 @@ struct MotionDefaults {
   double decel = 500.0;
   std::chrono::milliseconds poll_interval{10};
   std::chrono::milliseconds settle{0};  // after done, before the move returns
+  double tolerance = 0.05;              // |actual - target| accepted at completion (mm or deg)
 };
 
 struct RegisterMap {

@@ -20,8 +20,10 @@
 //   holding 9000  late reply: delay in ms for the next N requests (N at 9001)
 //   holding 9002  exception code for the next N requests (N at 9003)
 //   holding 9004  write 1: drop every client connection after this reply
-//   holding 9005  alarm mid-move: axis + 1 (0 = off); after ms at 9006; code at 9007
+//   holding 9005  alarm: axis + 1 (0 = off); code at 9007; after 9006 ms of the
+//                next move (0: at once)
 //   holding 9008  stall: axis + 1 (0 = off): the next move stops short, busy forever
+//   holding 9009  write 1: clear every pending fault (latched alarms stay)
 //   input 9100+   truth: per axis i, f32 true position at 9100 + 2 i (high word first)
 // Requests to addresses >= 9000 are exempt from injected faults.
 //
@@ -74,6 +76,7 @@ class ServedDevices {
   // Faults the server forwards to the simulated drive.
   virtual void arm_alarm(int i, std::chrono::milliseconds after, int code) = 0;
   virtual void arm_stall(int i) = 0;
+  virtual void clear_faults() = 0;  // armed faults and stalls go; latched alarms stay
 };
 
 // A self-contained simulated drive set: constant-speed axes in real time with
@@ -95,6 +98,7 @@ class KinematicDevices final : public ServedDevices {
   bool led(int i) override;
   void arm_alarm(int i, std::chrono::milliseconds after, int code) override;
   void arm_stall(int i) override;
+  void clear_faults() override;
 
  private:
   using Clock = std::chrono::steady_clock;

@@ -1,0 +1,146 @@
+// ModbusStage — a Stage (stage.hpp) driven over Modbus through a RegisterMap:
+// any drive whose dialect a map file describes, 1 to 6 axes, either one unit
+// id per axis or one controller with several axes (AxisAddressing).
+//
+// Units: positions in mm (x, y, z) and rad (yaw, pitch, roll) at this
+// interface; the map's fields are in mm and DEGREES (rad are converted here).
+// Register words never leave this class.
+//
+// Motion: move_to()/home() check the state, the soft limits and the alarm
+// first (a refused move writes nothing), then run the map's step list on
+// every axis. poll() applies the completion rule per axis: the `started`
+// condition (the busy/acknowledge edge) must be seen after the trigger before
+// `done` counts, so an in-position bit left over from the last move never ends
+// the next one at once. No edge within start_timeout, or no `done` within
+// done_timeout + travel / speed (a stall), sends the stop command and returns
+// kTimeout. If the link had to reconnect during a move (the drive or the
+// network restarted), the move is re-issued once; a second loss is an error.
+// On `done`, the position must be within the map's tolerance of the target,
+// or poll() reports kDevice.
+//
+// Errors: as Stage; transport errors come from ModbusLink with unit, function,
+// address and libmodbus's message in Error::where / message.
+// Time: waits (pulse widths, wait/sleep steps) run on the injected Clock.
+// Thread-compatible (one thread at a time), as every Device.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ypsrig/drivers/clock.hpp"
+#include "ypsrig/drivers/led_bank.hpp"
+#include "ypsrig/drivers/modbus/modbus_link.hpp"
+#include "ypsrig/drivers/modbus/register_map.hpp"
+#include "ypsrig/drivers/stage.hpp"
+
+namespace ypsrig::drivers::modbus {
+
+struct ModbusStageConfig {
+  RegisterMap map;
+  LinkConfig link;             // endpoint, timeouts, limits (see link_config_for)
+  std::vector<AxisKind> axes;  // kinematic order, 1..map.max_axes
+  std::vector<int> units;      // unit id per axis; empty: map.transport.unit + i (or unit for all)
+  SoftLimits soft_limits;      // mm / rad; every axis must have a range
+  std::string name = "modbus stage";
+};
+
+// A LinkConfig from the map's transport defaults and an endpoint.
+LinkConfig link_config_for(const RegisterMap& map, std::variant<TcpEndpoint, RtuEndpoint> endpoint,
+                           std::string device);
+
+class ModbusStage final : public Stage {
+ public:
+  // No I/O. Throws std::invalid_argument on an inconsistent config (a loader
+  // or programming error: no axes, too many, axis without soft limits).
+  ModbusStage(ModbusStageConfig config, Clock& clock);
+  ~ModbusStage() override;
+
+  std::string name() const override { return config_.name; }
+  LifecycleState state() const override { return state_; }
+  Result<void> configure() override;
+  Result<void> activate() override;
+  Result<void> deactivate() override;
+  Result<void> cleanup() override;
+
+  const std::vector<AxisKind>& axes() const override { return config_.axes; }
+  const SoftLimits& soft_limits() const override { return config_.soft_limits; }
+  Result<StageStatus> poll() override;
+  Result<void> home() override;
+  Result<void> move_to(const StagePose& target) override;
+  Result<void> stop() override;
+  Result<void> quick_stop() override;
+  Result<void> reset_alarm() override;
+
+  // The link, for statistics (reconnects, timeouts) in tests and benchmarks.
+  const ModbusLink& link() const { return link_; }
+
+ private:
+  enum class Phase { kIdle, kAwaitStart, kRunning };
+  struct AxisRun {
+    Phase phase = Phase::kIdle;
+    bool homing = false;
+    bool homed = false;  // tracked here when the map has no `homed` bit
+    double target = 0;   // map units (mm or deg)
+    Nanoseconds trigger_time{0};
+    Nanoseconds deadline{0};
+    bool resumed = false;
+  };
+  struct Snapshot;  // decoded registers of one axis
+
+  Result<void> require(LifecycleState s, const char* call) const;
+  Result<void> run_steps(const StepList& steps, int axis, double target);
+  Result<Snapshot> read_axis(int axis);
+  Result<void> stop_all();
+  bool eval(const Condition& c, const Snapshot& s) const;
+  int unit_of_axis(int axis) const;
+  double to_map(int axis, double v) const;    // mm/rad -> mm/deg
+  double from_map(int axis, double v) const;  // mm/deg -> mm/rad
+
+  ModbusStageConfig config_;
+  Clock& clock_;
+  ModbusLink link_;
+  LifecycleState state_ = LifecycleState::kUnconfigured;
+  std::vector<AxisRun> runs_;
+  std::uint64_t reconnects_seen_ = 0;
+  int homed_bit_ = -1;
+};
+
+struct ModbusLedBankConfig {
+  LinkConfig link;
+  int unit = 1;
+  std::vector<int> coils;          // coil address per LED, in rig-file order
+  std::vector<std::string> names;  // same size
+  std::string name = "modbus leds";
+};
+
+// ModbusLedBank — LEDs on the coils of a digital-output module. set_only()
+// is one fc15 write when the coils are contiguous (the module switches them
+// together), else "others off, then this one on". Errors as LedBank, with the
+// link's context. Thread-compatible.
+class ModbusLedBank final : public LedBank {
+ public:
+  // No I/O. Throws std::invalid_argument on an inconsistent config.
+  explicit ModbusLedBank(ModbusLedBankConfig config);
+  std::string name() const override { return config_.name; }
+  LifecycleState state() const override { return state_; }
+  Result<void> configure() override;
+  Result<void> activate() override;
+  Result<void> deactivate() override;
+  Result<void> cleanup() override;
+  std::size_t size() const override { return config_.coils.size(); }
+  const std::vector<std::string>& led_names() const override { return config_.names; }
+  Result<void> set_only(std::size_t index) override;
+  Result<void> all_off() override;
+  Result<std::vector<bool>> read_states() override;
+
+ private:
+  Result<void> write_pattern(std::optional<std::size_t> on);
+  ModbusLedBankConfig config_;
+  ModbusLink link_;
+  LifecycleState state_ = LifecycleState::kUnconfigured;
+  int first_ = 0;
+  bool contiguous_ = false;
+};
+
+}  // namespace ypsrig::drivers::modbus
