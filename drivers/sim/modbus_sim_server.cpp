@@ -82,11 +82,13 @@ void KinematicDevices::move(int i, double target, double speed) {
 }
 
 void KinematicDevices::home(int i) {
-  {
-    std::lock_guard lock(mutex_);
-    axes_.at(static_cast<std::size_t>(i)).homed = true;
-  }
   move(i, 0.0, 100.0);
+  std::lock_guard lock(mutex_);
+  Axis& a = axes_.at(static_cast<std::size_t>(i));
+  if (!a.moving) return;
+  a.homed = true;
+  // A homing sequence (search, back-off, index) takes a while even at 0.
+  a.busy_until = std::max(a.busy_until, Clock::now() + std::chrono::milliseconds(200));
 }
 
 void KinematicDevices::stop(int i) {
@@ -155,12 +157,159 @@ void KinematicDevices::clear_faults() {
 }
 
 // ---------------------------------------------------------------------------
+// SimWorldDevices
+
+namespace {
+constexpr double kDegPerRad = 57.29577951308232;
+}
+
+SimWorldDevices::SimWorldDevices(SimWorld& world)
+    : world_(world), axes_(world.config().stage.axes) {
+  const std::size_t n = axes_.size();
+  pending_.assign(n, false);
+  stall_armed_.assign(n, false);
+  alarm_after_.assign(n, std::nullopt);
+  alarm_code_.assign(n, 0);
+  alarm_due_.assign(n, std::nullopt);
+  // Drives without an enable command (AZ, Leadshine) hold position at power-on.
+  world_.stage_enable(true);
+  target_ = world_.stage_status().actual;
+}
+
+int SimWorldDevices::led_count() const {
+  return static_cast<int>(world_.led_count());
+}
+
+ServedDevices::AxisState SimWorldDevices::axis(int i) {
+  const AxisKind kind = axes_.at(static_cast<std::size_t>(i));
+  const double k = is_prismatic(kind) ? 1.0 : kDegPerRad;
+  {
+    std::lock_guard lock(mutex_);
+    auto& due = alarm_due_[static_cast<std::size_t>(i)];
+    if (due && std::chrono::steady_clock::now() >= due->at) {
+      world_.inject_alarm(kind, due->code);
+      due.reset();
+    }
+  }
+  const StageStatus st = world_.stage_status();
+  AxisState s;
+  for (const auto& ax : st.axes) {
+    if (ax.axis != kind) continue;
+    s.position = ax.position * k;
+    s.moving = ax.moving;
+    s.in_position = ax.in_position && !ax.moving;
+    s.alarm = ax.alarm_code != 0;
+    s.alarm_code = static_cast<int>(ax.alarm_code);
+    s.homed = ax.homed;
+  }
+  s.true_position = world_.true_axis_positions().get(kind) * k;
+  s.enabled = world_.stage_enabled();
+  std::lock_guard lock(mutex_);
+  if (pending_[static_cast<std::size_t>(i)] || home_pending_) {
+    s.moving = true;  // the drive has taken the command
+    s.in_position = false;
+  }
+  return s;
+}
+
+void SimWorldDevices::move(int i, double target, double) {
+  std::lock_guard lock(mutex_);
+  const AxisKind kind = axes_.at(static_cast<std::size_t>(i));
+  target_.set(kind, is_prismatic(kind) ? target : target / kDegPerRad);
+  pending_[static_cast<std::size_t>(i)] = true;
+}
+
+void SimWorldDevices::home(int) {
+  std::lock_guard lock(mutex_);
+  home_pending_ = true;  // the world homes every axis at once
+}
+
+void SimWorldDevices::stop(int) {
+  std::lock_guard lock(mutex_);
+  std::fill(pending_.begin(), pending_.end(), false);
+  home_pending_ = false;
+  world_.stage_stop();
+}
+
+void SimWorldDevices::reset_alarm(int) {
+  (void)world_.stage_reset_alarm();
+}
+
+void SimWorldDevices::enable(int) {
+  world_.stage_enable(true);
+}
+
+void SimWorldDevices::set_led(int i, bool on) {
+  world_.set_led(static_cast<std::size_t>(i), on);
+}
+
+bool SimWorldDevices::led(int i) {
+  const auto s = world_.led_states();
+  return s.at(static_cast<std::size_t>(i));
+}
+
+void SimWorldDevices::arm_alarm(int i, milliseconds after, int code) {
+  std::lock_guard lock(mutex_);
+  if (after.count() == 0) {
+    world_.inject_alarm(axes_.at(static_cast<std::size_t>(i)), static_cast<std::uint32_t>(code));
+    return;
+  }
+  alarm_after_.at(static_cast<std::size_t>(i)) = after;
+  alarm_code_.at(static_cast<std::size_t>(i)) = static_cast<std::uint32_t>(code);
+}
+
+void SimWorldDevices::arm_stall(int i) {
+  std::lock_guard lock(mutex_);
+  stall_armed_.at(static_cast<std::size_t>(i)) = true;
+}
+
+void SimWorldDevices::clear_faults() {
+  std::lock_guard lock(mutex_);
+  std::fill(stall_armed_.begin(), stall_armed_.end(), false);
+  for (auto& a : alarm_after_) a.reset();
+  for (auto& a : alarm_due_) a.reset();
+  world_.clear_faults();
+}
+
+void SimWorldDevices::commit() {
+  std::lock_guard lock(mutex_);
+  if (home_pending_) {
+    if (world_.stage_home()) home_pending_ = false;
+    std::fill(pending_.begin(), pending_.end(), false);
+    return;
+  }
+  if (std::none_of(pending_.begin(), pending_.end(), [](bool b) { return b; })) return;
+  auto r = world_.stage_move(target_);
+  if (!r && r.error().code == ErrorCode::kState && r.error().retryable) return;  // busy: later
+  std::fill(pending_.begin(), pending_.end(), false);
+  if (!r) return;  // alarm or disabled: the status shows it
+  const auto now = std::chrono::steady_clock::now();
+  for (std::size_t i = 0; i < axes_.size(); ++i) {
+    if (stall_armed_[i]) {
+      world_.inject_stall(axes_[i]);
+      stall_armed_[i] = false;
+    }
+    if (alarm_after_[i]) {
+      alarm_due_[i] = ArmedAlarm{now + *alarm_after_[i], alarm_code_[i]};
+      alarm_after_[i].reset();
+    }
+  }
+}
+
+std::optional<std::array<double, 7>> SimWorldDevices::true_body_pose() {
+  const solver::Rigid T = world_.true_T_world_body();
+  const auto q = solver::canonical_quaternion(T.R);
+  return std::array<double, 7>{T.t.x(), T.t.y(), T.t.z(), q.w(), q.x(), q.y(), q.z()};
+}
+
+// ---------------------------------------------------------------------------
 // ModbusSimServer
 
 namespace {
 
 constexpr int kFaultBase = 9000;
 constexpr int kTruthBase = 9100;
+constexpr int kBodyTruthBase = 9200;
 
 enum class Cmd { kMove, kHome, kStop, kReset, kEnable };
 
@@ -361,6 +510,13 @@ void ModbusSimServer::refresh(Image& img, int unit) {
   }
   for (int i = 0; i < devices_.led_count() && i < 65536; ++i)
     m->tab_bits[i] = devices_.led(i) ? 1 : 0;
+  if (const auto pose = devices_.true_body_pose()) {
+    for (std::size_t k = 0; k < pose->size(); ++k) {
+      const auto w = mb::encode_f32(static_cast<float>((*pose)[k]), {});
+      m->tab_input_registers[kBodyTruthBase + 2 * k] = w[0];
+      m->tab_input_registers[kBodyTruthBase + 2 * k + 1] = w[1];
+    }
+  }
 }
 
 void ModbusSimServer::apply_fault_registers(Image& img) {
@@ -407,6 +563,19 @@ void ModbusSimServer::react(Image& img, int unit, const std::uint8_t* req, int h
   else
     return;
   modbus_mapping_t* m = img.mapping;
+  // Apply the write to the image now, so the device acts BEFORE the reply
+  // acknowledges it (as a drive does); modbus_reply() then writes the same.
+  if (addr + count > 65536) return;
+  const std::uint8_t* data = req + header + 5;  // fc15/16: byte count, then data
+  if (fc == 5) m->tab_bits[addr] = req[header + 3] == 0xFF ? 1 : 0;
+  if (fc == 15)
+    for (int i = 0; i < count; ++i) m->tab_bits[addr + i] = (data[1 + i / 8] >> (i % 8)) & 1;
+  if (fc == 6)
+    m->tab_registers[addr] = static_cast<std::uint16_t>((req[header + 3] << 8) | req[header + 4]);
+  if (fc == 16)
+    for (int i = 0; i < count; ++i)
+      m->tab_registers[addr + i] =
+          static_cast<std::uint16_t>((data[1 + 2 * i] << 8) | data[2 + 2 * i]);
   if (!regs) {
     for (int i = addr; i < addr + count && i < devices_.led_count(); ++i)
       devices_.set_led(i, m->tab_bits[i] != 0);
@@ -473,6 +642,7 @@ void ModbusSimServer::serve_one(void* raw_ctx, int fd) {
   {
     std::lock_guard lock(mutex_);
     Image& img = image_for(unit);
+    if (fc >= 1 && fc <= 4) devices_.commit();
     refresh(img, unit);
     if (!exempt && faults_.exception_count > 0) {
       --faults_.exception_count;
@@ -490,8 +660,11 @@ void ModbusSimServer::serve_one(void* raw_ctx, int fd) {
     std::lock_guard lock(mutex_);
     Image& img = image_for(unit);
     if (delay_ms > 0) refresh(img, unit);
-    modbus_reply(ctx, query, rc, img.mapping);
     react(img, unit, query, header);
+    modbus_reply(ctx, query, rc, img.mapping);
+    // The fault-control registers are one-shot: the reply wrote them back.
+    std::fill(img.mapping->tab_registers + kFaultBase, img.mapping->tab_registers + kFaultBase + 10,
+              std::uint16_t{0});
     drop = faults_.drop_connections;
     faults_.drop_connections = false;
   }

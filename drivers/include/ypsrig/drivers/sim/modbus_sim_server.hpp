@@ -24,7 +24,11 @@
 //                next move (0: at once)
 //   holding 9008  stall: axis + 1 (0 = off): the next move stops short, busy forever
 //   holding 9009  write 1: clear every pending fault (latched alarms stay)
-//   input 9100+   truth: per axis i, f32 true position at 9100 + 2 i (high word first)
+//   input 9100+   truth: per axis i, f32 true carriage position at 9100 + 2 i
+//                 (mm or deg, high word first)
+//   input 9200+   truth: the sensor body's true pose in the world, 7 f32 (high
+//                 word first): x, y, z (mm), qw, qx, qy, qz — when served from
+//                 a SimWorld
 // Requests to addresses >= 9000 are exempt from injected faults.
 //
 // Threads: start() spawns one service thread (select() over the listener and
@@ -33,6 +37,7 @@
 // the destructor) joins within ~100 ms.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -44,6 +49,7 @@
 #include <vector>
 
 #include "ypsrig/drivers/modbus/register_map.hpp"
+#include "ypsrig/drivers/sim/sim_world.hpp"
 #include "ypsrig/solver/result.hpp"
 
 namespace ypsrig::drivers::sim {
@@ -77,6 +83,12 @@ class ServedDevices {
   virtual void arm_alarm(int i, std::chrono::milliseconds after, int code) = 0;
   virtual void arm_stall(int i) = 0;
   virtual void clear_faults() = 0;  // armed faults and stalls go; latched alarms stay
+  // Called before a read is answered: commands given since the last read take
+  // effect together (per-axis triggers of one move start one coordinated move).
+  virtual void commit() = 0;
+  // Simulator truth: the sensor body's pose in the world, [x, y, z] mm and
+  // quaternion [w, x, y, z]; nullopt when the devices have no sensor.
+  virtual std::optional<std::array<double, 7>> true_body_pose() = 0;
 };
 
 // A self-contained simulated drive set: constant-speed axes in real time with
@@ -99,6 +111,8 @@ class KinematicDevices final : public ServedDevices {
   void arm_alarm(int i, std::chrono::milliseconds after, int code) override;
   void arm_stall(int i) override;
   void clear_faults() override;
+  void commit() override {}
+  std::optional<std::array<double, 7>> true_body_pose() override { return std::nullopt; }
 
  private:
   using Clock = std::chrono::steady_clock;
@@ -117,6 +131,47 @@ class KinematicDevices final : public ServedDevices {
   std::chrono::milliseconds min_busy_;
   std::vector<Axis> axes_;
   std::vector<bool> leds_;
+};
+
+// The simulated world's stage and LEDs (SimWorld) as served devices: axis i
+// is the world's stage axis `axes[i]`; revolute positions in degrees (the
+// maps' unit). Per-axis move triggers are gathered and started as one world
+// move at the next read (commit()); speeds come from the world's dynamics.
+// Thread-safe (the world is; the adapter's own state has a mutex).
+class SimWorldDevices final : public ServedDevices {
+ public:
+  explicit SimWorldDevices(SimWorld& world);
+  int axis_count() const override { return static_cast<int>(axes_.size()); }
+  int led_count() const override;
+  AxisState axis(int i) override;
+  void move(int i, double target, double speed) override;
+  void home(int i) override;
+  void stop(int i) override;
+  void reset_alarm(int i) override;
+  void enable(int i) override;
+  void set_led(int i, bool on) override;
+  bool led(int i) override;
+  void arm_alarm(int i, std::chrono::milliseconds after, int code) override;
+  void arm_stall(int i) override;
+  void clear_faults() override;
+  void commit() override;
+  std::optional<std::array<double, 7>> true_body_pose() override;
+
+ private:
+  SimWorld& world_;
+  std::vector<AxisKind> axes_;
+  std::mutex mutex_;
+  StagePose target_;
+  std::vector<bool> pending_;  // per axis: a move given, not yet started
+  bool home_pending_ = false;
+  std::vector<bool> stall_armed_;
+  struct ArmedAlarm {
+    std::chrono::steady_clock::time_point at;
+    std::uint32_t code;
+  };
+  std::vector<std::optional<std::chrono::milliseconds>> alarm_after_;
+  std::vector<std::uint32_t> alarm_code_;
+  std::vector<std::optional<ArmedAlarm>> alarm_due_;
 };
 
 struct ServerOptions {
