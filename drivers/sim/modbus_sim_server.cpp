@@ -157,11 +157,30 @@ void KinematicDevices::clear_faults() {
 }
 
 // ---------------------------------------------------------------------------
+// ScaledRealClock
+
+ScaledRealClock::ScaledRealClock(double speedup)
+    : speedup_(speedup > 0 ? speedup : 1.0), epoch_(std::chrono::steady_clock::now()) {}
+
+Nanoseconds ScaledRealClock::now() const {
+  const auto real = std::chrono::steady_clock::now() - epoch_;
+  return Nanoseconds(static_cast<Nanoseconds::rep>(
+      static_cast<double>(std::chrono::duration_cast<Nanoseconds>(real).count()) * speedup_));
+}
+
+void ScaledRealClock::sleep_for(Nanoseconds d) {
+  if (d.count() <= 0) return;
+  std::this_thread::sleep_for(
+      Nanoseconds(static_cast<Nanoseconds::rep>(static_cast<double>(d.count()) / speedup_)));
+}
+
+// ---------------------------------------------------------------------------
 // SimWorldDevices
 
 namespace {
 constexpr double kDegPerRad = 57.29577951308232;
-}
+constexpr milliseconds kMinBusy{50};  // real time
+}  // namespace
 
 SimWorldDevices::SimWorldDevices(SimWorld& world)
     : world_(world), axes_(world.config().stage.axes) {
@@ -171,6 +190,7 @@ SimWorldDevices::SimWorldDevices(SimWorld& world)
   alarm_after_.assign(n, std::nullopt);
   alarm_code_.assign(n, 0);
   alarm_due_.assign(n, std::nullopt);
+  busy_until_.assign(n, {});
   // Drives without an enable command (AZ, Leadshine) hold position at power-on.
   world_.stage_enable(true);
   target_ = world_.stage_status().actual;
@@ -205,8 +225,12 @@ ServedDevices::AxisState SimWorldDevices::axis(int i) {
   s.true_position = world_.true_axis_positions().get(kind) * k;
   s.enabled = world_.stage_enabled();
   std::lock_guard lock(mutex_);
-  if (pending_[static_cast<std::size_t>(i)] || home_pending_) {
-    s.moving = true;  // the drive has taken the command
+  // The drive has taken the command: busy until it starts, and for a minimum
+  // time (as drives hold their busy output), so a poller over a slow line
+  // sees the edge even for a zero-length move.
+  if (pending_[static_cast<std::size_t>(i)] || home_pending_ ||
+      std::chrono::steady_clock::now() < busy_until_[static_cast<std::size_t>(i)]) {
+    s.moving = true;
     s.in_position = false;
   }
   return s;
@@ -219,13 +243,15 @@ void SimWorldDevices::move(int i, double target, double) {
   pending_[static_cast<std::size_t>(i)] = true;
 }
 
-void SimWorldDevices::home(int) {
+void SimWorldDevices::home(int i) {
   std::lock_guard lock(mutex_);
   home_pending_ = true;  // the world homes every axis at once
+  busy_until_.at(static_cast<std::size_t>(i)) = std::chrono::steady_clock::now() + kMinBusy;
 }
 
 void SimWorldDevices::stop(int) {
   std::lock_guard lock(mutex_);
+  std::fill(busy_until_.begin(), busy_until_.end(), std::chrono::steady_clock::time_point{});
   std::fill(pending_.begin(), pending_.end(), false);
   home_pending_ = false;
   world_.stage_stop();
@@ -273,14 +299,21 @@ void SimWorldDevices::clear_faults() {
 
 void SimWorldDevices::commit() {
   std::lock_guard lock(mutex_);
+  const auto busy_until = std::chrono::steady_clock::now() + kMinBusy;
   if (home_pending_) {
-    if (world_.stage_home()) home_pending_ = false;
+    // Every axis' trigger asks for the same all-axes homing: start it once;
+    // a refusal (already homing, alarm) shows in the status.
+    if (world_.stage_home()) std::fill(busy_until_.begin(), busy_until_.end(), busy_until);
+    home_pending_ = false;
     std::fill(pending_.begin(), pending_.end(), false);
     return;
   }
   if (std::none_of(pending_.begin(), pending_.end(), [](bool b) { return b; })) return;
   auto r = world_.stage_move(target_);
   if (!r && r.error().code == ErrorCode::kState && r.error().retryable) return;  // busy: later
+  if (r)
+    for (std::size_t i = 0; i < axes_.size(); ++i)
+      if (pending_[i]) busy_until_[i] = busy_until;
   std::fill(pending_.begin(), pending_.end(), false);
   if (!r) return;  // alarm or disabled: the status shows it
   const auto now = std::chrono::steady_clock::now();

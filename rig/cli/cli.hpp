@@ -24,5 +24,6 @@ void add_reconstruct_command(CLI::App& app, int& exit_code);
 void add_pose_command(CLI::App& app, int& exit_code);
 void add_fov_command(CLI::App& app, int& exit_code);
 void add_frames_command(CLI::App& app, int& exit_code);
+void add_sim_command(CLI::App& app, int& exit_code);
 
 }  // namespace ypsrig::cli

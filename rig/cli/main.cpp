@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   int exit_code = kExitPass;
   // Subcommands (one file each in rig/cli/).
+  add_sim_command(app, exit_code);
   (void)exit_code;
   try {
     app.parse(argc, argv);

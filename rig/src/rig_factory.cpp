@@ -1,6 +1,7 @@
 #include "ypsrig/rig/rig_factory.hpp"
 
 #include "ypsrig/drivers/sim/sim_devices.hpp"
+#include "ypsrig/rig/modbus_devices.hpp"
 
 namespace ypsrig::rig {
 
@@ -26,10 +27,14 @@ RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options
   }
   if (rig.stage.driver == "sim")
     d.stage = std::make_unique<drivers::sim::SimStage>(*d.world);
+  else if (rig.stage.driver == "modbus")
+    d.stage = build_modbus_stage(rig.stage, *d.clock);
   else
     unsupported(rig.stage.node, rig.stage.driver, "stage");
   if (rig.leds.driver == "sim")
     d.leds = std::make_unique<drivers::sim::SimLedBank>(*d.world);
+  else if (rig.leds.driver == "modbus")
+    d.leds = build_modbus_leds(rig.leds);
   else
     unsupported(rig.leds.node, rig.leds.driver, "leds");
   if (rig.ccd.driver == "sim")

@@ -4,7 +4,7 @@
 #  - test_modbus_protocol (also `nightly`): `ypsrig sim serve` as a separate
 #    process — the Stage/LedBank contract suites for every map, mbpoll,
 #    pymodbus and RTU through a socat pty pair (skipped when a peer is missing).
-foreach(name loopback)
+foreach(name loopback protocol)
   add_executable(test_modbus_${name} test_modbus_${name}.cpp)
   target_link_libraries(test_modbus_${name} PRIVATE ypsrig::rig GTest::gtest GTest::gmock
                                                     GTest::gtest_main PkgConfig::LIBMODBUS
@@ -15,5 +15,5 @@ foreach(name loopback)
   add_dependencies(test_modbus_${name} ypsrig)
 endforeach()
 gtest_discover_tests(test_modbus_loopback PROPERTIES LABELS modbus TIMEOUT 30 DISCOVERY_TIMEOUT 60)
-#gtest_discover_tests(test_modbus_protocol PROPERTIES LABELS "modbus;nightly" TIMEOUT 60
-#                     DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(test_modbus_protocol PROPERTIES LABELS "modbus;nightly" TIMEOUT 60
+                     DISCOVERY_TIMEOUT 60)

@@ -172,6 +172,21 @@ class SimWorldDevices final : public ServedDevices {
   std::vector<std::optional<std::chrono::milliseconds>> alarm_after_;
   std::vector<std::uint32_t> alarm_code_;
   std::vector<std::optional<ArmedAlarm>> alarm_due_;
+  std::vector<std::chrono::steady_clock::time_point> busy_until_;
+};
+
+// The simulator server's world clock: real time, optionally faster
+// (speedup 5 = five simulated seconds per real second), so the world moves
+// while nobody waits on it. sleep_for sleeps d / speedup of real time.
+class ScaledRealClock final : public Clock {
+ public:
+  explicit ScaledRealClock(double speedup = 1.0);
+  Nanoseconds now() const override;
+  void sleep_for(Nanoseconds d) override;
+
+ private:
+  double speedup_;
+  std::chrono::steady_clock::time_point epoch_;
 };
 
 struct ServerOptions {

@@ -1,0 +1,163 @@
+// `ypsrig sim serve`: the simulated world of a rig file behind a real Modbus
+// server (TCP on 127.0.0.1, or RTU on a serial device / pty), speaking one
+// register map, until SIGINT or SIGTERM.
+#include <signal.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include "cli.hpp"
+#include "ypsrig/drivers/sim/modbus_sim_server.hpp"
+#include "ypsrig/rig/config/register_map_file.hpp"
+#include "ypsrig/rig/config/rig_file.hpp"
+
+namespace ypsrig::cli {
+
+namespace {
+
+namespace sim = drivers::sim;
+
+struct ServeArgs {
+  std::string rig;
+  std::string listen = "127.0.0.1:1502";
+  std::string map = "sim";
+  std::string faults;
+  std::string rtu;
+  int baud = 19200;
+  int unit = 1;
+  double speedup = 1.0;
+};
+
+int axis_index(const rig::YamlNode& n, const std::vector<drivers::AxisKind>& axes) {
+  const auto a = drivers::axis_from_string(n.as_string());
+  for (std::size_t i = 0; a && i < axes.size(); ++i)
+    if (axes[i] == *a) return static_cast<int>(i);
+  n.fail("an axis of the rig's stage");
+}
+
+sim::FaultPlan load_faults(const std::string& path, const std::vector<drivers::AxisKind>& axes) {
+  const rig::YamlNode root = rig::YamlNode::load_file(path);
+  root.expect_keys({"late_replies", "exceptions", "drop_connections", "alarm", "stall"});
+  sim::FaultPlan f;
+  if (auto n = root.find("late_replies")) {
+    n->expect_keys({"delay_ms", "count"});
+    f.late_reply_ms = static_cast<int>(n->get_int("delay_ms", 1000));
+    f.late_reply_count = static_cast<int>(n->get_int("count", 1));
+  }
+  if (auto n = root.find("exceptions")) {
+    n->expect_keys({"code", "count"});
+    f.exception_code = static_cast<int>(n->get_int("code", 4));
+    f.exception_count = static_cast<int>(n->get_int("count", 1));
+    if (f.exception_code < 1 || f.exception_code > 11)
+      n->at("code").fail("a Modbus exception code from 1 to 11");
+  }
+  if (auto n = root.find("drop_connections")) f.drop_connections = n->as_bool();
+  if (auto n = root.find("alarm")) {
+    n->expect_keys({"axis", "after_ms", "code"});
+    f.alarm_axis = axis_index(n->at("axis"), axes);
+    f.alarm_after_ms = static_cast<int>(n->get_int("after_ms", 0));
+    f.alarm_code = static_cast<int>(n->get_int("code", 0x30));
+  }
+  if (auto n = root.find("stall")) {
+    n->expect_keys({"axis"});
+    f.stall_axis = axis_index(n->at("axis"), axes);
+  }
+  return f;
+}
+
+int serve(const ServeArgs& a) {
+  const rig::RigDescription rig = rig::load_rig_file(a.rig);
+  // A map name resolves against the fixtures folder the rig file lives in
+  // (fixtures/rigs/x.yaml -> fixtures/stages/NAME.yaml).
+  const std::string fixtures =
+      std::filesystem::absolute(a.rig).parent_path().parent_path().string();
+  const auto map = rig::load_register_map_file(rig::resolve_register_map_path(a.map, fixtures));
+  if (static_cast<int>(rig.stage.axes.size()) > map.max_axes)
+    throw rig::ConfigError(
+        {a.map, 0, 0}, "axes.max", std::to_string(map.max_axes),
+        "a map that serves the rig's " + std::to_string(rig.stage.axes.size()) + " axes");
+  sim::ServerOptions options;
+  if (a.rtu.empty()) {
+    const auto colon = a.listen.rfind(':');
+    if (colon == std::string::npos)
+      throw rig::ConfigError({"--listen", 0, 0}, "--listen", a.listen, "HOST:PORT");
+    options.host = a.listen.substr(0, colon);
+    try {
+      options.port = std::stoi(a.listen.substr(colon + 1));
+    } catch (const std::exception&) {
+      throw rig::ConfigError({"--listen", 0, 0}, "--listen", a.listen, "HOST:PORT");
+    }
+    if (options.host != "127.0.0.1" || options.port < 0 || options.port > 65535)
+      throw rig::ConfigError({"--listen", 0, 0}, "--listen", a.listen,
+                             "127.0.0.1:PORT (the simulator binds loopback only)");
+  } else {
+    options.rtu_device = a.rtu;
+    options.baud = a.baud;
+  }
+  options.first_unit = a.unit;
+
+  sim::ScaledRealClock clock(a.speedup);
+  sim::SimWorld world(rig::sim_world_config(rig), clock);
+  sim::SimWorldDevices devices(world);
+  // Block the stop signals before the server thread starts, so that it
+  // inherits the mask and only sigtimedwait() below sees them.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+
+  sim::ModbusSimServer server(map, devices, options);
+  if (auto r = server.start(); !r) {
+    std::cerr << "ypsrig: " << r.error().describe() << "\n";
+    return kExitAborted;
+  }
+  if (!a.faults.empty()) server.inject(load_faults(a.faults, rig.stage.axes));
+  if (a.rtu.empty())
+    std::printf("ypsrig sim serve: listening on 127.0.0.1:%d (map %s, %zu axes, %zu LEDs)\n",
+                server.port(), map.name.c_str(), rig.stage.axes.size(), rig.leds.leds.size());
+  else
+    std::printf("ypsrig sim serve: RTU on %s, unit %d (map %s, %zu axes, %zu LEDs)\n",
+                a.rtu.c_str(), a.unit, map.name.c_str(), rig.stage.axes.size(),
+                rig.leds.leds.size());
+  std::fflush(stdout);
+  for (;;) {
+    timespec tick{0, 200'000'000};
+    const int sig = sigtimedwait(&stop_signals, nullptr, &tick);
+    if (sig == SIGINT || sig == SIGTERM) break;
+  }
+  server.stop();
+  std::printf("ypsrig sim serve: stopped after %llu requests\n",
+              static_cast<unsigned long long>(server.requests_served()));
+  return kExitPass;
+}
+
+}  // namespace
+
+void add_sim_command(CLI::App& app, int& exit_code) {
+  auto* simc = app.add_subcommand("sim", "The simulated rig: a Modbus server in front of it");
+  simc->require_subcommand(1);
+  auto args = std::make_shared<ServeArgs>();
+  auto* s = simc->add_subcommand(
+      "serve",
+      "Serve the rig's simulated stage (through a register map) and LEDs (coils) over Modbus; "
+      "simulator-only registers give the truth and inject faults (see modbus_sim_server.hpp)");
+  s->add_option("--rig", args->rig, "Rig file whose simulated world is served")->required();
+  s->add_option("--listen", args->listen, "127.0.0.1:PORT (0 = any free port, printed)")
+      ->capture_default_str();
+  s->add_option("--map", args->map, "Register map: a name in the rig's fixtures/stages or a file")
+      ->capture_default_str();
+  s->add_option("--faults", args->faults, "YAML file of faults to inject at start");
+  s->add_option("--rtu", args->rtu, "Serve Modbus RTU on this serial device or pty instead");
+  s->add_option("--baud", args->baud, "RTU baud rate (8N1)")->capture_default_str();
+  s->add_option("--unit", args->unit, "Unit id of axis 0 (and the RTU server's id)")
+      ->capture_default_str();
+  s->add_option("--speedup", args->speedup, "Simulated seconds per real second")
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 100.0));
+  s->callback([args, &exit_code] { exit_code = guarded([&] { return serve(*args); }); });
+}
+
+}  // namespace ypsrig::cli
