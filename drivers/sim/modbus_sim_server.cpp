@@ -656,15 +656,12 @@ void ModbusSimServer::react(Image& img, int unit, const std::uint8_t* req, int h
   }
 }
 
-void ModbusSimServer::serve_one(void* raw_ctx, int fd) {
-  (void)fd;
+ModbusSimServer::Outcome ModbusSimServer::serve_one(void* raw_ctx) {
   modbus_t* ctx = static_cast<modbus_t*>(raw_ctx);
   std::uint8_t query[MODBUS_TCP_MAX_ADU_LENGTH];
   const int rc = modbus_receive(ctx, query);
-  if (rc <= 0) {
-    if (rc < 0) throw std::runtime_error("closed");
-    return;
-  }
+  if (rc < 0) return Outcome::kClosed;   // the peer went away (TCP) or a bad frame (RTU)
+  if (rc == 0) return Outcome::kServed;  // RTU: a request for another unit
   const int header = modbus_get_header_length(ctx);
   const int unit = query[header - 1];
   const int fc = query[header];
@@ -681,7 +678,7 @@ void ModbusSimServer::serve_one(void* raw_ctx, int fd) {
       --faults_.exception_count;
       modbus_reply_exception(ctx, query, static_cast<unsigned>(faults_.exception_code));
       ++served_;
-      return;
+      return Outcome::kServed;
     }
     if (!exempt && faults_.late_reply_count > 0) {
       --faults_.late_reply_count;
@@ -702,7 +699,7 @@ void ModbusSimServer::serve_one(void* raw_ctx, int fd) {
     faults_.drop_connections = false;
   }
   ++served_;
-  if (drop) throw std::runtime_error("drop");
+  return drop ? Outcome::kDropAll : Outcome::kServed;
 }
 
 void ModbusSimServer::run() {
@@ -715,11 +712,8 @@ void ModbusSimServer::run() {
       FD_SET(fd, &set);
       timeval tv{0, 50000};
       if (select(fd + 1, &set, nullptr, nullptr, &tv) <= 0) continue;
-      try {
-        serve_one(ctx, fd);
-      } catch (const std::exception&) {
-        modbus_flush(ctx);  // a garbled frame on a serial line is not a disconnection
-      }
+      // A garbled frame on a serial line is not a disconnection.
+      if (serve_one(ctx) == Outcome::kClosed) modbus_flush(ctx);
     }
     return;
   }
@@ -746,14 +740,14 @@ void ModbusSimServer::run() {
         continue;
       }
       modbus_set_socket(ctx, *it);
-      try {
-        serve_one(ctx, *it);
+      const Outcome o = serve_one(ctx);
+      if (o == Outcome::kServed) {
         ++it;
-      } catch (const std::exception& e) {
-        if (std::strcmp(e.what(), "drop") == 0) drop_all = true;
-        ::close(*it);
-        it = clients.erase(it);
+        continue;
       }
+      drop_all = drop_all || o == Outcome::kDropAll;
+      ::close(*it);
+      it = clients.erase(it);
     }
     if (drop_all) {
       for (int c : clients) ::close(c);

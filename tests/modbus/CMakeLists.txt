@@ -1,7 +1,9 @@
-# Modbus integration tests over loopback (label `modbus`):
+# Modbus integration tests over loopback (label `modbus`; the whole group is
+# also part of the protocol-level nightly run, label `nightly`, set on the
+# directory because gtest_discover_tests cannot pass a list of labels):
 #  - test_modbus_loopback: ModbusLink, ModbusStage and ModbusLedBank against the
 #    simulator server running in-process (faults, every shipped map);
-#  - test_modbus_protocol (also `nightly`): `ypsrig sim serve` as a separate
+#  - test_modbus_protocol: `ypsrig sim serve` as a separate
 #    process — the Stage/LedBank contract suites for every map, mbpoll,
 #    pymodbus and RTU through a socat pty pair (skipped when a peer is missing).
 foreach(name loopback protocol)
@@ -15,5 +17,6 @@ foreach(name loopback protocol)
   add_dependencies(test_modbus_${name} ypsrig)
 endforeach()
 gtest_discover_tests(test_modbus_loopback PROPERTIES LABELS modbus TIMEOUT 30 DISCOVERY_TIMEOUT 60)
-gtest_discover_tests(test_modbus_protocol PROPERTIES LABELS "modbus;nightly" TIMEOUT 60
+gtest_discover_tests(test_modbus_protocol PROPERTIES LABELS modbus TIMEOUT 60
                      DISCOVERY_TIMEOUT 60)
+set_property(DIRECTORY PROPERTY LABELS nightly)

@@ -224,7 +224,8 @@ class ModbusSimServer final {
  private:
   struct Image;
   void run();
-  void serve_one(void* ctx, int fd);
+  enum class Outcome { kServed, kClosed, kDropAll };
+  Outcome serve_one(void* ctx);
   Image& image_for(int unit);
   void refresh(Image& img, int unit);
   void react(Image& img, int unit, const std::uint8_t* req, int header);

@@ -1,0 +1,62 @@
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "ypsrig/rig/config/rig_file.hpp"
+#include "ypsrig/rig/modbus_devices.hpp"
+
+namespace rig = ypsrig::rig;
+using ypsrig::drivers::AxisKind;
+
+namespace {
+
+const std::string kFix = std::string(YPSRIG_SOURCE_DIR) + "/fixtures";
+
+std::string rig_text(const std::string& stage_extra, const std::string& leds_extra) {
+  return "rig: t\n"
+         "stage: {driver: modbus, map: " +
+         kFix + "/stages/oriental-az.yaml, host: 192.0.2.10," + stage_extra +
+         " axes: [x, yaw], soft_limits: {x: [-200, 200], yaw_deg: [-180, 180]}}\n"
+         "leds: {driver: modbus, host: 192.0.2.11, unit: 3," +
+         leds_extra +
+         " positions: [{name: L1, xyz: [0, 0, 2000]}, {name: L2, xyz: [500, 0, 2000]},"
+         " {name: L3, xyz: [0, 500, 2000]}]}\n"
+         "ccd: {driver: usb}\n"
+         "sensor: " +
+         kFix + "/sensors/yps-paper.yaml\n";
+}
+
+rig::RigDescription parse(const std::string& text) {
+  return rig::parse_rig(rig::YamlNode::load_string(text, kFix + "/rigs/t.yaml"), kFix + "/rigs");
+}
+
+TEST(ModbusRig, StageAndLedsFromARigFile) {
+  const auto r = parse(rig_text(" units: [4, 7],", " coils: {L1: 8, L2: 9, L3: 10},"));
+  const auto s = rig::modbus_stage_config(r.stage);
+  EXPECT_EQ(s.map.name, "oriental-az");
+  EXPECT_EQ(s.axes, (std::vector<AxisKind>{AxisKind::kX, AxisKind::kYaw}));
+  EXPECT_EQ(s.units, (std::vector<int>{4, 7}));
+  EXPECT_EQ(s.link.endpoint_text(), "tcp 192.0.2.10:502");
+  const auto l = rig::modbus_led_config(r.leds);
+  EXPECT_EQ(l.coils, (std::vector<int>{8, 9, 10}));
+  EXPECT_EQ(l.unit, 3);
+  EXPECT_EQ(l.names, (std::vector<std::string>{"L1", "L2", "L3"}));
+}
+
+TEST(ModbusRig, MissingCoilNamesTheLed) {
+  const auto r = parse(rig_text("", " coils: {L1: 8, L3: 10},"));
+  try {
+    (void)rig::modbus_led_config(r.leds);
+    FAIL() << "accepted";
+  } catch (const rig::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("missing: L2"), std::string::npos) << e.what();
+    EXPECT_EQ(e.where().line, 3);
+  }
+}
+
+TEST(ModbusRig, UnitListMustMatchTheAxes) {
+  const auto r = parse(rig_text(" units: [4],", " coils: {L1: 8, L2: 9, L3: 10},"));
+  EXPECT_THROW((void)rig::modbus_stage_config(r.stage), rig::ConfigError);
+}
+
+}  // namespace
