@@ -1,5 +1,7 @@
 #include "ypsrig/rig/rig_factory.hpp"
 
+#include <algorithm>
+
 #include "ypsrig/drivers/sim/sim_devices.hpp"
 #include "ypsrig/rig/modbus_devices.hpp"
 
@@ -20,7 +22,13 @@ namespace {
 RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options) {
   RigDevices d;
   if (rig.any_sim()) {
-    d.clock = std::make_unique<drivers::SimClock>(options.sim_clock_scale);
+    // A real driver (e.g. a Modbus stage in front of `ypsrig sim serve`) waits
+    // and times out in real time: never let a shared simulated clock run faster.
+    const bool real_driver =
+        rig.stage.driver != "sim" || rig.leds.driver != "sim" || rig.ccd.driver != "sim";
+    const double scale =
+        real_driver ? std::max(options.sim_clock_scale, 1.0) : options.sim_clock_scale;
+    d.clock = std::make_unique<drivers::SimClock>(scale);
     d.world = std::make_unique<drivers::sim::SimWorld>(sim_world_config(rig), *d.clock);
   } else {
     d.clock = std::make_unique<drivers::SteadyClock>();

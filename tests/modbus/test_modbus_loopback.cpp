@@ -129,6 +129,20 @@ TEST(ModbusLink, LongReadsAreSplitAtTheLimit) {
   EXPECT_EQ(link.stats().requests - before, 4u) << "35 registers in requests of 10";
 }
 
+TEST(ModbusLink, InterFrameDelayIsKeptBetweenRequests) {
+  Server s("sim");
+  auto cfg = link_to(s.port());
+  cfg.limits.inter_frame_delay = 20ms;
+  mb::ModbusLink link(cfg);
+  ASSERT_TRUE(link.connect());
+  ASSERT_TRUE(link.read_registers(mb::Table::kHoldingRegister, 1, 0, 1));
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < 5; ++i)
+    ASSERT_TRUE(link.read_registers(mb::Table::kHoldingRegister, 1, 0, 1));
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, 5 * 20ms)
+      << "5 requests, each 20 ms after the last";
+}
+
 TEST(ModbusLink, LateReplyTimesOutAndDoesNotDesyncLaterRequests) {
   Server s("sim");
   mb::ModbusLink control(link_to(s.port(), 2000ms));
