@@ -359,6 +359,10 @@ Result<StageStatus> ModbusStage::poll() {
 
 Result<void> ModbusStage::home() {
   if (auto r = require(LifecycleState::kActive, "home"); !r) return r;
+  for (const auto& run : runs_)
+    if (run.phase != Phase::kIdle)
+      return fail(Error{ErrorCode::kState, "a move or homing is still running", false,
+                        config_.name, "home"});
   auto st = poll();
   if (!st) return fail(st.error());
   if (auto a = st->alarm())
