@@ -361,8 +361,8 @@ Result<void> ModbusStage::home() {
   if (auto r = require(LifecycleState::kActive, "home"); !r) return r;
   for (const auto& run : runs_)
     if (run.phase != Phase::kIdle)
-      return fail(Error{ErrorCode::kState, "a move or homing is still running", false,
-                        config_.name, "home"});
+      return fail(Error{ErrorCode::kState, "a move or homing is still running", false, config_.name,
+                        "home"});
   auto st = poll();
   if (!st) return fail(st.error());
   if (auto a = st->alarm())
@@ -480,7 +480,7 @@ Result<void> ModbusLedBank::configure() {
   if (state_ != LifecycleState::kUnconfigured)
     return fail(state_error(config_.name, "configure", state_, "unconfigured"));
   if (auto r = link_.connect(); !r) return r;
-  if (auto s = read_states(); !s) {
+  if (auto s = read_coils(); !s) {
     link_.close();
     return fail(s.error());
   }
@@ -543,8 +543,12 @@ Result<void> ModbusLedBank::all_off() {
 }
 
 Result<std::vector<bool>> ModbusLedBank::read_states() {
-  if (state_ == LifecycleState::kUnconfigured && !link_.is_connected())
+  if (state_ == LifecycleState::kUnconfigured)
     return fail(state_error(config_.name, "read_states", state_, "configured or active"));
+  return read_coils();
+}
+
+Result<std::vector<bool>> ModbusLedBank::read_coils() {
   const auto [lo, hi] = std::minmax_element(config_.coils.begin(), config_.coils.end());
   auto bits = link_.read_bits(Table::kCoil, config_.unit, *lo, *hi - *lo + 1);
   if (!bits) return fail(bits.error());

@@ -136,6 +136,7 @@ class ModbusLedBank final : public LedBank {
 
  private:
   Result<void> write_pattern(std::optional<std::size_t> on);
+  Result<std::vector<bool>> read_coils();  // any state; the link must be up
   ModbusLedBankConfig config_;
   ModbusLink link_;
   LifecycleState state_ = LifecycleState::kUnconfigured;
