@@ -676,8 +676,8 @@ ModbusSimServer::Outcome ModbusSimServer::serve_one(void* raw_ctx) {
     refresh(img, unit);
     if (!exempt && faults_.exception_count > 0) {
       --faults_.exception_count;
+      ++served_;  // counted before the peer can see the reply
       modbus_reply_exception(ctx, query, static_cast<unsigned>(faults_.exception_code));
-      ++served_;
       return Outcome::kServed;
     }
     if (!exempt && faults_.late_reply_count > 0) {
@@ -691,6 +691,7 @@ ModbusSimServer::Outcome ModbusSimServer::serve_one(void* raw_ctx) {
     Image& img = image_for(unit);
     if (delay_ms > 0) refresh(img, unit);
     react(img, unit, query, header);
+    ++served_;  // counted before the peer can see the reply
     modbus_reply(ctx, query, rc, img.mapping);
     // The fault-control registers are one-shot: the reply wrote them back.
     std::fill(img.mapping->tab_registers + kFaultBase, img.mapping->tab_registers + kFaultBase + 10,
@@ -698,7 +699,6 @@ ModbusSimServer::Outcome ModbusSimServer::serve_one(void* raw_ctx) {
     drop = faults_.drop_connections;
     faults_.drop_connections = false;
   }
-  ++served_;
   return drop ? Outcome::kDropAll : Outcome::kServed;
 }
 
