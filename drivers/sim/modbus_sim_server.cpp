@@ -179,7 +179,9 @@ void ScaledRealClock::sleep_for(Nanoseconds d) {
 
 namespace {
 constexpr double kDegPerRad = 57.29577951308232;
-constexpr milliseconds kMinBusy{50};  // real time
+// Real time. Long enough for a poller behind per-axis pulses (20 ms each on
+// AZ) on a loaded machine; real homing sequences take longer still.
+constexpr milliseconds kMinBusy{150};
 }  // namespace
 
 SimWorldDevices::SimWorldDevices(SimWorld& world)

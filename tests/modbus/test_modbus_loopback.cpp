@@ -342,10 +342,9 @@ TEST(ModbusStage, StallPastTheDeadlineSendsStopAndReportsTimeout) {
   EXPECT_FALSE(s.devices.axis(0).moving) << "the stop command reached the drive";
 }
 
-TEST(ModbusStage, InPositionLeftOverFromTheLastMoveDoesNotEndTheNext) {
-  // The server's drive holds busy for >= 30 ms; the stage polls at once after
-  // the trigger, while in_position from homing is still set on the wire
-  // for any drive that updates it late. Completion must wait for the edge.
+TEST(ModbusStage, FirstPollAfterTheTriggerReportsMotionThenSettlesAtTarget) {
+  // Right after the trigger the stage is in its "await the busy edge" phase
+  // and must report motion, not the idle state left from homing.
   StageRig rig("sim");
   rig.bring_up();
   if (HasFatalFailure()) return;

@@ -97,7 +97,7 @@ class ServedDevices {
 class KinematicDevices final : public ServedDevices {
  public:
   KinematicDevices(int axes, int leds,
-                   std::chrono::milliseconds min_busy = std::chrono::milliseconds(30));
+                   std::chrono::milliseconds min_busy = std::chrono::milliseconds(100));
   int axis_count() const override { return static_cast<int>(axes_.size()); }
   int led_count() const override { return static_cast<int>(leds_.size()); }
   AxisState axis(int i) override;
