@@ -1,0 +1,44 @@
+# Emulated USB capture board: the real libusb driver (UsbLink, UsbCcdArray)
+# against UsbBoardEmulator, presented by umockdev's in-process ioctl handler.
+# These tests must run under umockdev-wrapper (LD_PRELOAD); without umockdev
+# they are registered anyway and report SKIPPED (exit code 77), never passed.
+set(YPSRIG_USB_SKIP_CODE 77)
+find_program(UMOCKDEV_WRAPPER umockdev-wrapper)
+
+# One ctest entry per gtest suite, so a fault shows up by name in ctest.
+set(YPSRIG_USB_SUITES UsbLinkEmulated)
+
+if(UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
+  add_library(ypsrig_usb_testbed STATIC umockdev_board.cpp)
+  target_include_directories(ypsrig_usb_testbed PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(ypsrig_usb_testbed PUBLIC ypsrig::drivers PkgConfig::UMOCKDEV
+                                           PRIVATE ypsrig::build_flags)
+
+  file(GLOB YPSRIG_USB_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+  add_executable(test_usb_emulated usb_test_main.cpp ${YPSRIG_USB_TEST_SOURCES})
+  target_link_libraries(test_usb_emulated PRIVATE ypsrig_usb_testbed ypsrig::rig GTest::gtest
+                                                  GTest::gmock ypsrig::build_flags)
+  target_compile_definitions(test_usb_emulated PRIVATE
+    YPSRIG_USB_SKIP_CODE=${YPSRIG_USB_SKIP_CODE})
+  foreach(suite ${YPSRIG_USB_SUITES})
+    add_test(NAME usb_emulated.${suite}
+             COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:test_usb_emulated> --gtest_filter=${suite}.*)
+    set_tests_properties(usb_emulated.${suite} PROPERTIES
+      LABELS usb SKIP_RETURN_CODE ${YPSRIG_USB_SKIP_CODE} TIMEOUT 60
+      # libumockdev-preload must not be rejected by ASan when sanitizers are on.
+      ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0")
+  endforeach()
+
+  # Transport benchmark (run by bench/usb_capture_rate.sh under the wrapper).
+  if(YPSRIG_BUILD_BENCH AND EXISTS ${PROJECT_SOURCE_DIR}/bench/usb/bench_usb_capture.cpp)
+    add_executable(bench_usb_capture ${PROJECT_SOURCE_DIR}/bench/usb/bench_usb_capture.cpp)
+    target_link_libraries(bench_usb_capture PRIVATE ypsrig_usb_testbed ypsrig::rig ypsrig::build_flags)
+  endif()
+else()
+  foreach(suite ${YPSRIG_USB_SUITES})
+    add_test(NAME usb_emulated.${suite}
+             COMMAND sh -c "echo 'umockdev (umockdev-wrapper, libumockdev-dev) not found: skipped'; exit ${YPSRIG_USB_SKIP_CODE}")
+    set_tests_properties(usb_emulated.${suite} PROPERTIES
+      LABELS usb SKIP_RETURN_CODE ${YPSRIG_USB_SKIP_CODE})
+  endforeach()
+endif()

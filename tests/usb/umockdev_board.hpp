@@ -1,0 +1,52 @@
+// EmulatedUsbBus — presents UsbBoardEmulator instances to an unmodified
+// libusb through umockdev: a UMockdevTestbed with one sysfs USB device per
+// board, and an in-process ioctl handler (UMockdevIoctlBase "handle-ioctl")
+// that serves the usbfs ioctls libusb makes (SUBMITURB, REAPURBNDELAY,
+// DISCARDURB, CLAIM/RELEASEINTERFACE, CLEAR_HALT, GET_CAPABILITIES, ...) from
+// the board's state machine.
+//
+// Only works inside `umockdev-wrapper` (LD_PRELOAD of libumockdev-preload);
+// in_mock_environment() tells, and tests skip without it.
+//
+// Lifetime: create the bus and its boards before any libusb context that
+// should see them, and destroy every libusb handle before the bus. The ioctl
+// handler runs on umockdev's worker thread; the emulator is thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ypsrig/drivers/sim/usb_board_emulator.hpp"
+
+namespace ypsrig::testing {
+
+struct UrbCounters {
+  std::uint64_t submitted = 0;
+  std::uint64_t reaped = 0;
+  std::uint64_t discarded = 0;
+  int max_pending_bulk = 0;  // most bulk URBs queued at once (transfers in flight)
+};
+
+class EmulatedUsbBus {
+ public:
+  static bool in_mock_environment();
+
+  EmulatedUsbBus();
+  ~EmulatedUsbBus();
+  EmulatedUsbBus(const EmulatedUsbBus&) = delete;
+  EmulatedUsbBus& operator=(const EmulatedUsbBus&) = delete;
+
+  // Adds a board on bus 1 (addresses 1, 2, ...). `board` must outlive the bus.
+  void add_board(drivers::UsbBoardEmulator& board, std::uint16_t vid, std::uint16_t pid);
+  UrbCounters counters(std::size_t board_index = 0) const;
+
+  struct Device;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ypsrig::testing
