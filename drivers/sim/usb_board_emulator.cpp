@@ -1,10 +1,12 @@
 #include "ypsrig/drivers/sim/usb_board_emulator.hpp"
 
+#include "ypsrig/drivers/sim/sim_world.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <utility>
 
-namespace ypsrig::drivers {
+namespace ypsrig::drivers::sim {
 namespace {
 
 using usb::BoardError;
@@ -36,11 +38,25 @@ LineRenderer test_pattern_renderer(std::uint16_t elements_per_line, std::uint8_t
         samples[u * elements_per_line + i] = static_cast<std::uint16_t>(std::lround(v));
       }
     }
+    return false;
   };
 }
 
-UsbBoardEmulator::UsbBoardEmulator(UsbBoardConfig config, LineRenderer renderer)
-    : config_(std::move(config)), renderer_(std::move(renderer)) {
+LineRenderer sim_world_renderer(SimWorld& world) {
+  return [&world](const BoardExposure& e, std::span<std::uint16_t> samples) {
+    const RenderedLines r = world.render_lines(Microseconds(e.integration_us));
+    std::size_t at = 0;
+    for (const auto& line : r.lines) {
+      const std::size_t n = std::min(line.size(), samples.size() - at);
+      std::copy_n(line.begin(), n, samples.begin() + static_cast<std::ptrdiff_t>(at));
+      at += n;
+    }
+    return r.saturated;
+  };
+}
+
+UsbBoardEmulator::UsbBoardEmulator(UsbBoardConfig config, LineRenderer renderer, Clock* clock)
+    : config_(std::move(config)), renderer_(std::move(renderer)), clock_(clock) {
   timing_ = {config_.integration_us, config_.master_clock_hz};
   samples_.resize(std::size_t{config_.units} * config_.elements_per_line);
 }
@@ -118,11 +134,14 @@ UsbControlReply UsbBoardEmulator::refuse(BoardError why) {
   return r;
 }
 
-std::uint64_t UsbBoardEmulator::frame_period_us() const {
+std::uint64_t UsbBoardEmulator::readout_us() const {
   // Readout of one line: 4 master clocks per element (TCD1304 data rate fM/4).
-  const std::uint64_t readout_us = 4ull * config_.elements_per_line * 1'000'000ull /
-                                   std::max<std::uint32_t>(timing_.master_clock_hz, 1);
-  return std::max<std::uint64_t>(timing_.integration_us, readout_us);
+  return 4ull * config_.elements_per_line * 1'000'000ull /
+         std::max<std::uint32_t>(timing_.master_clock_hz, 1);
+}
+
+std::uint64_t UsbBoardEmulator::frame_period_us() const {
+  return std::max<std::uint64_t>(timing_.integration_us, readout_us());
 }
 
 UsbControlReply UsbBoardEmulator::control(const UsbSetup& s, std::span<const std::uint8_t> out) {
@@ -229,7 +248,7 @@ UsbBulkReply UsbBoardEmulator::bulk_in(std::uint8_t endpoint, std::size_t max_le
     r.status = UsbBulkStatus::kStall;
     return r;
   }
-  if (state_ != BoardState::kAcquiring || withholding_) return r;  // nothing due: NAK
+  if (state_ != BoardState::kAcquiring || withholding_ || unresponsive_) return r;  // NAK
   if (withhold_next_) {
     withhold_next_ = false;
     withholding_ = true;  // until the host gives up on this transfer
@@ -258,11 +277,21 @@ UsbBulkReply UsbBoardEmulator::bulk_in(std::uint8_t endpoint, std::size_t max_le
     counters_.frames_sent += lose_next_;
     lose_next_ = 0;
   }
+  if (clock_ != nullptr) {
+    device_time_us_ = static_cast<std::uint64_t>(
+        std::chrono::duration_cast<std::chrono::microseconds>(clock_->now()).count());
+    clock_->sleep_for(std::chrono::microseconds(timing_.integration_us));
+  }
   const BoardExposure e{next_sequence_, device_time_us_, timing_.integration_us};
-  renderer_(e, samples_);
+  bool saturated = renderer_(e, samples_);
+  if (clock_ != nullptr) {
+    // The readout follows the exposure; the frame leaves when it is complete.
+    clock_->sleep_for(std::chrono::microseconds(readout_us()));
+  }
   const auto full = static_cast<std::uint16_t>((1u << config_.adc_bits) - 1u);
-  if (std::any_of(samples_.begin(), samples_.end(),
-                  [full](std::uint16_t v) { return v >= full; })) {
+  saturated = saturated || std::any_of(samples_.begin(), samples_.end(),
+                                       [full](std::uint16_t v) { return v >= full; });
+  if (saturated) {
     h.flags |= usb::kFrameSaturated;
     sticky_flags_ |= usb::kFrameSaturated;
   }
@@ -275,8 +304,8 @@ UsbBulkReply UsbBoardEmulator::bulk_in(std::uint8_t endpoint, std::size_t max_le
   r.data = usb::encode_frame(h, samples_);
   r.status = UsbBulkStatus::kData;
 
-  if (corrupt_next_) {
-    corrupt_next_ = false;
+  if (corrupt_next_ > 0) {
+    --corrupt_next_;
     r.data.back() ^= 0xA5;
   }
   if (truncate_armed_) {
@@ -313,6 +342,10 @@ void UsbBoardEmulator::stall_next_read() {
   std::lock_guard lock(mu_);
   stall_next_ = true;
 }
+void UsbBoardEmulator::set_unresponsive(bool on) {
+  std::lock_guard lock(mu_);
+  unresponsive_ = on;
+}
 void UsbBoardEmulator::withhold_next_frame() {
   std::lock_guard lock(mu_);
   withhold_next_ = true;
@@ -326,9 +359,9 @@ void UsbBoardEmulator::disconnect_after(std::uint64_t frames) {
   disconnect_armed_ = true;
   frames_until_disconnect_ = frames;
 }
-void UsbBoardEmulator::corrupt_next_crc() {
+void UsbBoardEmulator::corrupt_next_crc(std::uint32_t frames) {
   std::lock_guard lock(mu_);
-  corrupt_next_ = true;
+  corrupt_next_ += frames;
 }
 void UsbBoardEmulator::truncate_next_frame(std::size_t bytes) {
   std::lock_guard lock(mu_);
@@ -354,4 +387,4 @@ BoardState UsbBoardEmulator::state() const {
   return state_;
 }
 
-}  // namespace ypsrig::drivers
+}  // namespace ypsrig::drivers::sim

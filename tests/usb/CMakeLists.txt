@@ -6,7 +6,7 @@ set(YPSRIG_USB_SKIP_CODE 77)
 find_program(UMOCKDEV_WRAPPER umockdev-wrapper)
 
 # One ctest entry per gtest suite, so a fault shows up by name in ctest.
-set(YPSRIG_USB_SUITES UsbLinkEmulated)
+set(YPSRIG_USB_SUITES UsbLinkEmulated UsbCcdArrayCapture UsbCcdArrayFaults Usb/LinearCcdArrayContract)
 
 if(UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
   add_library(ypsrig_usb_testbed STATIC umockdev_board.cpp)
@@ -21,9 +21,12 @@ if(UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
   target_compile_definitions(test_usb_emulated PRIVATE
     YPSRIG_USB_SKIP_CODE=${YPSRIG_USB_SKIP_CODE})
   foreach(suite ${YPSRIG_USB_SUITES})
-    add_test(NAME usb_emulated.${suite}
-             COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:test_usb_emulated> --gtest_filter=${suite}.*)
-    set_tests_properties(usb_emulated.${suite} PROPERTIES
+    string(REPLACE "/" "." name ${suite})
+    # "Suite.*" for plain suites, "Prefix/Suite/*" for typed instantiations.
+    add_test(NAME usb_emulated.${name}
+             COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:test_usb_emulated>
+                     --gtest_filter=${suite}.*:${suite}/*)
+    set_tests_properties(usb_emulated.${name} PROPERTIES
       LABELS usb SKIP_RETURN_CODE ${YPSRIG_USB_SKIP_CODE} TIMEOUT 60
       # libumockdev-preload must not be rejected by ASan when sanitizers are on.
       ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0")
@@ -36,9 +39,10 @@ if(UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
   endif()
 else()
   foreach(suite ${YPSRIG_USB_SUITES})
-    add_test(NAME usb_emulated.${suite}
+    string(REPLACE "/" "." name ${suite})
+    add_test(NAME usb_emulated.${name}
              COMMAND sh -c "echo 'umockdev (umockdev-wrapper, libumockdev-dev) not found: skipped'; exit ${YPSRIG_USB_SKIP_CODE}")
-    set_tests_properties(usb_emulated.${suite} PROPERTIES
+    set_tests_properties(usb_emulated.${name} PROPERTIES
       LABELS usb SKIP_RETURN_CODE ${YPSRIG_USB_SKIP_CODE})
   endforeach()
 endif()

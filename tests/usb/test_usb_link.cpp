@@ -13,6 +13,10 @@
 namespace ypsrig::drivers::usb {
 namespace {
 
+using sim::test_pattern_renderer;
+using sim::UsbBoardConfig;
+using sim::UsbBoardEmulator;
+
 // Short on purpose: libusb busy-polls the emulated fd while a transfer waits.
 constexpr Milliseconds kControlTimeout{200};
 constexpr Milliseconds kFrameTimeout{300};
@@ -21,7 +25,7 @@ class UsbLinkEmulated : public ::testing::Test {
  protected:
   UsbBoardConfig cfg_;
   UsbBoardEmulator board_{cfg_, test_pattern_renderer(cfg_.elements_per_line, cfg_.adc_bits)};
-  testing::EmulatedUsbBus bus_;
+  emulation::EmulatedUsbBus bus_;
   FrameGeometry geometry_{cfg_.units, cfg_.elements_per_line, kHeaderBytes};
 
   void SetUp() override { bus_.add_board(board_, kDefaultVid, kDefaultPid); }

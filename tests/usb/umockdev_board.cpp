@@ -12,10 +12,10 @@
 #include <mutex>
 #include <stdexcept>
 
-namespace ypsrig::testing {
+namespace ypsrig::emulation {
 namespace {
 
-using drivers::UsbBulkStatus;
+using drivers::sim::UsbBulkStatus;
 
 // A URB the host submitted and has not reaped yet, with umockdev's local
 // copies of the urb struct and its buffer (synced back to the client when the
@@ -35,7 +35,7 @@ void release(Urb& u) {
 }  // namespace
 
 struct EmulatedUsbBus::Device {
-  drivers::UsbBoardEmulator* board = nullptr;
+  drivers::sim::UsbBoardEmulator* board = nullptr;
   UMockdevIoctlBase* handler = nullptr;
   std::string devnode;
   std::deque<Urb> waiting;  // bulk IN URBs with no data yet (NAK)
@@ -76,9 +76,9 @@ struct EmulatedUsbBus::Device {
   void submit_control(Urb u) {
     usbdevfs_urb* f = u.fields();
     const std::uint8_t* b = u.buffer->data;
-    drivers::UsbSetup s{b[0], b[1], static_cast<std::uint16_t>(b[2] | b[3] << 8),
-                        static_cast<std::uint16_t>(b[4] | b[5] << 8),
-                        static_cast<std::uint16_t>(b[6] | b[7] << 8)};
+    drivers::sim::UsbSetup s{b[0], b[1], static_cast<std::uint16_t>(b[2] | b[3] << 8),
+                             static_cast<std::uint16_t>(b[4] | b[5] << 8),
+                             static_cast<std::uint16_t>(b[6] | b[7] << 8)};
     const bool in = (s.request_type & 0x80) != 0;
     const std::size_t room = static_cast<std::size_t>(f->buffer_length) - 8;
     std::span<const std::uint8_t> out;
@@ -250,7 +250,7 @@ EmulatedUsbBus::~EmulatedUsbBus() {
   g_object_unref(impl_->testbed);
 }
 
-void EmulatedUsbBus::add_board(drivers::UsbBoardEmulator& board, std::uint16_t vid,
+void EmulatedUsbBus::add_board(drivers::sim::UsbBoardEmulator& board, std::uint16_t vid,
                                std::uint16_t pid) {
   auto d = std::make_unique<Device>();
   d->board = &board;
@@ -303,4 +303,4 @@ UrbCounters EmulatedUsbBus::counters(std::size_t board_index) const {
   return d.counters;
 }
 
-}  // namespace ypsrig::testing
+}  // namespace ypsrig::emulation

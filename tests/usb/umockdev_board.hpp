@@ -20,7 +20,7 @@
 
 #include "ypsrig/drivers/sim/usb_board_emulator.hpp"
 
-namespace ypsrig::testing {
+namespace ypsrig::emulation {
 
 struct UrbCounters {
   std::uint64_t submitted = 0;
@@ -39,7 +39,7 @@ class EmulatedUsbBus {
   EmulatedUsbBus& operator=(const EmulatedUsbBus&) = delete;
 
   // Adds a board on bus 1 (addresses 1, 2, ...). `board` must outlive the bus.
-  void add_board(drivers::UsbBoardEmulator& board, std::uint16_t vid, std::uint16_t pid);
+  void add_board(drivers::sim::UsbBoardEmulator& board, std::uint16_t vid, std::uint16_t pid);
   UrbCounters counters(std::size_t board_index = 0) const;
 
   struct Device;
@@ -49,4 +49,4 @@ class EmulatedUsbBus {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace ypsrig::testing
+}  // namespace ypsrig::emulation

@@ -10,7 +10,7 @@
 
 int main(int argc, char** argv) {
   ::testing::InitGoogleTest(&argc, argv);
-  if (!ypsrig::testing::EmulatedUsbBus::in_mock_environment()) {
+  if (!ypsrig::emulation::EmulatedUsbBus::in_mock_environment()) {
     std::printf("not running under umockdev-wrapper: emulated USB tests SKIPPED\n");
     return YPSRIG_USB_SKIP_CODE;
   }

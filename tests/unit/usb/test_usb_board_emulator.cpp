@@ -6,7 +6,7 @@
 
 #include "ypsrig/drivers/sim/usb_board_emulator.hpp"
 
-namespace ypsrig::drivers {
+namespace ypsrig::drivers::sim {
 namespace {
 
 using usb::Request;
@@ -145,4 +145,4 @@ TEST_F(BoardEmulator, ServesTheSerialAsAStringDescriptor) {
 }
 
 }  // namespace
-}  // namespace ypsrig::drivers
+}  // namespace ypsrig::drivers::sim

@@ -7,19 +7,22 @@
 // STALL, or no device) and CLEAR_HALT. The lines of each exposure come from a
 // LineRenderer (a test pattern, or the simulated world).
 //
-// Time: the board runs on its own device clock (µs). It does not wait: a frame
-// is produced when the host reads and one is due (acquiring state), stamped
-// with the device time of its exposure start; each frame advances the device
-// clock by the frame period max(integration, readout) of PROTOCOL.md. So an
-// emulated capture is as fast as the transport, which is what a transport
-// benchmark wants, while the headers carry the board's real timing.
+// Time: a frame is produced when the host reads and one is due (acquiring
+// state). With a Clock (the rig's SimClock, shared with the SimWorld that
+// renders the lines) the board takes the exposure and readout on that clock:
+// it waits the integration time, renders the lines integrated over it (ending
+// then), waits the readout, and stamps the frame with the clock's time (µs) at
+// the exposure start. Without a Clock it keeps a virtual device clock that
+// advances by the frame period max(integration, readout) per frame and never
+// waits: an emulated capture is then as fast as the transport (benchmarks).
 //
 // Faults are requested from the test thread and act on the next matching
 // request (one-shot unless stated): see the fault setters below.
 //
 // Thread safety: every public member is safe to call from any thread (one
-// mutex); the renderer is called with that mutex held, from the thread that
-// makes the bulk request.
+// mutex); the renderer and the clock waits run with that mutex held, on the
+// thread that makes the bulk request (so a fault set meanwhile waits for the
+// frame in progress).
 #pragma once
 
 #include <cstddef>
@@ -30,9 +33,12 @@
 #include <string>
 #include <vector>
 
+#include "ypsrig/drivers/clock.hpp"
 #include "ypsrig/drivers/usb/protocol.hpp"
 
-namespace ypsrig::drivers {
+namespace ypsrig::drivers::sim {
+
+class SimWorld;
 
 struct UsbBoardConfig {
   std::string serial = "YPSB-000001";  // at most 16 ASCII characters
@@ -53,12 +59,18 @@ struct BoardExposure {
   std::uint64_t start_us = 0;  // device clock
   std::uint32_t integration_us = 0;
 };
-// Fills `samples` (units * elements, unit 0 first) with ADC codes.
-using LineRenderer = std::function<void(const BoardExposure&, std::span<std::uint16_t> samples)>;
+// Fills `samples` (units * elements, unit 0 first) with ADC codes of the
+// exposure that has just ended; returns true if the sensor saturated (the
+// board also flags samples at ADC full scale itself).
+using LineRenderer = std::function<bool(const BoardExposure&, std::span<std::uint16_t> samples)>;
 
 // A deterministic pattern: a dark level with a dip (light) whose position
 // moves with the unit and the sequence number, so tests can tell frames apart.
 LineRenderer test_pattern_renderer(std::uint16_t elements_per_line, std::uint8_t adc_bits);
+// The lines a SimWorld renders for the exposure (SimWorld::render_lines),
+// unit by unit. The world must outlive the renderer; its units and raw
+// elements must match the board's config.
+LineRenderer sim_world_renderer(SimWorld& world);
 
 struct UsbSetup {
   std::uint8_t request_type = 0;
@@ -97,7 +109,9 @@ struct UsbBoardCounters {
 
 class UsbBoardEmulator final {
  public:
-  UsbBoardEmulator(UsbBoardConfig config, LineRenderer renderer);
+  // `clock` may be null (virtual device time, no waiting); else it must
+  // outlive the board.
+  UsbBoardEmulator(UsbBoardConfig config, LineRenderer renderer, Clock* clock = nullptr);
 
   const UsbBoardConfig& config() const { return config_; }
   usb::Identity identity() const;
@@ -118,13 +132,15 @@ class UsbBoardEmulator final {
   // --- faults (one-shot unless stated) ---
   // The next bulk read STALLs the endpoint (stays halted until clear_halt()).
   void stall_next_read();
+  // While on, no frame is sent at all (the board stops answering on EP 0x81).
+  void set_unresponsive(bool on);
   // The next frame due is never sent: the host's read stays pending until the
   // host gives up; the exposure is lost (its sequence number is not used).
   void withhold_next_frame();
   // After `frames` more frames the board disconnects (0: at once); sticky.
   void disconnect_after(std::uint64_t frames);
-  // The next frame's CRC is wrong.
-  void corrupt_next_crc();
+  // The next `frames` frames have a wrong CRC.
+  void corrupt_next_crc(std::uint32_t frames = 1);
   // The next frame is cut after `bytes` bytes (a short transfer).
   void truncate_next_frame(std::size_t bytes);
   // `count` frames are lost in transport before the next one (sequence gap,
@@ -142,10 +158,13 @@ class UsbBoardEmulator final {
   UsbControlReply refuse(usb::BoardError why);
   UsbControlReply string_descriptor(std::uint8_t index, std::uint16_t max_length) const;
   std::uint64_t frame_period_us() const;
+  std::uint64_t readout_us() const;
 
   mutable std::mutex mu_;
   UsbBoardConfig config_;
   LineRenderer renderer_;
+  Clock* clock_ = nullptr;
+  bool unresponsive_ = false;
   usb::BoardState state_ = usb::BoardState::kIdle;
   usb::BoardError last_error_ = usb::BoardError::kNone;
   std::uint16_t sticky_flags_ = 0;
@@ -160,7 +179,7 @@ class UsbBoardEmulator final {
   bool stall_next_ = false;
   bool withhold_next_ = false;
   bool withholding_ = false;
-  bool corrupt_next_ = false;
+  std::uint32_t corrupt_next_ = 0;
   std::size_t truncate_next_ = 0;
   bool truncate_armed_ = false;
   std::uint32_t lose_next_ = 0;
@@ -171,4 +190,4 @@ class UsbBoardEmulator final {
   std::vector<std::uint16_t> samples_;
 };
 
-}  // namespace ypsrig::drivers
+}  // namespace ypsrig::drivers::sim
