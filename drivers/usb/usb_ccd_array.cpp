@@ -100,6 +100,14 @@ Result<void> UsbCcdArray::send_timing(Microseconds t) {
   return ok;
 }
 
+Result<void> UsbCcdArray::arm(std::uint16_t frames) {
+  auto ok = vendor_out(Request::kArm, frames, {});
+  if (ok || ok.error().code != ErrorCode::kDevice) return ok;
+  // Refused: most likely still acquiring after an aborted capture. STOP, then once more.
+  if (auto stop = vendor_out(Request::kStop, 0, {}); !stop) return stop;
+  return vendor_out(Request::kArm, frames, {});
+}
+
 Result<void> UsbCcdArray::configure() {
   if (auto ok = require(LifecycleState::kUnconfigured, "configure"); !ok) return ok;
   usb::UsbLinkOptions lo = options_.link;
@@ -208,7 +216,9 @@ Result<LineSet> UsbCcdArray::accept(std::span<const std::uint8_t> frame,
     const auto step =
         static_cast<std::uint32_t>(h->sequence - static_cast<std::uint32_t>(last_sequence_));
     seq = last_sequence_ + step;
-    const std::uint64_t explained = 1 + discarded_before;
+    // Frames this capture discarded and frames the board says it dropped
+    // are accounted for; anything beyond is lost in transport.
+    const std::uint64_t explained = 1 + discarded_before + h->dropped_count;
     if (step > explained) {
       set.flags |= kLineSetSequenceGap;
       stats_.frames_lost += step - explained;
@@ -222,6 +232,7 @@ Result<LineSet> UsbCcdArray::accept(std::span<const std::uint8_t> frame,
   }
   if ((h->flags & usb::kFrameSaturated) != 0) set.flags |= kLineSetSaturated;
   if ((h->flags & (usb::kFrameOverrun | usb::kFrameDropped)) != 0) set.flags |= kLineSetOverrun;
+  stats_.frames_dropped_by_board += h->dropped_count;
   set.sequence = seq;
   set.integration = Microseconds(h->integration_us);
   const Nanoseconds offset = Microseconds(h->timestamp_us - first_ts_us_);
@@ -250,7 +261,7 @@ Result<LineSet> UsbCcdArray::capture(Nanoseconds timeout) {
       // Stamp before TRIGGER: the exposure starts after this.
       trigger_time_ = clock_.now();
       have_first_ts_ = false;
-      if (auto ok = vendor_out(Request::kArm, 1, {}); !ok) return fail(ok.error());
+      if (auto ok = arm(1); !ok) return fail(ok.error());
       if (auto ok = vendor_out(Request::kTrigger, 0, {}); !ok) return fail(ok.error());
       need_trigger = false;
     }
@@ -264,11 +275,9 @@ Result<LineSet> UsbCcdArray::capture(Nanoseconds timeout) {
         ++stats_.stalls_cleared;
         continue;  // the frame is still queued on the board
       }
-      if (e.code == ErrorCode::kTimeout) {
-        ++stats_.timeouts;
-        // Resynchronise: the board may still hold an exposure for us.
-        static_cast<void>(vendor_out(Request::kStop, 0, {}));
-      }
+      if (e.code == ErrorCode::kTimeout) ++stats_.timeouts;
+      // Resynchronise: the board may still hold an exposure for us.
+      if (e.code != ErrorCode::kDisconnected) static_cast<void>(vendor_out(Request::kStop, 0, {}));
       return fail(with_device(e));
     }
     auto set = accept(std::span<const std::uint8_t>(buffer_.data(), *n), discarded);
@@ -288,7 +297,7 @@ Result<void> UsbCcdArray::start_stream() {
     return fail(Error{ErrorCode::kState, "already streaming", false, name(), "stream"});
   trigger_time_ = clock_.now();
   have_first_ts_ = false;
-  if (auto ok = vendor_out(Request::kArm, 0, {}); !ok) return ok;
+  if (auto ok = arm(0); !ok) return ok;
   if (auto ok = link_->start_stream(usb::kFrameEndpoint, buffer_.size(), options_.stream_transfers);
       !ok) {
     static_cast<void>(vendor_out(Request::kStop, 0, {}));
@@ -306,12 +315,35 @@ Result<LineSet> UsbCcdArray::next(Nanoseconds timeout) {
   if (!streaming_)
     return fail(Error{ErrorCode::kState, "next() without a stream", false, name(), "stream"});
   std::uint64_t discarded = 0;
+  int stalls = 0;
   for (;;) {
     auto n = link_->read_stream(stream_buffer_, to_ms(timeout));
     if (!n) {
-      if (!link_->streaming()) streaming_ = false;  // a failed transfer ended the stream
-      if (n.error().code == ErrorCode::kTimeout) ++stats_.timeouts;
-      return fail(with_device(n.error()));
+      const Error& e = n.error();
+      if (e.code == ErrorCode::kDevice && stalls < options_.max_stall_retries) {
+        // The stall ended the link's stream; the board is still free-running.
+        ++stalls;
+        if (auto ok = link_->clear_halt(usb::kFrameEndpoint); !ok) {
+          streaming_ = false;
+          return fail(with_device(ok.error()));
+        }
+        ++stats_.stalls_cleared;
+        if (auto ok =
+                link_->start_stream(usb::kFrameEndpoint, buffer_.size(), options_.stream_transfers);
+            !ok) {
+          streaming_ = false;
+          return fail(with_device(ok.error()));
+        }
+        continue;
+      }
+      if (e.code == ErrorCode::kTimeout) ++stats_.timeouts;
+      if (!link_->streaming()) {
+        // A failed transfer ended the stream: leave the board idle too.
+        streaming_ = false;
+        if (e.code != ErrorCode::kDisconnected)
+          static_cast<void>(vendor_out(Request::kStop, 0, {}));
+      }
+      return fail(with_device(e));
     }
     auto set = accept(std::span<const std::uint8_t>(stream_buffer_.data(), *n), discarded);
     if (set) return set;

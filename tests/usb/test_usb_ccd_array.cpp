@@ -206,12 +206,33 @@ TEST_F(UsbCcdArrayFaults, SequenceGapIsFlaggedAndCounted) {
   EXPECT_FALSE(capture_ok().has(kLineSetSequenceGap)) << "the flag is for that set only";
 }
 
-TEST_F(UsbCcdArrayFaults, BoardSideDropsAreReportedAsOverrun) {
+TEST_F(UsbCcdArrayFaults, BoardSideDropsAreReportedAsOverrunNotTransportLoss) {
   bring_up();
-  capture_ok();
-  board_.drop_frames_on_board(1);
+  const LineSet before = capture_ok();
+  board_.drop_frames_on_board(2);
   const LineSet s = capture_ok();
+  EXPECT_EQ(s.sequence, before.sequence + 3);
   EXPECT_TRUE(s.has(kLineSetOverrun));
+  EXPECT_FALSE(s.has(kLineSetSequenceGap)) << "the board accounted for the missing numbers";
+  EXPECT_EQ(ccd_->stats().frames_dropped_by_board, 2u);
+  EXPECT_EQ(ccd_->stats().frames_lost, 0u);
+}
+
+TEST_F(UsbCcdArrayFaults, StallMidStreamIsClearedAndTheStreamResumesInOrder) {
+  bring_up();
+  ASSERT_TRUE(ccd_->start_stream());
+  auto first = ccd_->next(kCaptureTimeout);
+  ASSERT_TRUE(first) << first.error().describe();
+  board_.stall_next_read();
+  std::uint64_t last = first->sequence;
+  for (int i = 0; i < 6; ++i) {
+    auto s = ccd_->next(kCaptureTimeout);
+    ASSERT_TRUE(s) << s.error().describe();
+    EXPECT_GT(s->sequence, last);
+    last = s->sequence;
+  }
+  EXPECT_EQ(ccd_->stats().stalls_cleared, 1u);
+  EXPECT_TRUE(ccd_->streaming());
 }
 
 // ---- the shared contract, on a board that renders the simulated world ----

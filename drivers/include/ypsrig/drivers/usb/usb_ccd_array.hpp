@@ -16,10 +16,12 @@
 //     it), count it, and take a fresh exposure (at most `max_frame_retries`;
 //     then kProtocol, retryable);
 //   - no frame in time: STOP (resynchronise) and kTimeout (retryable);
-//   - a sequence step larger than 1 + the frames this capture discarded:
-//     the set is used (it passed its checks) and flagged kLineSetSequenceGap,
-//     counted in stats().frames_lost; board-side drops (overrun / dropped
-//     flags) give kLineSetOverrun;
+//   - a sequence step larger than 1 + the frames this capture discarded +
+//     the frames the board says it dropped: the set is used (it passed its
+//     checks) and flagged kLineSetSequenceGap, counted in stats().frames_lost;
+//     board-side drops (overrun / dropped flags) give kLineSetOverrun;
+//   - ARM refused (board still acquiring after an aborted capture): STOP and
+//     ARM once more; any other failure but a disconnect STOPs the board;
 //   - disconnect: kDisconnected (not retryable), and every later call
 //     reports it until cleanup() + configure().
 // Timestamps: LineSet::timestamp is on the injected Clock: the time of the
@@ -58,8 +60,9 @@ struct UsbCaptureStats {
   std::uint64_t frames_discarded = 0;  // failed a check (sum of the next three)
   std::uint64_t crc_errors = 0;
   std::uint64_t short_frames = 0;
-  std::uint64_t malformed_frames = 0;  // long, bad magic / version / header / geometry
-  std::uint64_t frames_lost = 0;       // sequence numbers never seen
+  std::uint64_t malformed_frames = 0;         // long, bad magic / version / header / geometry
+  std::uint64_t frames_lost = 0;              // lost in transport: sequence numbers never seen
+  std::uint64_t frames_dropped_by_board = 0;  // the board's FIFO overflowed (dropped_count)
   std::uint64_t stalls_cleared = 0;
   std::uint64_t timeouts = 0;
 };
@@ -89,7 +92,8 @@ class UsbCcdArray final : public LinearCcdArray {
   // Free-running acquisition (kActive): the board exposes back to back and
   // `stream_transfers` bulk transfers stay in flight. next() returns the sets
   // in order, with the same checks as capture() (a defective frame is skipped
-  // and counted; a gap is flagged). capture() is refused (kState) while
+  // and counted; a gap is flagged; a STALL is cleared and the stream
+  // restarted, at most max_stall_retries times per call). capture() is refused (kState) while
   // streaming; stop_stream() returns the board to idle.
   Result<void> start_stream();
   Result<LineSet> next(Nanoseconds timeout);
@@ -103,6 +107,7 @@ class UsbCcdArray final : public LinearCcdArray {
   Result<void> vendor_out(usb::Request r, std::uint16_t value, std::span<const std::uint8_t> data);
   Result<std::vector<std::uint8_t>> vendor_in(usb::Request r, std::size_t length);
   Result<void> send_timing(Microseconds t);
+  Result<void> arm(std::uint16_t frames);
   Result<void> require(LifecycleState s, const char* call) const;
   Result<void> require_link(const char* call) const;
   // Checks one received frame; on success fills `set` (sequence accounting
