@@ -84,6 +84,7 @@ class UsbCcdArray final : public LinearCcdArray {
   const solver::CcdGeometry& geometry() const override { return options_.geometry; }
   // 10 us (TCD1304 shutter minimum) .. 1 s.
   IntegrationLimits integration_limits() const override;
+  // 2^adc_bits - 1 from IDENTIFY; 65535 (a 16-bit board) until configured.
   std::uint16_t full_scale() const override;
   Result<void> set_integration_time(Microseconds t) override;
   Microseconds integration_time() const override { return integration_; }
