@@ -3,6 +3,8 @@
 #include <algorithm>
 
 #include "ypsrig/drivers/sim/sim_devices.hpp"
+#include "ypsrig/drivers/usb/usb_ccd_array.hpp"
+#include "ypsrig/rig/config/usb_ccd_config.hpp"
 #include "ypsrig/rig/modbus_devices.hpp"
 
 namespace ypsrig::rig {
@@ -47,6 +49,9 @@ RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options
     unsupported(rig.leds.node, rig.leds.driver, "leds");
   if (rig.ccd.driver == "sim")
     d.ccd = std::make_unique<drivers::sim::SimCcdArray>(*d.world);
+  else if (rig.ccd.driver == "usb" && rig.ccd.node)
+    d.ccd = std::make_unique<drivers::UsbCcdArray>(parse_usb_ccd(*rig.ccd.node, rig.sensor),
+                                                   *d.clock);
   else
     unsupported(rig.ccd.node, rig.ccd.driver, "ccd");
   return d;

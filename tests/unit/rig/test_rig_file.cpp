@@ -239,15 +239,26 @@ TEST(RigFile, BadLedCsvNamesItsLineAndColumn) {
   }
 }
 
-TEST(RigFactory, UnbuiltDriverIsAConfigErrorAtTheDriverKey) {
-  const std::string text = replace_line(base_rig(), 12, "ccd: {driver: usb}");
-  const RigDescription r = parse_text(text);
+TEST(RigFactory, UnknownDriverIsAConfigErrorAtTheDriverKey) {
+  const std::string text = replace_line(base_rig(), 12, "ccd: {driver: gige}");
   try {
-    (void)build_rig(r);
-    FAIL() << "built a usb board without a usb driver";
+    (void)build_rig(parse_text(text));
+    FAIL() << "built a ccd board for a driver that does not exist";
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.where().line, 12) << e.what();
+    EXPECT_NE(std::string(e.what()).find("'usb'"), std::string::npos) << e.what();
   }
+}
+
+TEST(RigFactory, UsbBoardIsBuiltWithoutTouchingTheBus) {
+  // Construction does no I/O (STYLE.md lifecycle): a rig naming a USB board
+  // builds on a machine without one; configure() is where the bus is opened.
+  const std::string text =
+      replace_line(base_rig(), 12, "ccd: {driver: usb, vid: 0x1d50, pid: 0x6130}");
+  const RigDescription r = parse_text(text);
+  auto devices = build_rig(r);
+  ASSERT_NE(devices.ccd, nullptr);
+  EXPECT_EQ(devices.ccd->geometry().effective_pixels, r.sensor.ccd.effective_pixels);
 }
 
 }  // namespace
