@@ -9,6 +9,7 @@ foreach(src ${YPSRIG_FUZZ_SOURCES})
   string(REGEX REPLACE "^fuzz_" "" name ${target})
   add_executable(${target} ${src})
   target_link_libraries(${target} PRIVATE ypsrig::rig ypsrig::build_flags)
+  target_compile_definitions(${target} PRIVATE YPSRIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_compile_options(${target} PRIVATE -fsanitize=fuzzer)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer)
   add_test(NAME fuzz.${name}
