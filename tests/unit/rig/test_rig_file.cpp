@@ -263,3 +263,21 @@ TEST(RigFactory, UsbBoardIsBuiltWithoutTouchingTheBus) {
 
 }  // namespace
 }  // namespace ypsrig::rig
+
+namespace ypsrig::rig {
+namespace {
+
+TEST(RigFactory, ShippedHardwareExampleBuildsWithoutIo) {
+  const auto rig = load_rig_file(std::string(YPSRIG_SOURCE_DIR) + "/fixtures/rigs/example-hardware.yaml");
+  EXPECT_EQ(rig.stage.driver, "modbus");
+  EXPECT_EQ(rig.leds.driver, "modbus");
+  EXPECT_EQ(rig.ccd.driver, "usb");
+  EXPECT_FALSE(rig.any_sim());
+  auto devices = build_rig(rig);
+  EXPECT_NE(devices.stage, nullptr);
+  EXPECT_NE(devices.leds, nullptr);
+  EXPECT_NE(devices.ccd, nullptr);
+}
+
+}  // namespace
+}  // namespace ypsrig::rig
