@@ -9,6 +9,7 @@ foreach(dir ${YPSRIG_TEST_DIRS})
     file(GLOB sources CONFIGURE_DEPENDS ${dir}/*.cpp)
     if(sources)
       add_executable(test_${module} ${sources})
+      target_include_directories(test_${module} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
       target_link_libraries(test_${module} PRIVATE ypsrig::rig GTest::gtest GTest::gmock
                                                    GTest::gtest_main ypsrig::build_flags)
       target_compile_definitions(test_${module} PRIVATE

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "support/cli_fixture.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/rig/config/sensor_file.hpp"
@@ -20,35 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 using namespace ypsrig::solver;
 
-class CliPose : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("ypsrig_cli_pose_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  int run(const std::string& args) {
-    const std::string cmd =
-        std::string(YPSRIG_EXE) + " " + args + " >" + path("stdout") + " 2>" + path("stderr");
-    const int status = std::system(cmd.c_str());
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  std::string slurp(const std::string& name) const {
-    std::ifstream in(path(name));
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-  }
-  void write(const std::string& name, const std::string& text) const {
-    std::ofstream(path(name)) << text;
-  }
-
-  fs::path dir_;
-};
+using CliPose = ypsrig::testing::CliFixture;
 
 const std::string kSensor = std::string(YPSRIG_SOURCE_DIR) + "/fixtures/sensors/yps-paper.yaml";
 const std::string kCalibration =
