@@ -102,6 +102,13 @@ Result<std::vector<std::int32_t>> prepare_dark_line(std::span<const std::uint16_
 // Errors: wrong raw or dark length.
 Result<float> raw_to_signal(std::span<const std::uint16_t> raw, const CcdGeometry& ccd,
                             std::span<const std::int32_t> dark, std::span<float> signal);
+// Earlier signature (the work buffer is no longer needed); kept for callers
+// written against it.
+inline Result<float> raw_to_signal(std::span<const std::uint16_t> raw, const CcdGeometry& ccd,
+                                   std::span<const std::int32_t> dark, std::span<float> signal,
+                                   std::span<std::int32_t> /*work*/) {
+  return raw_to_signal(raw, ccd, dark, signal);
+}
 
 // Finds the line image on a signal line (any length >= 64).
 PeakResult find_peak(std::span<const float> signal, const PeakOptions& options);
