@@ -1,0 +1,38 @@
+// Writers: every report is a pure function of the Record, so rendering the
+// same record twice gives the same bytes (no clock, host or locale is read).
+//
+// Errors: from_json throws std::invalid_argument naming the JSON path of the
+// field, the value found and what was expected. The writers do not fail.
+// Thread safety: pure functions, thread-safe.
+#pragma once
+
+#include <string>
+
+#include "ypsrig/reports/record.hpp"
+
+namespace ypsrig::reports {
+
+// OpenHTF-shaped JSON (2-space indent, fixed key order, shortest round-trip
+// numbers, NaN as null). record -> to_json -> from_json -> to_json is
+// byte-identical.
+std::string to_json(const Record& r);
+Record from_json(const std::string& text);
+
+// JUnit XML, Ant/Surefire flavour (Jenkins xunit junit-10.xsd): one
+// <testsuite> per phase group, one <testcase> per measurement (classname
+// "<procedure>.<group>.<phase>", name = measurement name, "#<attempt>" for a
+// retry), <failure> with value, limit and unit; <error> for a phase that
+// errored or aborted without a failing measurement; record identity as
+// suite-level <properties>.
+std::string to_junit(const Record& r);
+
+// One self-contained HTML file (inline CSS and SVG, no script, no network):
+// identity and verdict, measurement tables, plots, coefficient and per-axis
+// error tables; @media print for A4.
+std::string to_html(const Record& r);
+
+// Long-format CSV (RFC 4180 quoting): one row per measurement, then one per
+// raw observation; the `kind` column says which.
+std::string to_csv(const Record& r);
+
+}  // namespace ypsrig::reports

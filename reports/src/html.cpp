@@ -1,0 +1,510 @@
+// The self-contained HTML report: inline CSS and SVG only (no script, no
+// fonts or images fetched), so it opens offline and prints on A4.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <numbers>
+#include <set>
+#include <sstream>
+
+#include "text_util.hpp"
+#include "ypsrig/reports/writers.hpp"
+
+namespace ypsrig::reports {
+
+namespace {
+
+std::string esc(const std::string& s) {
+  return detail::xml_escape(s, false);
+}
+
+std::string fmt(double v, const char* f = "%.4g") {
+  if (!std::isfinite(v)) return "&ndash;";
+  char buf[48];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+std::string px(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f", v);
+  return buf;
+}
+
+const char* outcome_class(Outcome o) {
+  switch (o) {
+    case Outcome::kPass:
+      return "pass";
+    case Outcome::kFail:
+      return "fail";
+    case Outcome::kError:
+    case Outcome::kAborted:
+      return "error";
+    default:
+      return "other";
+  }
+}
+
+// A rectangular SVG plot with linear axes and "nice" ticks.
+class Plot {
+ public:
+  static constexpr double kW = 340, kH = 230, kL = 52, kR = 12, kT = 26, kB = 38;
+
+  Plot(std::string title, std::string xlabel, std::string ylabel, double x0, double x1, double y0,
+       double y1, bool equal_aspect = false)
+      : title_(std::move(title)), xl_(std::move(xlabel)), yl_(std::move(ylabel)) {
+    widen(x0, x1);
+    widen(y0, y1);
+    if (equal_aspect) {
+      // Same mm per pixel on both axes (maps of the field of view).
+      const double sx = (x1 - x0) / (kW - kL - kR), sy = (y1 - y0) / (kH - kT - kB);
+      const double s = std::max(sx, sy);
+      const double cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
+      x0 = cx - s * (kW - kL - kR) / 2;
+      x1 = cx + s * (kW - kL - kR) / 2;
+      y0 = cy - s * (kH - kT - kB) / 2;
+      y1 = cy + s * (kH - kT - kB) / 2;
+    }
+    x0_ = x0, x1_ = x1, y0_ = y0, y1_ = y1;
+  }
+  double X(double x) const { return kL + (x - x0_) / (x1_ - x0_) * (kW - kL - kR); }
+  double Y(double y) const { return kH - kB - (y - y0_) / (y1_ - y0_) * (kH - kT - kB); }
+  void add(const std::string& svg) { body_ += svg; }
+  // Categories along x (bar charts): labels instead of numeric ticks.
+  void x_categories(const std::vector<std::string>& labels) { categories_ = labels; }
+
+  std::string render() const {
+    std::ostringstream o;
+    o << "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"plot\" viewBox=\"0 0 " << kW << " "
+      << kH << "\" width=\"" << kW << "\" height=\"" << kH << "\" role=\"img\">";
+    o << "<rect x=\"0\" y=\"0\" width=\"" << kW << "\" height=\"" << kH << "\" fill=\"#fff\"/>";
+    o << "<text x=\"" << kW / 2 << "\" y=\"15\" text-anchor=\"middle\" class=\"pt\">" << esc(title_)
+      << "</text>";
+    for (std::size_t i = 0; i < categories_.size(); ++i)
+      o << "<text x=\"" << px(X(static_cast<double>(i) + 0.5)) << "\" y=\"" << kH - kB + 12
+        << "\" text-anchor=\"middle\" class=\"tk\">" << esc(categories_[i]) << "</text>";
+    for (double t : categories_.empty() ? ticks(x0_, x1_) : std::vector<double>{}) {
+      o << "<line x1=\"" << px(X(t)) << "\" x2=\"" << px(X(t)) << "\" y1=\"" << kT << "\" y2=\""
+        << kH - kB << "\" class=\"grid\"/>";
+      o << "<text x=\"" << px(X(t)) << "\" y=\"" << kH - kB + 12
+        << "\" text-anchor=\"middle\" class=\"tk\">" << fmt(t, "%g") << "</text>";
+    }
+    for (double t : ticks(y0_, y1_)) {
+      o << "<line x1=\"" << kL << "\" x2=\"" << kW - kR << "\" y1=\"" << px(Y(t)) << "\" y2=\""
+        << px(Y(t)) << "\" class=\"grid\"/>";
+      o << "<text x=\"" << kL - 4 << "\" y=\"" << px(Y(t) + 3)
+        << "\" text-anchor=\"end\" class=\"tk\">" << fmt(t, "%g") << "</text>";
+    }
+    o << "<rect x=\"" << kL << "\" y=\"" << kT << "\" width=\"" << kW - kL - kR << "\" height=\""
+      << kH - kT - kB << "\" class=\"frame\"/>";
+    o << body_;
+    o << "<text x=\"" << (kL + kW - kR) / 2 << "\" y=\"" << kH - 6
+      << "\" text-anchor=\"middle\" class=\"al\">" << esc(xl_) << "</text>";
+    o << "<text transform=\"translate(12," << (kT + kH - kB) / 2
+      << ") rotate(-90)\" text-anchor=\"middle\" class=\"al\">" << esc(yl_) << "</text>";
+    o << "</svg>";
+    return o.str();
+  }
+
+ private:
+  static void widen(double& a, double& b) {
+    if (!std::isfinite(a) || !std::isfinite(b)) a = 0, b = 1;
+    if (b - a < 1e-12) {
+      const double m = std::max(std::abs(a) * 0.1, 1e-3);
+      a -= m, b += m;
+    } else {
+      const double m = (b - a) * 0.05;
+      a -= m, b += m;
+    }
+  }
+  static std::vector<double> ticks(double a, double b) {
+    const double raw = (b - a) / 5;
+    const double mag = std::pow(10, std::floor(std::log10(raw)));
+    double step = mag;
+    for (double m : {1.0, 2.0, 5.0, 10.0})
+      if (m * mag >= raw) {
+        step = m * mag;
+        break;
+      }
+    std::vector<double> t;
+    for (double v = std::ceil(a / step) * step; v <= b + 1e-9 * step && t.size() < 20; v += step)
+      t.push_back(std::abs(v) < step * 1e-9 ? 0.0 : v);
+    return t;
+  }
+  std::string title_, xl_, yl_, body_;
+  std::vector<std::string> categories_;
+  double x0_ = 0, x1_ = 1, y0_ = 0, y1_ = 1;
+};
+
+std::string circle(double x, double y, double r, const char* cls) {
+  return "<circle cx=\"" + px(x) + "\" cy=\"" + px(y) + "\" r=\"" + px(r) + "\" class=\"" + cls +
+         "\"/>";
+}
+std::string line(double x1, double y1, double x2, double y2, const char* cls) {
+  return "<line x1=\"" + px(x1) + "\" y1=\"" + px(y1) + "\" x2=\"" + px(x2) + "\" y2=\"" + px(y2) +
+         "\" class=\"" + cls + "\"/>";
+}
+std::string rect(double x0, double y0, double x1, double y1, const char* cls) {
+  return "<rect x=\"" + px(std::min(x0, x1)) + "\" y=\"" + px(std::min(y0, y1)) + "\" width=\"" +
+         px(std::abs(x1 - x0)) + "\" height=\"" + px(std::abs(y1 - y0)) + "\" class=\"" + cls +
+         "\"/>";
+}
+
+struct Sample {
+  const PoseSample* pose;
+  std::string phase;
+};
+
+std::vector<Sample> solved_samples(const Record& r) {
+  std::vector<Sample> s;
+  for (const auto& p : r.phases)
+    for (const auto& ps : p.poses)
+      if (std::isfinite(ps.position_error_norm_mm())) s.push_back({&ps, p.name});
+  return s;
+}
+
+std::string no_data(const std::string& title) {
+  Plot p(title + " (no data)", "", "", 0, 1, 0, 1);
+  return p.render();
+}
+
+std::string plot_error_per_pose(const std::vector<Sample>& s, double limit) {
+  if (s.empty()) return no_data("Error per pose");
+  double ymax = limit > 0 ? limit : 0;
+  for (const auto& x : s) ymax = std::max(ymax, x.pose->position_error_norm_mm());
+  Plot p("Position error per pose", "pose (run order)", "|error| (mm)", 0,
+         static_cast<double>(s.size() - 1), 0, ymax);
+  if (limit > 0)
+    p.add(line(p.X(0), p.Y(limit), p.X(static_cast<double>(s.size() - 1)), p.Y(limit), "limit"));
+  std::string path = "<polyline class=\"series\" points=\"";
+  for (std::size_t i = 0; i < s.size(); ++i)
+    path +=
+        px(p.X(static_cast<double>(i))) + "," + px(p.Y(s[i].pose->position_error_norm_mm())) + " ";
+  p.add(path + "\"/>");
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const double e = s[i].pose->position_error_norm_mm();
+    p.add(circle(p.X(static_cast<double>(i)), p.Y(e), 2.2, limit > 0 && e > limit ? "bad" : "pt"));
+  }
+  return p.render();
+}
+
+std::string plot_xy_vectors(const std::vector<Sample>& s) {
+  if (s.empty()) return no_data("XY error vectors");
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300, emax = 0;
+  for (const auto& x : s) {
+    x0 = std::min(x0, x.pose->truth[0]), x1 = std::max(x1, x.pose->truth[0]);
+    y0 = std::min(y0, x.pose->truth[1]), y1 = std::max(y1, x.pose->truth[1]);
+    const auto e = x.pose->position_error_mm();
+    emax = std::max(emax, std::hypot(e[0], e[1]));
+  }
+  // Arrows scaled so the longest is a tenth of the field's span.
+  const double span = std::max({x1 - x0, y1 - y0, 1.0});
+  const double k = emax > 0 ? 0.1 * span / emax : 1.0;
+  Plot p("XY error vectors (x" + fmt(k, "%.3g") + ")", "x (mm)", "y (mm)", x0 - 0.1 * span,
+         x1 + 0.1 * span, y0 - 0.1 * span, y1 + 0.1 * span, true);
+  for (const auto& x : s) {
+    const auto e = x.pose->position_error_mm();
+    const double ax = p.X(x.pose->truth[0]), ay = p.Y(x.pose->truth[1]);
+    p.add(line(ax, ay, p.X(x.pose->truth[0] + k * e[0]), p.Y(x.pose->truth[1] + k * e[1]), "vec"));
+    p.add(circle(ax, ay, 1.6, "pt"));
+  }
+  return p.render();
+}
+
+struct Band {
+  double lo = 0, hi = 0, mean = 0, max = 0;
+  int n = 0;
+};
+std::vector<Band> depth_bands(const std::vector<Sample>& s) {
+  double z0 = 1e300, z1 = -1e300;
+  for (const auto& x : s) z0 = std::min(z0, x.pose->truth[2]), z1 = std::max(z1, x.pose->truth[2]);
+  // A few planned heights: one band each (to 1 mm); otherwise five equal bands.
+  std::set<long> levels;
+  for (const auto& x : s) levels.insert(std::lround(x.pose->truth[2]));
+  std::vector<Band> b;
+  if (levels.size() <= 6) {
+    for (long z : levels) {
+      Band band;
+      band.lo = static_cast<double>(z) - 0.5;
+      band.hi = static_cast<double>(z) + 0.5;
+      b.push_back(band);
+    }
+  } else {
+    for (int i = 0; i < 5; ++i) {
+      Band band;
+      band.lo = z0 + (z1 - z0) * i / 5;
+      band.hi = z0 + (z1 - z0) * (i + 1) / 5;
+      b.push_back(band);
+    }
+  }
+  const int n = static_cast<int>(b.size());
+  for (const auto& x : s) {
+    int i = 0;
+    while (i + 1 < n && x.pose->truth[2] >= b[static_cast<std::size_t>(i) + 1].lo) ++i;
+    const double e = x.pose->position_error_norm_mm();
+    b[i].mean += e, b[i].max = std::max(b[i].max, e), ++b[i].n;
+  }
+  for (auto& x : b)
+    if (x.n) x.mean /= x.n;
+  return b;
+}
+
+std::string plot_depth_bands(const std::vector<Sample>& s) {
+  if (s.empty()) return no_data("Error by depth band");
+  const auto bands = depth_bands(s);
+  double ymax = 0;
+  for (const auto& b : bands) ymax = std::max(ymax, b.max);
+  Plot p("Error by height band (mean, max)", "height band (truth z, mm)", "|error| (mm)", 0,
+         static_cast<double>(bands.size()), 0, ymax);
+  std::vector<std::string> labels;
+  for (const auto& b : bands) labels.push_back(fmt((b.lo + b.hi) / 2, "%.0f"));
+  p.x_categories(labels);
+  for (std::size_t i = 0; i < bands.size(); ++i) {
+    const double xi = static_cast<double>(i);
+    p.add(rect(p.X(xi + 0.15), p.Y(0), p.X(xi + 0.5), p.Y(bands[i].mean), "bar"));
+    p.add(rect(p.X(xi + 0.5), p.Y(0), p.X(xi + 0.85), p.Y(bands[i].max), "bar2"));
+  }
+  return p.render();
+}
+
+std::string plot_histogram(const std::vector<Sample>& s) {
+  if (s.empty()) return no_data("Histogram");
+  double emax = 0;
+  for (const auto& x : s) emax = std::max(emax, x.pose->position_error_norm_mm());
+  const int bins = std::clamp(static_cast<int>(std::sqrt(static_cast<double>(s.size()))), 3, 20);
+  const double w = emax > 0 ? emax / bins : 1;
+  std::vector<int> c(bins, 0);
+  for (const auto& x : s)
+    ++c[std::clamp(static_cast<int>(x.pose->position_error_norm_mm() / w), 0, bins - 1)];
+  const int cmax = *std::max_element(c.begin(), c.end());
+  Plot p("Histogram of |error|", "|error| (mm)", "poses", 0, w * bins, 0, cmax);
+  for (int i = 0; i < bins; ++i)
+    p.add(rect(p.X(w * i), p.Y(0), p.X(w * (i + 1)), p.Y(c[i]), "bar"));
+  return p.render();
+}
+
+std::string plot_fov(const Record& r, const std::vector<Sample>& s) {
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  const auto grow = [&](double x, double y) {
+    if (!std::isfinite(x) || !std::isfinite(y)) return;
+    x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+  };
+  for (const auto& l : r.leds_world_mm) grow(l[0], l[1]);
+  std::vector<const PoseSample*> all;
+  for (const auto& p : r.phases)
+    for (const auto& ps : p.poses) {
+      all.push_back(&ps);
+      grow(ps.commanded[0], ps.commanded[1]);
+    }
+  if (x0 > x1) return no_data("Field of view");
+  Plot p("Field of view: LEDs and poses (world XY)", "x (mm)", "y (mm)", x0, x1, y0, y1, true);
+  for (const auto& l : r.leds_world_mm) p.add(circle(p.X(l[0]), p.Y(l[1]), 3, "led"));
+  for (const auto* ps : all)
+    p.add(
+        circle(p.X(ps->commanded[0]), p.Y(ps->commanded[1]), 1.8, ps->solved_ok() ? "pt" : "bad"));
+  (void)s;
+  return p.render();
+}
+
+struct UnitResidual {
+  int unit;
+  double rms = 0, max = 0;
+  int n = 0;
+};
+std::vector<UnitResidual> unit_residuals(const Record& r) {
+  std::map<int, UnitResidual> m;
+  for (const auto& p : r.phases)
+    for (const auto& ps : p.poses)
+      for (const auto& o : ps.observations)
+        if (std::isfinite(o.residual_px)) {
+          auto& u = m[o.unit];
+          u.unit = o.unit;
+          u.rms += o.residual_px * o.residual_px, u.max = std::max(u.max, std::abs(o.residual_px));
+          ++u.n;
+        }
+  std::vector<UnitResidual> v;
+  for (auto& [k, u] : m) {
+    u.rms = std::sqrt(u.rms / u.n);
+    v.push_back(u);
+  }
+  return v;
+}
+
+std::string plot_residuals(const Record& r) {
+  const auto res = unit_residuals(r);
+  std::vector<std::pair<std::string, std::pair<double, double>>> bars;
+  std::string title = "Image residuals per unit (RMS, max)";
+  for (const auto& u : res) bars.push_back({"unit " + std::to_string(u.unit + 1), {u.rms, u.max}});
+  if (bars.empty()) {
+    title = "Calibration residual RMS per unit";
+    for (const auto& u : r.sensor_units)
+      if (std::isfinite(u.rms_px)) bars.push_back({u.name, {u.rms_px, u.rms_px}});
+  }
+  if (bars.empty()) return no_data("Residuals per unit");
+  double ymax = 0;
+  for (const auto& b : bars) ymax = std::max(ymax, b.second.second);
+  Plot p(title, "unit", "residual (px)", 0, static_cast<double>(bars.size()), 0, ymax);
+  std::vector<std::string> labels;
+  for (const auto& b : bars) labels.push_back(b.first);
+  p.x_categories(labels);
+  for (std::size_t i = 0; i < bars.size(); ++i) {
+    const double xi = static_cast<double>(i);
+    p.add(rect(p.X(xi + 0.15), p.Y(0), p.X(xi + 0.5), p.Y(bars[i].second.first), "bar"));
+    p.add(rect(p.X(xi + 0.5), p.Y(0), p.X(xi + 0.85), p.Y(bars[i].second.second), "bar2"));
+  }
+  return p.render();
+}
+
+const char* kCss = R"(
+body{font-family:"DejaVu Sans",Arial,sans-serif;font-size:10pt;color:#111;margin:16px;max-width:190mm}
+h1{font-size:15pt;margin:0 0 4px}h2{font-size:12pt;margin:14px 0 4px;border-bottom:1px solid #999}
+table{border-collapse:collapse;margin:4px 0;font-size:8.5pt}td,th{border:1px solid #bbb;padding:2px 5px;text-align:left}
+th{background:#eee}td.n{text-align:right;font-variant-numeric:tabular-nums}
+.verdict{display:inline-block;font-size:18pt;font-weight:bold;padding:4px 14px;border-radius:4px;color:#fff}
+.verdict.pass{background:#1a7f37}.verdict.fail{background:#c62828}.verdict.error{background:#8e24aa}.verdict.other{background:#777}
+td.pass{color:#1a7f37;font-weight:bold}td.fail{color:#c62828;font-weight:bold}td.error{color:#8e24aa;font-weight:bold}
+.marg{color:#b26a00;font-weight:bold}
+.plots{display:flex;flex-wrap:wrap;gap:6px}.plot{border:1px solid #ccc}
+.plot .pt{font-size:11px;font-weight:bold}.plot .tk{font-size:8px;fill:#333}.plot .al{font-size:9px}
+.plot .grid{stroke:#e3e3e3;stroke-width:0.6}.plot .frame{fill:none;stroke:#444;stroke-width:0.8}
+.plot .series{fill:none;stroke:#1f5fa8;stroke-width:1}.plot circle.pt{fill:#1f5fa8}
+.plot circle.bad{fill:#c62828}.plot circle.led{fill:#f2b705;stroke:#6b5000;stroke-width:0.6}
+.plot .limit{stroke:#c62828;stroke-dasharray:4 3;stroke-width:1}.plot .vec{stroke:#c62828;stroke-width:1}
+.plot .bar{fill:#1f5fa8}.plot .bar2{fill:#9db9de}
+@page{size:A4;margin:12mm}
+@media print{body{margin:0;max-width:none}h2{break-after:avoid}table,svg{break-inside:avoid}.plots{gap:3mm}.plot{width:88mm;height:auto}}
+)";
+
+}  // namespace
+
+std::string to_html(const Record& r) {
+  std::ostringstream o;
+  const auto meta = [&](const std::string& k) {
+    const auto it = r.metadata.find(k);
+    return it == r.metadata.end() ? std::string() : it->second;
+  };
+  o << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+    << "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; style-src "
+       "'unsafe-inline'; img-src data:\">"
+    << "<title>" << esc(meta("procedure") + " " + r.dut_id + " " + to_string(r.outcome))
+    << "</title><style>" << kCss << "</style></head><body>\n";
+  // Identity and verdict first.
+  o << "<h1>" << esc(meta("procedure")) << " &mdash; " << esc(r.dut_id) << "</h1>\n";
+  o << "<div class=\"verdict " << outcome_class(r.outcome) << "\">" << to_string(r.outcome)
+    << (r.marginal() ? " (marginal)" : "") << "</div>\n";
+  o << "<table><tr><th>DUT</th><td>" << esc(r.dut_id) << "</td><th>Station</th><td>"
+    << esc(r.station_id) << "</td></tr><tr><th>Start</th><td>" << iso_utc(r.start_time_millis)
+    << "</td><th>End</th><td>" << iso_utc(r.end_time_millis) << "</td></tr></table>\n";
+  if (!r.outcome_details.empty()) {
+    o << "<table><tr><th>Code</th><th>Detail</th></tr>";
+    for (const auto& d : r.outcome_details)
+      o << "<tr><td>" << esc(d.code) << "</td><td>" << esc(d.description) << "</td></tr>";
+    o << "</table>\n";
+  }
+  o << "<h2>Identity and traceability</h2><table>";
+  for (const auto& [k, v] : r.metadata)
+    o << "<tr><th>" << esc(k) << "</th><td>" << esc(v) << "</td></tr>";
+  o << "</table>\n";
+
+  // Measurements.
+  o << "<h2>Measurements</h2><table><tr><th>Step</th><th>#</th><th>Measurement</th><th>Value</th>"
+       "<th>Unit</th><th>Limits</th><th>Statistic</th><th>Outcome</th></tr>";
+  double point_limit = 0;
+  for (const auto& p : r.phases)
+    for (const auto& m : p.measurements) {
+      if (m.units.suffix == "mm" && m.limits.max && point_limit == 0 &&
+          (m.statistic == "max" || m.statistic.empty()))
+        point_limit = *m.limits.max;
+      o << "<tr><td>" << esc(p.name) << "</td><td class=\"n\">" << p.attempt << "</td><td>"
+        << esc(m.name) << "</td><td class=\"n\">" << fmt(m.measured_value, "%.5g") << "</td><td>"
+        << esc(m.units.suffix) << "</td><td>" << esc(m.limits.describe()) << "</td><td>"
+        << esc(m.statistic) << "</td><td class=\"" << outcome_class(m.outcome) << "\">"
+        << to_string(m.outcome) << (m.marginal ? " <span class=\"marg\">marginal</span>" : "")
+        << "</td></tr>";
+    }
+  o << "</table>\n";
+  o << "<h2>Steps</h2><table><tr><th>Step</th><th>Kind</th><th>Group</th><th>Attempt</th>"
+       "<th>Duration (s)</th><th>Poses</th><th>Outcome</th><th>Message</th></tr>";
+  for (const auto& p : r.phases)
+    o << "<tr><td>" << esc(p.name) << "</td><td>" << esc(p.kind) << "</td><td>" << esc(p.group)
+      << "</td><td class=\"n\">" << p.attempt << "</td><td class=\"n\">"
+      << detail::seconds(p.end_ns - p.start_ns) << "</td><td class=\"n\">" << p.poses.size()
+      << "</td><td class=\"" << outcome_class(p.outcome) << "\">" << to_string(p.outcome)
+      << "</td><td>" << esc(p.message) << "</td></tr>";
+  o << "</table>\n";
+
+  // Plots.
+  const auto s = solved_samples(r);
+  o << "<h2>Plots</h2><div class=\"plots\">" << plot_error_per_pose(s, point_limit)
+    << plot_xy_vectors(s) << plot_depth_bands(s) << plot_histogram(s) << plot_fov(r, s)
+    << plot_residuals(r) << "</div>\n";
+
+  // Paper-style tables: per-axis error, fitted coefficients.
+  o << "<h2>Error per axis (solved &minus; truth)</h2><table><tr><th>Axis</th><th>Mean</th>"
+       "<th>RMS</th><th>Max |e|</th><th>Unit</th><th>Poses</th></tr>";
+  const char* names[] = {"x", "y", "z", "|p|", "rotation"};
+  for (int a = 0; a < 5; ++a) {
+    double sum = 0, sq = 0, mx = 0;
+    for (const auto& x : s) {
+      const auto e = x.pose->position_error_mm();
+      double v = a < 3    ? e[a]
+                 : a == 3 ? x.pose->position_error_norm_mm()
+                          : x.pose->rotation_error_rad() * 180 / std::numbers::pi;
+      if (!std::isfinite(v)) v = 0;
+      sum += v, sq += v * v, mx = std::max(mx, std::abs(v));
+    }
+    const double n = static_cast<double>(s.size());
+    o << "<tr><th>" << names[a] << "</th><td class=\"n\">" << fmt(n ? sum / n : kNaN, "%.4f")
+      << "</td><td class=\"n\">" << fmt(n ? std::sqrt(sq / n) : kNaN, "%.4f")
+      << "</td><td class=\"n\">" << fmt(n ? mx : kNaN, "%.4f") << "</td><td>"
+      << (a == 4 ? "deg" : "mm") << "</td><td class=\"n\">" << s.size() << "</td></tr>";
+  }
+  o << "</table>\n";
+  if (!s.empty()) {
+    o << "<h2>Error by height band</h2><table><tr><th>z from (mm)</th><th>z to (mm)</th>"
+         "<th>Poses</th><th>Mean |e| (mm)</th><th>Max |e| (mm)</th></tr>";
+    for (const auto& b : depth_bands(s))
+      o << "<tr><td class=\"n\">" << fmt(b.lo, "%.1f") << "</td><td class=\"n\">"
+        << fmt(b.hi, "%.1f") << "</td><td class=\"n\">" << b.n << "</td><td class=\"n\">"
+        << fmt(b.n ? b.mean : kNaN, "%.4f") << "</td><td class=\"n\">"
+        << fmt(b.n ? b.max : kNaN, "%.4f") << "</td></tr>";
+    o << "</table>\n";
+  }
+  if (!r.sensor_units.empty()) {
+    o << "<h2>Sensor model coefficients</h2><table><tr><th>Unit</th><th>Model</th>";
+    std::vector<std::string> keys;
+    for (const auto& u : r.sensor_units)
+      for (const auto& [k, v] : u.parameters)
+        if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
+    for (const auto& k : keys) o << "<th>" << esc(k) << "</th>";
+    o << "<th>RMS (px)</th></tr>";
+    for (const auto& u : r.sensor_units) {
+      o << "<tr><td>" << esc(u.name) << "</td><td>" << esc(u.model) << "</td>";
+      for (const auto& k : keys) {
+        const auto it = u.parameters.find(k);
+        o << "<td class=\"n\">" << (it == u.parameters.end() ? "" : fmt(it->second, "%.6g"))
+          << "</td>";
+      }
+      o << "<td class=\"n\">" << fmt(u.rms_px, "%.4f") << "</td></tr>";
+    }
+    o << "</table>\n";
+  }
+  if (!r.attachments.empty()) {
+    o << "<h2>Attachments</h2><table><tr><th>Name</th><th>Path</th><th>SHA-256</th></tr>";
+    for (const auto& a : r.attachments)
+      o << "<tr><td>" << esc(a.name) << "</td><td>" << esc(a.path) << "</td><td><code>"
+        << esc(a.sha256) << "</code></td></tr>";
+    o << "</table>\n";
+  }
+  if (!r.log_records.empty()) {
+    o << "<h2>Log</h2><table><tr><th>Time</th><th>Level</th><th>Message</th></tr>";
+    for (const auto& l : r.log_records)
+      o << "<tr><td>" << iso_utc(l.timestamp_millis) << "</td><td>" << esc(l.level) << "</td><td>"
+        << esc(l.message) << "</td></tr>";
+    o << "</table>\n";
+  }
+  o << "</body></html>\n";
+  return o.str();
+}
+
+}  // namespace ypsrig::reports

@@ -1,0 +1,172 @@
+#include "ypsrig/reports/record.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <stdexcept>
+
+namespace ypsrig::reports {
+
+const char* to_string(Outcome o) {
+  switch (o) {
+    case Outcome::kPass:
+      return "PASS";
+    case Outcome::kFail:
+      return "FAIL";
+    case Outcome::kError:
+      return "ERROR";
+    case Outcome::kAborted:
+      return "ABORTED";
+    case Outcome::kRunning:
+      return "RUNNING";
+    case Outcome::kSkip:
+      return "SKIP";
+    case Outcome::kUnset:
+      return "UNSET";
+  }
+  return "UNSET";
+}
+
+Outcome outcome_from_string(const std::string& s) {
+  for (Outcome o : {Outcome::kPass, Outcome::kFail, Outcome::kError, Outcome::kAborted,
+                    Outcome::kRunning, Outcome::kSkip, Outcome::kUnset})
+    if (s == to_string(o)) return o;
+  throw std::invalid_argument("outcome '" + s +
+                              "': expected PASS, FAIL, ERROR, ABORTED, RUNNING, SKIP or UNSET");
+}
+
+Unit unit_for(const std::string& suffix) {
+  // UNECE Recommendation 20 codes (the ones OpenHTF's units module uses).
+  static const std::map<std::string, std::pair<std::string, std::string>> kUnits = {
+      {"mm", {"millimetre", "MMT"}},
+      {"m", {"metre", "MTR"}},
+      {"um", {"micrometre", "4H"}},
+      {"deg", {"degree [unit of angle]", "DD"}},
+      {"rad", {"radian", "C81"}},
+      {"mrad", {"milliradian", "C25"}},
+      {"s", {"second [unit of time]", "SEC"}},
+      {"ms", {"millisecond", "C26"}},
+      {"%", {"percent", "P1"}},
+      {"px", {"pixel", "E37"}},
+      {"V", {"volt", "VLT"}},
+      {"A", {"ampere", "AMP"}},
+  };
+  if (suffix.empty()) return {};
+  const auto it = kUnits.find(suffix);
+  if (it == kUnits.end()) return {suffix, "", suffix};
+  return {it->second.first, it->second.second, suffix};
+}
+
+std::vector<std::string> Limits::validators() const {
+  std::vector<std::string> v;
+  if (equals) v.push_back("x == " + format_double(*equals) + " +/- " + format_double(tolerance));
+  if (min && max)
+    v.push_back(format_double(*min) + " <= x <= " + format_double(*max));
+  else if (min)
+    v.push_back("x >= " + format_double(*min));
+  else if (max)
+    v.push_back("x <= " + format_double(*max));
+  return v;
+}
+
+std::string Limits::describe() const {
+  if (empty()) return "none";
+  std::string s;
+  if (equals) s = "== " + format_double(*equals) + " \u00b1 " + format_double(tolerance);
+  if (min || max) {
+    if (!s.empty()) s += ", ";
+    if (min && max)
+      s += "[" + format_double(*min) + ", " + format_double(*max) + "]";
+    else if (min)
+      s += ">= " + format_double(*min);
+    else
+      s += "<= " + format_double(*max);
+  }
+  return s;
+}
+
+bool PoseSample::solved_ok() const {
+  return std::isfinite(solved[0]) && status == "ok";
+}
+
+std::array<double, 3> PoseSample::position_error_mm() const {
+  if (!std::isfinite(solved[0]) || !std::isfinite(truth[0])) return {kNaN, kNaN, kNaN};
+  return {solved[0] - truth[0], solved[1] - truth[1], solved[2] - truth[2]};
+}
+
+double PoseSample::position_error_norm_mm() const {
+  const auto e = position_error_mm();
+  return std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+}
+
+double PoseSample::rotation_error_rad() const {
+  if (!std::isfinite(solved[3]) || !std::isfinite(truth[3])) return kNaN;
+  // |<q_truth, q_solved>| = cos(angle / 2) for unit quaternions.
+  double d = 0;
+  for (int i = 3; i < 7; ++i) d += truth[i] * solved[i];
+  d = std::min(1.0, std::abs(d));
+  return 2 * std::acos(d);
+}
+
+bool Record::marginal() const {
+  for (const auto& p : phases)
+    for (const auto& m : p.measurements)
+      if (m.marginal) return true;
+  return false;
+}
+
+std::string iso_utc(std::int64_t millis) {
+  std::int64_t secs = millis / 1000, ms = millis % 1000;
+  if (ms < 0) {
+    ms += 1000;
+    --secs;
+  }
+  const std::time_t t = static_cast<std::time_t>(secs);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[80];
+  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900,
+                tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(ms));
+  return buf;
+}
+
+std::optional<std::int64_t> parse_iso_utc(const std::string& s) {
+  int y = 0, mo = 0, d = 0, h = 0, mi = 0, sec = 0;
+  int n = 0;
+  if (std::sscanf(s.c_str(), "%4d-%2d-%2dT%2d:%2d:%2d%n", &y, &mo, &d, &h, &mi, &sec, &n) != 6)
+    return std::nullopt;
+  int ms = 0;
+  std::size_t at = static_cast<std::size_t>(n);
+  if (at < s.size() && s[at] == '.') {
+    int digits = 0;
+    ++at;
+    while (at < s.size() && std::isdigit(static_cast<unsigned char>(s[at]))) {
+      if (digits < 3) ms = ms * 10 + (s[at] - '0');
+      ++digits;
+      ++at;
+    }
+    for (; digits < 3; ++digits) ms *= 10;
+  }
+  if (at < s.size() && s[at] != 'Z') return std::nullopt;
+  std::tm tm{};
+  tm.tm_year = y - 1900;
+  tm.tm_mon = mo - 1;
+  tm.tm_mday = d;
+  tm.tm_hour = h;
+  tm.tm_min = mi;
+  tm.tm_sec = sec;
+  return static_cast<std::int64_t>(timegm(&tm)) * 1000 + ms;
+}
+
+std::string format_double(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+}  // namespace ypsrig::reports

@@ -1,0 +1,103 @@
+// The JSON record: OpenHTF's shape, exact round trip, deterministic bytes,
+// and clear errors for a malformed record.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "../../reports/sample_records.hpp"
+#include "ypsrig/reports/writers.hpp"
+
+namespace ypsrig::reports {
+namespace {
+
+using testing::Kind;
+using testing::sample_record;
+
+TEST(RecordJson, RoundTripIsByteIdenticalForEveryKindOfRun) {
+  for (Kind k : {Kind::kPassing, Kind::kFailing, Kind::kErroring}) {
+    const std::string first = to_json(sample_record(k));
+    const std::string second = to_json(from_json(first));
+    EXPECT_EQ(first, second);
+  }
+}
+
+TEST(RecordJson, RoundTripKeepsDoublesExactly) {
+  Record r = sample_record(Kind::kPassing);
+  // Values whose shortest decimal form needs all 17 digits.
+  r.phases[1].measurements[0].measured_value = 0.1 + 0.2;
+  r.phases[1].poses[0].solved[0] = 1.0 / 3.0;
+  r.phases[1].poses[0].observations[0].u_px = 1e-310;  // subnormal
+  const Record back = from_json(to_json(r));
+  EXPECT_EQ(back.phases[1].measurements[0].measured_value, 0.1 + 0.2);
+  EXPECT_EQ(back.phases[1].poses[0].solved[0], 1.0 / 3.0);
+  EXPECT_EQ(back.phases[1].poses[0].observations[0].u_px, 1e-310);
+}
+
+TEST(RecordJson, NaNIsNullAndReadsBackAsNaN) {
+  const Record r = sample_record(Kind::kFailing);
+  const auto j = nlohmann::json::parse(to_json(r));
+  EXPECT_TRUE(j["phases"][2]["poses"][5]["solved"][0].is_null());
+  const Record back = from_json(to_json(r));
+  EXPECT_TRUE(std::isnan(back.phases[2].poses[5].solved[0]));
+  EXPECT_FALSE(back.phases[2].poses[5].solved_ok());
+}
+
+TEST(RecordJson, HasOpenHtfTestRecordShape) {
+  const auto j = nlohmann::json::parse(to_json(sample_record(Kind::kFailing)));
+  for (const char* key : {"dut_id", "station_id", "start_time_millis", "end_time_millis", "outcome",
+                          "outcome_details", "metadata", "phases", "attachments", "log_records"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["outcome"], "FAIL");
+  const auto& m = j["phases"][1]["measurements"][0];
+  for (const char* key : {"name", "outcome", "validators", "units", "measured_value"})
+    EXPECT_TRUE(m.contains(key)) << key;
+  EXPECT_EQ(m["units"]["code"], "MMT");
+  EXPECT_EQ(m["units"]["suffix"], "mm");
+  EXPECT_EQ(m["validators"][0], "0 <= x <= 3");
+  // What OpenHTF leaves out: structured limits, marginal, retries, hashes.
+  EXPECT_EQ(m["limits"]["max"], 3.0);
+  EXPECT_TRUE(m.contains("marginal"));
+  EXPECT_EQ(j["phases"][2]["measurements"][0]["retry_count"], 1);
+  EXPECT_EQ(j["attachments"][0]["sha256"].get<std::string>().size(), 64u);
+}
+
+TEST(RecordJson, RenderingTwiceGivesTheSameBytes) {
+  EXPECT_EQ(to_json(sample_record(Kind::kFailing)), to_json(sample_record(Kind::kFailing)));
+}
+
+TEST(RecordJson, MalformedRecordNamesThePathAndWhatWasExpected) {
+  auto j = nlohmann::json::parse(to_json(sample_record(Kind::kPassing)));
+  j["phases"][1]["measurements"][0]["outcome"] = "MAYBE";
+  try {
+    (void)from_json(j.dump());
+    FAIL() << "accepted an unknown outcome";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("$.phases[1].measurements[0].outcome"), std::string::npos) << what;
+    EXPECT_NE(what.find("MAYBE"), std::string::npos) << what;
+    EXPECT_NE(what.find("PASS"), std::string::npos) << what;
+  }
+  j = nlohmann::json::parse(to_json(sample_record(Kind::kPassing)));
+  j.erase("dut_id");
+  EXPECT_THROW((void)from_json(j.dump()), std::invalid_argument);
+  EXPECT_THROW((void)from_json("{not json"), std::invalid_argument);
+}
+
+TEST(RecordJson, IsoTimesRoundTrip) {
+  EXPECT_EQ(iso_utc(1797062400123), "2026-12-12T08:00:00.123Z");
+  EXPECT_EQ(parse_iso_utc("2026-12-12T08:00:00.123Z"), 1797062400123);
+  EXPECT_EQ(parse_iso_utc("2026-12-12T08:00:00Z"), 1797062400000);
+  EXPECT_FALSE(parse_iso_utc("yesterday").has_value());
+}
+
+TEST(RecordJson, PoseErrorsFromTruthAndSolved) {
+  PoseSample p;
+  p.truth = {1, 2, 3, 1, 0, 0, 0};
+  const double a = 0.1;  // rad about x
+  p.solved = {4, 6, 3, std::cos(a / 2), std::sin(a / 2), 0, 0};
+  p.status = "ok";
+  EXPECT_DOUBLE_EQ(p.position_error_norm_mm(), 5.0);
+  EXPECT_NEAR(p.rotation_error_rad(), a, 1e-12);
+}
+
+}  // namespace
+}  // namespace ypsrig::reports
