@@ -26,5 +26,6 @@ void add_fov_command(CLI::App& app, int& exit_code);
 void add_frames_command(CLI::App& app, int& exit_code);
 void add_validate_command(CLI::App& app, int& exit_code);
 void add_run_command(CLI::App& app, int& exit_code);
+void add_report_command(CLI::App& app, int& exit_code);
 
 }  // namespace ypsrig::cli

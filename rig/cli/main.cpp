@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   add_frames_command(app, exit_code);
   add_validate_command(app, exit_code);
   add_run_command(app, exit_code);
+  add_report_command(app, exit_code);
   (void)exit_code;
   try {
     app.parse(argc, argv);

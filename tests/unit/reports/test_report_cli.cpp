@@ -1,0 +1,109 @@
+// `ypsrig report` end to end: a failing acceptance run on the simulated rig
+// (the nominal sensor model against the as-built world) is rendered from the
+// journal in every format; the JSON record re-renders identically; JUnit
+// validates; bad input exits 2.
+#include <gtest/gtest.h>
+#include <unistd.h>
+#include <nlohmann/json.hpp>
+
+#include "report_test_util.hpp"
+#include "ypsrig/reports/writers.hpp"
+
+namespace ypsrig::reports {
+namespace {
+
+namespace fs = std::filesystem;
+const std::string kSrc = YPSRIG_SOURCE_DIR;
+
+testing::CommandResult ypsrig(const std::string& args) {
+  return testing::run_command(std::string(YPSRIG_EXE) + " " + args);
+}
+
+class ReportCli : public ::testing::Test {
+ protected:
+  // One failing run for the whole suite (the sim run is the slow part).
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("ypsrig-report-cli-" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    run_ = ypsrig("run " + kSrc + "/procedures/acceptance.yaml --rig " + kSrc +
+                  "/fixtures/rigs/sim.yaml --serial YPS-000002 --station bench-7 --batch --out " +
+                  (dir_ / "out").string());
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  void SetUp() override { ASSERT_EQ(run_.code, 1) << "expected a FAIL run: " << run_.output; }
+  static std::string db() { return " --db " + (dir_ / "out" / "journal.db").string(); }
+  static fs::path dir_;
+  static testing::CommandResult run_;
+};
+fs::path ReportCli::dir_;
+testing::CommandResult ReportCli::run_;
+
+TEST_F(ReportCli, JsonFromTheJournalDescribesTheRun) {
+  const auto r = ypsrig("report 1 --format json -o " + (dir_ / "a.json").string() + db());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const Record rec = from_json(testing::slurp(dir_ / "a.json"));
+  EXPECT_EQ(rec.dut_id, "YPS-000002");
+  EXPECT_EQ(rec.station_id, "bench-7");
+  EXPECT_EQ(rec.outcome, Outcome::kFail);
+  EXPECT_EQ(rec.metadata.at("procedure_sha256").size(), 64u);
+  EXPECT_GE(rec.end_time_millis, rec.start_time_millis);
+  std::size_t poses = 0, failed = 0, residuals = 0;
+  for (const auto& p : rec.phases) {
+    poses += p.poses.size();
+    for (const auto& m : p.measurements) failed += m.outcome == Outcome::kFail;
+    for (const auto& s : p.poses)
+      for (const auto& o : s.observations) residuals += std::isfinite(o.residual_px);
+  }
+  EXPECT_GT(poses, 0u);
+  EXPECT_GT(failed, 0u);
+  EXPECT_GT(residuals, 0u) << "residuals from the rig file's sensor at the solved poses";
+  EXPECT_FALSE(rec.leds_world_mm.empty());
+  EXPECT_FALSE(rec.sensor_units.empty());
+}
+
+TEST_F(ReportCli, RecordFileRendersTheSameAsTheJournal) {
+  ASSERT_EQ(ypsrig("report 1 -o " + (dir_ / "b.json").string() + db()).code, 0);
+  const auto again =
+      ypsrig("report " + (dir_ / "b.json").string() + " -o " + (dir_ / "c.json").string());
+  ASSERT_EQ(again.code, 0) << again.output;
+  EXPECT_EQ(testing::slurp(dir_ / "b.json"), testing::slurp(dir_ / "c.json"));
+  for (const char* f : {"html", "junit", "csv"}) {
+    const auto a = ypsrig(std::string("report 1 --format ") + f + db());
+    const auto b = ypsrig(std::string("report ") + (dir_ / "b.json").string() + " --format " + f);
+    ASSERT_EQ(a.code, 0) << a.output;
+    EXPECT_EQ(a.output, b.output) << f;
+  }
+}
+
+TEST_F(ReportCli, RenderingTwiceGivesTheSameBytes) {
+  const auto a = ypsrig("report 1 --format html" + db());
+  const auto b = ypsrig("report 1 --format html" + db());
+  ASSERT_EQ(a.code, 0) << a.output;
+  EXPECT_EQ(a.output, b.output);
+}
+
+TEST_F(ReportCli, JunitOfTheFailingRunValidates) {
+  if (testing::run_command("xmllint --version").code != 0) GTEST_SKIP() << "xmllint missing";
+  const fs::path xml = dir_ / "run.xml";
+  ASSERT_EQ(ypsrig("report 1 --format junit -o " + xml.string() + db()).code, 0);
+  const auto v = testing::run_command("xmllint --noout --schema " + kSrc +
+                                      "/tests/data/junit-10.xsd " + xml.string());
+  EXPECT_EQ(v.code, 0) << v.output;
+  EXPECT_NE(testing::slurp(xml).find("<failure "), std::string::npos);
+}
+
+TEST_F(ReportCli, BadInputExitsTwoWithAClearMessage) {
+  const auto unknown = ypsrig("report 99" + db());
+  EXPECT_EQ(unknown.code, 2) << unknown.output;
+  EXPECT_NE(unknown.output.find("99"), std::string::npos) << unknown.output;
+  testing::write_file(dir_ / "junk.json", "{\"run\": 1}");
+  const auto junk = ypsrig("report " + (dir_ / "junk.json").string());
+  EXPECT_EQ(junk.code, 2) << junk.output;
+  EXPECT_NE(junk.output.find("format"), std::string::npos) << junk.output;
+  const auto neither = ypsrig("report no-such-thing" + db());
+  EXPECT_EQ(neither.code, 2) << neither.output;
+}
+
+}  // namespace
+}  // namespace ypsrig::reports
