@@ -155,11 +155,16 @@ struct Sample {
   std::string phase;
 };
 
+// Poses of the measure steps (the accuracy evidence); of every step when the
+// run has no measure step with poses.
 std::vector<Sample> solved_samples(const Record& r) {
+  bool any_measure = false;
+  for (const auto& p : r.phases) any_measure |= p.kind == "measure" && !p.poses.empty();
   std::vector<Sample> s;
   for (const auto& p : r.phases)
     for (const auto& ps : p.poses)
-      if (std::isfinite(ps.position_error_norm_mm())) s.push_back({&ps, p.name});
+      if (!any_measure || p.kind == "measure")
+        if (std::isfinite(ps.position_error_norm_mm())) s.push_back({&ps, p.name});
   return s;
 }
 
@@ -409,12 +414,16 @@ std::string to_html(const Record& r) {
   // Measurements.
   o << "<h2>Measurements</h2><table><tr><th>Step</th><th>#</th><th>Measurement</th><th>Value</th>"
        "<th>Unit</th><th>Limits</th><th>Statistic</th><th>Outcome</th></tr>";
+  // The limit drawn on the error-per-pose plot: the position error's, else
+  // the first max-statistic limit in mm.
   double point_limit = 0;
   for (const auto& p : r.phases)
-    for (const auto& m : p.measurements) {
-      if (m.units.suffix == "mm" && m.limits.max && point_limit == 0 &&
-          (m.statistic == "max" || m.statistic.empty()))
+    for (const auto& m : p.measurements)
+      if (m.units.suffix == "mm" && m.limits.max && m.statistic == "max" &&
+          (point_limit == 0 || m.name == "position_error_mm"))
         point_limit = *m.limits.max;
+  for (const auto& p : r.phases)
+    for (const auto& m : p.measurements) {
       o << "<tr><td>" << esc(p.name) << "</td><td class=\"n\">" << p.attempt << "</td><td>"
         << esc(m.name) << "</td><td class=\"n\">" << fmt(m.measured_value, "%.5g") << "</td><td>"
         << esc(m.units.suffix) << "</td><td>" << esc(m.limits.describe()) << "</td><td>"

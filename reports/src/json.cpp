@@ -61,10 +61,17 @@ J pose_json(const PoseSample& p) {
                     {"u_px", num(o.u_px)},
                     {"residual_px", num(o.residual_px)},
                     {"status", o.status}});
-  return J{{"index", p.index},        {"repeat", p.repeat},
-           {"t_ns", p.t_ns},          {"commanded", arr(p.commanded)},
-           {"actual", arr(p.actual)}, {"truth", arr(p.truth)},
-           {"solved", arr(p.solved)}, {"status", p.status},
+  return J{{"index", p.index},
+           {"repeat", p.repeat},
+           {"t_ns", p.t_ns},
+           {"commanded", arr(p.commanded)},
+           {"actual", arr(p.actual)},
+           {"truth", arr(p.truth)},
+           {"solved", arr(p.solved)},
+           {"status", p.status},
+           // Derived (solved - truth) for consumers; ignored when reading.
+           {"position_error_mm", arr(p.position_error_mm())},
+           {"rotation_error_rad", num(p.rotation_error_rad())},
            {"observations", obs}};
 }
 
