@@ -27,14 +27,15 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   int exit_code = kExitPass;
   // Subcommands (one file each in rig/cli/).
+  add_validate_command(app, exit_code);
+  add_run_command(app, exit_code);
   add_calibrate_command(app, exit_code);
   add_reconstruct_command(app, exit_code);
   add_pose_command(app, exit_code);
   add_fov_command(app, exit_code);
   add_frames_command(app, exit_code);
-  add_validate_command(app, exit_code);
-  add_run_command(app, exit_code);
   add_report_command(app, exit_code);
+  add_sim_command(app, exit_code);
   (void)exit_code;
   try {
     app.parse(argc, argv);

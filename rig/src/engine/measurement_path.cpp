@@ -201,7 +201,7 @@ Result<std::vector<double>> HardwareExecutor::check(StepContext& ctx,
   std::vector<std::vector<std::int32_t>> dark;
   solver::LineScratch scratch(ccd);
   for (const auto& line : dark_set->lines) {
-    auto ref = solver::raw_to_signal(line, ccd, {}, scratch.signal, scratch.work);
+    auto ref = solver::raw_to_signal(line, ccd, {}, scratch.signal);
     if (!ref) return fail(ref.error());
     double sum = 0;
     for (float v : scratch.signal) sum += v;
