@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   add_pose_command(app, exit_code);
   add_fov_command(app, exit_code);
   add_frames_command(app, exit_code);
+  add_report_command(app, exit_code);
   add_sim_command(app, exit_code);
   (void)exit_code;
   try {
