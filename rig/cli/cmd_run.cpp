@@ -21,6 +21,7 @@
 #include <fmt/format.h>
 
 #include "cli.hpp"
+#include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/config_error.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
@@ -40,6 +41,7 @@ using rig::engine::Outcome;
 
 struct RunArgs {
   std::string procedure, rig, serial, out = "runs", db, station = "unknown", operator_name;
+  std::string calibration;  // calibration file: the sensor model instead of the rig's nominal
   std::vector<std::string> answers;
   bool batch = false;
   long long resume = 0;
@@ -51,8 +53,29 @@ std::string sha_or_empty(const std::string& path) {
   return h ? *h : "";
 }
 
-nlohmann::json record_json(const rig::journal::RunSummary& run, const rig::engine::RunReport& rep) {
+nlohmann::json calibration_json(const rig::engine::CalibrationOutcome& c) {
+  nlohmann::json j = {{"step", c.step},
+                      {"model", solver::to_string(c.calibration.kind)},
+                      {"points", c.calibration.points},
+                      {"design_verdict", solver::to_string(c.calibration.design.verdict)},
+                      {"design_message", c.calibration.design.message},
+                      {"joint_mount_base", c.joint},
+                      {"iterations", c.iterations},
+                      {"file", c.written}};
+  for (const auto& u : c.calibration.units)
+    j["units"].push_back({{"rms_px", u.rms_px}, {"points_used", u.points_used}});
+  auto placement = [](const solver::Rigid& T) {
+    return nlohmann::json{{"xyz_mm", {T.t.x(), T.t.y(), T.t.z()}}};
+  };
+  j["mount"] = placement(c.T_flange_body);
+  j["base"] = placement(c.T_world_base);
+  return j;
+}
+
+nlohmann::json record_json(const rig::journal::RunSummary& run, const rig::engine::RunReport& rep,
+                           const rig::engine::HardwareExecutor& exec) {
   nlohmann::json j;
+  if (exec.calibration()) j["calibration"] = calibration_json(*exec.calibration());
   const auto& id = run.identity;
   j["run"] = run.id;
   j["outcome"] = to_string(rep.outcome);
@@ -148,11 +171,6 @@ int run_command(const RunArgs& a) {
   // From the start, so that a Ctrl-C at any moment ends in the safe state.
   rig::engine::RunControl control;
   StopSignals stop(control);
-  if (a.resume != 0) {
-    std::cerr << "ypsrig: --resume is not available in this version (the journal keeps the "
-                 "resume point; continuing a run is not built yet)\n";
-    return kExitBadInput;
-  }
   // 1. Everything is validated before any device is touched.
   auto parsed = rig::procedure::parse_procedure_file(a.procedure);
   if (!parsed.errors.empty()) {
@@ -165,11 +183,27 @@ int run_command(const RunArgs& a) {
 
   rig::engine::RigModel model;
   model.sensor = desc.sensor;
+  model.nominal_sensor = desc.sensor;
+  std::string calibration_date;
+  if (!a.calibration.empty()) {
+    const auto cal = rig::load_calibration_file(a.calibration);
+    if (cal.sensor.size() != desc.sensor.size())
+      throw rig::ConfigError(
+          {a.calibration, 0, 0}, "units", std::to_string(cal.sensor.size()),
+          "as many units as the rig's sensor (" + std::to_string(desc.sensor.size()) + ")");
+    model.sensor = cal.sensor;
+    calibration_date = cal.created;
+  }
   for (const auto& l : desc.leds.leds) model.leds_world_mm.push_back(l.position_world_mm);
   model.T_flange_body = desc.mount.value_or(solver::Rigid{});
   model.T_world_base = desc.base.value_or(solver::Rigid{});
+  fs::create_directories(a.out);
+  const std::string db = a.db.empty() ? (fs::path(a.out) / "journal.db").string() : a.db;
+  rig::engine::PathOptions path_opt;
+  path_opt.output_dir = a.out;
+  path_opt.source = db;
   rig::engine::HardwareExecutor exec({*devices.stage, *devices.leds, *devices.ccd, *devices.clock},
-                                     model);
+                                     model, path_opt);
   const auto problems = rig::procedure::check_against_rig(proc, exec.envelope());
   if (!problems.empty()) {
     for (const auto& e : problems) std::cerr << e.what() << "\n";
@@ -186,8 +220,6 @@ int run_command(const RunArgs& a) {
       throw rig::ConfigError({"--answer", 0, 0}, "--answer", kv, "KEY=VALUE");
     answers[kv.substr(0, eq)] = kv.substr(eq + 1);
   }
-  fs::create_directories(a.out);
-  const std::string db = a.db.empty() ? (fs::path(a.out) / "journal.db").string() : a.db;
   auto journal = rig::journal::Journal::open(db);
   if (!journal) throw std::runtime_error(journal.error().describe());
   rig::journal::RunIdentity id;
@@ -203,7 +235,38 @@ int run_command(const RunArgs& a) {
   id.rig_sha256 = sha_or_empty(a.rig);
   id.sensor_path = desc.sensor_file;
   id.sensor_sha256 = sha_or_empty(desc.sensor_file);
-  id.command_line = "ypsrig run " + a.procedure + " --rig " + a.rig;
+  id.calibration_date = calibration_date;
+  id.command_line = "ypsrig run " + a.procedure + " --rig " + a.rig +
+                    (a.calibration.empty() ? "" : " --calibration " + a.calibration);
+  // Resume: the earlier run's poses are replayed from the journal (the same
+  // procedure and rig file, checked by hash); the new run records them again
+  // and measures only what follows the resume point.
+  std::int64_t replay_count = 0;
+  if (a.resume != 0) {
+    auto old = journal->run(a.resume);
+    if (!old) {
+      std::cerr << "ypsrig: --resume " << a.resume << ": " << old.error().describe() << "\n";
+      return kExitBadInput;
+    }
+    if (old->identity.procedure_sha256 != id.procedure_sha256 ||
+        old->identity.rig_sha256 != id.rig_sha256) {
+      std::cerr << "ypsrig: --resume " << a.resume
+                << ": the procedure or the rig file differs from the run's (sha256); resume "
+                   "needs the same files\n";
+      return kExitBadInput;
+    }
+    auto steps = journal->steps(a.resume);
+    if (!steps) throw std::runtime_error(steps.error().describe());
+    rig::engine::HardwareExecutor::ReplayPoses replay;
+    for (const auto& st : *steps) {
+      auto poses = journal->poses(a.resume, st.step, st.attempt, true);
+      if (!poses) throw std::runtime_error(poses.error().describe());
+      replay_count += static_cast<std::int64_t>(poses->size());
+      if (!poses->empty()) replay[{st.step, st.attempt}] = std::move(*poses);
+    }
+    exec.set_replay(std::move(replay));
+    id.command_line += " --resume " + std::to_string(a.resume);
+  }
   auto run_id = journal->begin_run(id);
   if (!run_id) throw std::runtime_error(run_id.error().describe());
 
@@ -248,6 +311,9 @@ int run_command(const RunArgs& a) {
                   << fmt::format("{:.1f} s elapsed, ETA {:.1f} s", el, eta) << (k == n ? "\n" : "")
                   << std::flush;
     };
+  if (a.resume != 0)
+    std::cout << "resuming run " << a.resume << " as run " << *run_id << ": " << replay_count
+              << " poses from the journal\n";
   rig::engine::Sequencer seq(proc, exec, *devices.clock, control, &*journal, *run_id);
   const auto rep = seq.run(opt);
   if (auto r = journal->finish_run(*run_id, rep.outcome, rep.message); !r)
@@ -262,7 +328,7 @@ int run_command(const RunArgs& a) {
       (fs::path(a.out) / ("run-" + std::to_string(*run_id) + ".json")).string();
   if (summary) {
     rig::AtomicOutput out(record);
-    out.stream() << record_json(*summary, rep).dump(2) << "\n";
+    out.stream() << record_json(*summary, rep, exec).dump(2) << "\n";
     out.commit();
   }
   if (a.batch) {
@@ -295,7 +361,12 @@ void add_run_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--operator", a->operator_name, "operator for the record");
   cmd->add_option("--answer", a->answers, "answer a prompt: KEY=VALUE (repeatable)");
   cmd->add_flag("--batch", a->batch, "no progress output; prompts only from --serial/--answer");
-  cmd->add_option("--resume", a->resume, "continue run RUN of the journal");
+  cmd->add_option("--calibration", a->calibration,
+                  "calibration file: measure with this sensor model instead of the rig's nominal")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--resume", a->resume,
+                  "continue run RUN of the journal (same procedure and rig): its poses are taken "
+                  "from the journal, the stage moves only for the rest; recorded as a new run");
   cmd->callback([a, &exit_code] { exit_code = guarded([&] { return run_command(*a); }); });
 }
 

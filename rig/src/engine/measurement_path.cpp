@@ -7,6 +7,10 @@
 #include <map>
 #include <numeric>
 
+#include <filesystem>
+
+#include "ypsrig/rig/config/calibration_file.hpp"
+#include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/solver/fov.hpp"
 #include "ypsrig/solver/pose.hpp"
 #include "ypsrig/solver/reconstruction.hpp"
@@ -172,6 +176,7 @@ Result<std::vector<double>> HardwareExecutor::execute(StepContext& ctx) {
   if (const auto* m = std::get_if<procedure::MeasureStep>(&body)) return measure(ctx, *m);
   if (const auto* c = std::get_if<procedure::CheckStep>(&body)) return check(ctx, *c);
   if (const auto* r = std::get_if<procedure::RegisterStep>(&body)) return register_xy(ctx, *r);
+  if (const auto* c = std::get_if<procedure::CalibrateStep>(&body)) return calibrate(ctx, *c);
   return fail(
       Error{ErrorCode::kState,
             fmt::format("'{}' steps are not available in this version of ypsrig", ctx.step.kind()),
@@ -291,6 +296,55 @@ Result<HardwareExecutor::Acquired> HardwareExecutor::acquire(StepContext& ctx,
   return a;
 }
 
+Result<HardwareExecutor::Acquired> HardwareExecutor::acquire_or_replay(
+    StepContext& ctx, const drivers::StagePose& target, bool keep_raw, std::int64_t index) {
+  const auto it = replay_.find({ctx.step.name, ctx.attempt});
+  if (it == replay_.end() || index < 0 || index >= static_cast<std::int64_t>(it->second.size()) ||
+      it->second[static_cast<std::size_t>(index)].index != index)
+    return acquire(ctx, target, keep_raw);
+  const journal::PoseRecord& r = it->second[static_cast<std::size_t>(index)];
+  const auto& ccd = dev_.ccd.geometry();
+  const std::size_t units = model_.sensor.size();
+  Acquired a;
+  a.actual.x_mm = r.actual[0];
+  a.actual.y_mm = r.actual[1];
+  a.actual.z_mm = r.actual[2];
+  a.actual.yaw_rad = r.actual[3];
+  a.actual.pitch_rad = r.actual[4];
+  a.actual.roll_rad = r.actual[5];
+  a.T_model = model_.T_world_body(a.actual);
+  a.record = r;
+  a.record.truth = pose_values(a.T_model);
+  a.record.solved.fill(kNaN);
+  a.record.status.clear();
+  const std::string ok = solver::to_string(solver::PeakStatus::kOk);
+  std::vector<int> good;  // units read, per LED
+  for (const auto& o : r.observations) {
+    const auto led = static_cast<std::size_t>(o.led);
+    auto pos = std::find(a.leds.begin(), a.leds.end(), led);
+    if (pos == a.leds.end()) {
+      a.leds.push_back(led);
+      solver::LedObservation lo;
+      lo.p_world_mm = model_.leds_world_mm.at(led);
+      lo.y_mm.assign(units, std::nullopt);
+      a.obs.push_back(std::move(lo));
+      good.push_back(0);
+      pos = a.leds.end() - 1;
+    }
+    const auto k = static_cast<std::size_t>(pos - a.leds.begin());
+    if (o.status == ok && o.unit >= 0 && static_cast<std::size_t>(o.unit) < units) {
+      a.obs[k].y_mm[static_cast<std::size_t>(o.unit)] = ccd.y_from_u(o.u_px);
+      ++good[k];
+    }
+  }
+  for (int g : good) {
+    a.complete.push_back(static_cast<std::size_t>(g) == units);
+    a.seen += a.complete.back() ? 1 : 0;
+  }
+  ++replayed_;
+  return a;
+}
+
 Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
                                                       const procedure::MeasureStep& m) {
   // Soft limits and visibility were checked before the run; the plan expands
@@ -301,7 +355,8 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
       if (p.target == r)
         return fail(
             Error{ErrorCode::kInvalidArgument,
-                  "a pose of the registration set cannot evaluate accuracy (" + p.where.str() + ")",
+                  "a pose of the registration or calibration set cannot evaluate accuracy (" +
+                      p.where.str() + ")",
                   false, "", ctx.step.name});
   Samples s;
   std::int64_t index = -1;
@@ -310,7 +365,7 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
       ++index;
       if (index < ctx.first_pose) continue;
       if (auto e = ctx.interruption()) return fail(*e);
-      auto a = acquire(ctx, to_stage_pose(plan[pi].target), m.keep_raw_lines);
+      auto a = acquire_or_replay(ctx, to_stage_pose(plan[pi].target), m.keep_raw_lines, index);
       if (!a) return fail(a.error());
       const solver::Rigid& T_true = a->T_model;
       auto& rec = a->record;
@@ -375,53 +430,14 @@ constexpr double kLeverMm = 1000.0;
 // yaw axis) to the nominal values without biasing the observable ones.
 constexpr double kPriorWeight = 1e-4;
 
-}  // namespace
-
-// X and Y from poses with rotation diversity: minimise over (X, Y)
-// sum_i |Log(S_i^-1 · Y · K_i · X)|^2 (rotation at kLeverMm, translation mm),
-// S_i the solved sensor pose, K_i the stage's nominal kinematics.
-Result<std::vector<double>> HardwareExecutor::register_xy(StepContext& ctx,
-                                                          const procedure::RegisterStep& r) {
-  const auto plan = procedure::expand(r.poses, envelope(), 0);
-  std::vector<solver::Rigid> K, S;
-  Samples s;
-  for (std::size_t pi = 0; pi < plan.size(); ++pi) {
-    if (auto e = ctx.interruption()) return fail(*e);
-    auto a = acquire(ctx, to_stage_pose(plan[pi].target), false);
-    if (!a) return fail(a.error());
-    auto& rec = a->record;
-    rec.index = static_cast<std::int64_t>(pi);
-    solver::PoseOptions po;
-    po.initial_T_world_body = a->T_model;
-    const auto pose = solver::solve_pose_direct(model_.sensor, a->obs, po);
-    rec.status = solver::to_string(pose.status);
-    if (pose.status == solver::PoseStatus::kOk) {
-      rec.solved = pose_values(pose.T_world_body);
-      K.push_back(model_.kinematics.T_base_flange(a->actual));
-      S.push_back(pose.T_world_body);
-      s.add("valid_poses", 1);
-    }
-    if (ctx.journal)
-      if (auto c = ctx.journal->commit_pose(ctx.run, rec); !c) return fail(c.error());
-    ctx.pose_done(static_cast<std::int64_t>(pi) + 1, static_cast<std::int64_t>(plan.size()));
-  }
-  if (S.size() < 3)
-    return fail(Error{ErrorCode::kIllConditioned,
-                      fmt::format("registration needs >= 3 solved poses, got {}", S.size()), false,
-                      "", ctx.step.name});
-  double diversity = 0;
-  for (std::size_t i = 0; i < K.size(); ++i)
-    for (std::size_t j = i + 1; j < K.size(); ++j)
-      diversity = std::max(diversity, Eigen::AngleAxisd(K[i].R.transpose() * K[j].R).angle());
-  if (diversity * 180.0 / M_PI < r.min_rotation_deg)
-    return fail(Error{ErrorCode::kInvalidArgument,
-                      fmt::format("the registration poses span {:.1f} deg of rotation, "
-                                  "min_rotation_deg is {:g}",
-                                  diversity * 180.0 / M_PI, r.min_rotation_deg),
-                      false, "", ctx.step.name});
-
-  solver::Rigid X = model_.T_flange_body, Y = model_.T_world_base;
-  const solver::Rigid X0 = X, Y0 = Y;
+// The X/Y fit of a register step: minimises over (X, Y)
+// sum_i |Log(S_i^-1 · Y · K_i · X)|^2 (rotation at kLeverMm, translation mm)
+// from X0, Y0 (the prior). Returns the RMS position residual (mm).
+double fit_mount_base(const std::vector<solver::Rigid>& K, const std::vector<solver::Rigid>& S,
+                      const solver::Rigid& X0, const solver::Rigid& Y0, solver::Rigid& X,
+                      solver::Rigid& Y) {
+  X = X0;
+  Y = Y0;
   const auto n = static_cast<Eigen::Index>(S.size());
   auto residuals = [&](const solver::Rigid& Xc, const solver::Rigid& Yc) {
     Eigen::VectorXd res(6 * n);
@@ -462,11 +478,173 @@ Result<std::vector<double>> HardwareExecutor::register_xy(StepContext& ctx,
   const Eigen::VectorXd rf = residuals(X, Y);
   double ss = 0;
   for (Eigen::Index i = 0; i < n; ++i) ss += rf.segment<3>(6 * i + 3).squaredNorm();
-  s.add("registration_rms_mm", std::sqrt(ss / double(n)));
+  return std::sqrt(ss / double(n));
+}
+
+}  // namespace
+
+// X and Y from poses with rotation diversity: minimise over (X, Y)
+// sum_i |Log(S_i^-1 · Y · K_i · X)|^2 (rotation at kLeverMm, translation mm),
+// S_i the solved sensor pose, K_i the stage's nominal kinematics.
+Result<std::vector<double>> HardwareExecutor::register_xy(StepContext& ctx,
+                                                          const procedure::RegisterStep& r) {
+  const auto plan = procedure::expand(r.poses, envelope(), 0);
+  std::vector<solver::Rigid> K, S;
+  Samples s;
+  for (std::size_t pi = 0; pi < plan.size(); ++pi) {
+    if (auto e = ctx.interruption()) return fail(*e);
+    auto a = acquire_or_replay(ctx, to_stage_pose(plan[pi].target), false,
+                               static_cast<std::int64_t>(pi));
+    if (!a) return fail(a.error());
+    auto& rec = a->record;
+    rec.index = static_cast<std::int64_t>(pi);
+    solver::PoseOptions po;
+    po.initial_T_world_body = a->T_model;
+    const auto pose = solver::solve_pose_direct(model_.sensor, a->obs, po);
+    rec.status = solver::to_string(pose.status);
+    if (pose.status == solver::PoseStatus::kOk) {
+      rec.solved = pose_values(pose.T_world_body);
+      K.push_back(model_.kinematics.T_base_flange(a->actual));
+      S.push_back(pose.T_world_body);
+      s.add("valid_poses", 1);
+    }
+    if (ctx.journal)
+      if (auto c = ctx.journal->commit_pose(ctx.run, rec); !c) return fail(c.error());
+    ctx.pose_done(static_cast<std::int64_t>(pi) + 1, static_cast<std::int64_t>(plan.size()));
+  }
+  if (S.size() < 3)
+    return fail(Error{ErrorCode::kIllConditioned,
+                      fmt::format("registration needs >= 3 solved poses, got {}", S.size()), false,
+                      "", ctx.step.name});
+  double diversity = 0;
+  for (std::size_t i = 0; i < K.size(); ++i)
+    for (std::size_t j = i + 1; j < K.size(); ++j)
+      diversity = std::max(diversity, Eigen::AngleAxisd(K[i].R.transpose() * K[j].R).angle());
+  if (diversity * 180.0 / M_PI < r.min_rotation_deg)
+    return fail(Error{ErrorCode::kInvalidArgument,
+                      fmt::format("the registration poses span {:.1f} deg of rotation, "
+                                  "min_rotation_deg is {:g}",
+                                  diversity * 180.0 / M_PI, r.min_rotation_deg),
+                      false, "", ctx.step.name});
+
+  solver::Rigid X, Y;
+  s.add("registration_rms_mm",
+        fit_mount_base(K, S, model_.T_flange_body, model_.T_world_base, X, Y));
   model_.T_flange_body = X;
   model_.T_world_base = Y;
   for (const auto& p : plan) registered_.push_back(p.target);
   return s.values(r.measurements);
+}
+
+namespace {
+
+solver::UnitModelKind to_kind(procedure::CalibrationModel m) {
+  switch (m) {
+    case procedure::CalibrationModel::kDlt7:
+      return solver::UnitModelKind::kDlt7;
+    case procedure::CalibrationModel::kLcoef4:
+      return solver::UnitModelKind::kLcoef4;
+    case procedure::CalibrationModel::kPhysical:
+      break;
+  }
+  return solver::UnitModelKind::kPhysical;
+}
+
+}  // namespace
+
+Result<std::vector<double>> HardwareExecutor::calibrate(StepContext& ctx,
+                                                        const procedure::CalibrateStep& c) {
+  const auto plan = procedure::expand(c.poses, envelope(), 0);
+  struct PoseData {
+    solver::Rigid K;  // T_base_flange(q_actual)
+    std::vector<solver::LedObservation> obs;
+  };
+  std::vector<PoseData> data;
+  for (std::size_t pi = 0; pi < plan.size(); ++pi) {
+    if (auto e = ctx.interruption()) return fail(*e);
+    auto a = acquire_or_replay(ctx, to_stage_pose(plan[pi].target), false,
+                               static_cast<std::int64_t>(pi));
+    if (!a) return fail(a.error());
+    a->record.index = static_cast<std::int64_t>(pi);
+    a->record.status = "calibration";
+    if (ctx.journal)
+      if (auto r = ctx.journal->commit_pose(ctx.run, a->record); !r) return fail(r.error());
+    data.push_back({model_.kinematics.T_base_flange(a->actual), std::move(a->obs)});
+    ctx.pose_done(static_cast<std::int64_t>(pi) + 1, static_cast<std::int64_t>(plan.size()));
+  }
+  double diversity = 0;
+  for (std::size_t i = 0; i < data.size(); ++i)
+    for (std::size_t j = i + 1; j < data.size(); ++j)
+      diversity =
+          std::max(diversity, Eigen::AngleAxisd(data[i].K.R.transpose() * data[j].K.R).angle());
+  const bool joint = data.size() >= 3 && diversity * 180.0 / M_PI >= kJointMinRotationDeg;
+
+  const solver::Sensor& start =
+      model_.nominal_sensor.units.empty() ? model_.sensor : model_.nominal_sensor;
+  const solver::Rigid X0 = model_.T_flange_body, Y0 = model_.T_world_base;
+  solver::Rigid X = X0, Y = Y0;
+  std::optional<solver::SensorCalibration> cal;
+  int iterations = 0;
+  for (int it = 0; it < (joint ? kJointIterations : 1); ++it) {
+    if (auto e = ctx.interruption()) return fail(*e);
+    std::vector<solver::CalibrationPoint> points;
+    for (const auto& d : data) {
+      const solver::Rigid T = Y * d.K * X;  // T_world_body
+      for (const auto& o : d.obs)
+        points.push_back({T.R.transpose() * (o.p_world_mm - T.t), o.y_mm});
+    }
+    auto r = solver::calibrate_sensor(start, points, to_kind(c.model));
+    if (!r) return fail(with_step(r.error(), ctx.step.name));
+    cal = std::move(*r);
+    ++iterations;
+    if (!joint || it + 1 == kJointIterations) break;
+    // X/Y with the calibrated sensor, from the same readings.
+    std::vector<solver::Rigid> K, S;
+    for (const auto& d : data) {
+      solver::PoseOptions po;
+      po.initial_T_world_body = Y * d.K * X;
+      const auto pose = solver::solve_pose_direct(cal->sensor, d.obs, po);
+      if (pose.status != solver::PoseStatus::kOk) continue;
+      K.push_back(d.K);
+      S.push_back(pose.T_world_body);
+    }
+    if (S.size() < 3) break;
+    fit_mount_base(K, S, X0, Y0, X, Y);
+  }
+
+  Samples s;
+  double worst = 0;
+  for (const auto& u : cal->units) worst = std::max(worst, u.rms_px);
+  s.add("calibration_rms_px", worst);
+  for (std::size_t i = 0; i < data.size(); ++i) s.add("valid_poses", 1);
+
+  CalibrationOutcome outcome{ctx.step.name, *cal, X, Y, joint, iterations, ""};
+  if (!c.output.empty()) {
+    namespace fs = std::filesystem;
+    const fs::path path = fs::path(c.output).is_absolute() || opt_.output_dir.empty()
+                              ? fs::path(c.output)
+                              : fs::path(opt_.output_dir) / c.output;
+    try {
+      const auto file = make_calibration_file(
+          *cal,
+          opt_.source.empty() ? "step " + ctx.step.name : opt_.source + " step " + ctx.step.name,
+          "", utc_now_iso8601());
+      AtomicOutput out(path.string());
+      write_calibration_file(out.stream(), file);
+      out.commit();
+    } catch (const std::exception& e) {
+      return fail(Error{ErrorCode::kIo,
+                        std::string("cannot write the calibration file: ") + e.what(), false, "",
+                        ctx.step.name});
+    }
+    outcome.written = path.string();
+  }
+  model_.sensor = cal->sensor;
+  model_.T_flange_body = X;
+  model_.T_world_base = Y;
+  for (const auto& p : plan) registered_.push_back(p.target);
+  calibration_ = std::move(outcome);
+  return s.values(c.measurements);
 }
 
 }  // namespace ypsrig::rig::engine

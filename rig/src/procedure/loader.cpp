@@ -384,8 +384,9 @@ Step parse_step(const YamlNode& n, Context& ctx, const std::string& default_name
         m->fail("a model: physical, dlt7 or lcoef4");
     }
     if (auto o = b.find("output")) {
-      const std::string out = o->as_string("a calibration file name");
-      c.output = fs::path(out).is_absolute() ? out : (fs::path(ctx.base_dir) / out).string();
+      // Kept as written: a relative name is resolved against the run's output
+      // directory (a shipped procedure does not write next to itself).
+      c.output = o->as_string("a calibration file name");
     }
     if (auto l = b.find("limits")) c.measurements = parse_limits(*l, kInCalibrate, "calibrate");
     s.body = std::move(c);

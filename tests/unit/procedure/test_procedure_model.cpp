@@ -58,7 +58,7 @@ teardown:
 
   const auto& c = std::get<CalibrateStep>(p.main[1].body);
   EXPECT_EQ(c.model, CalibrationModel::kDlt7);
-  EXPECT_EQ(c.output, "/tmp/out.yaml") << "relative to the procedure file";
+  EXPECT_EQ(c.output, "out.yaml") << "kept as written: resolved against the run's output directory";
   EXPECT_EQ(std::get<RegisterStep>(p.main[2].body).min_rotation_deg, 90);
 
   const auto& g = p.main[3];

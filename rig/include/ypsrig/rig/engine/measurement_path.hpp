@@ -14,8 +14,21 @@
 //  6. compare with the ground truth (point errors, position, attitude);
 //  7. commit the pose (every unit's reading of every LED) to the journal in
 //     one transaction before the next pose starts.
-// Step kinds: home, leds, measure, check, register. calibrate returns kState
-// "not available in this version" (not built yet).
+// Step kinds: home, leds, measure, check, register, calibrate.
+//
+// calibrate: at every pose of its plan the body-frame LED coordinates come
+// from the stage, p_body = (Y · K(q_actual) · X)^-1 · A_world, and every
+// unit's reading of every LED is a calibration point; solver::calibrate_sensor
+// fits the chosen model from RigModel::nominal_sensor. When the plan has
+// rotation diversity (>= kJointMinRotationDeg) X and Y are estimated jointly
+// by alternation: calibrate with the current X/Y, solve every pose with the
+// calibrated sensor from the same readings, re-fit X/Y (the register fit,
+// prior at the rig file's X/Y), kJointIterations times, calibrating last.
+// Without diversity X/Y stay as given (the rig file must then fix them). The
+// calibrated sensor, X and Y replace the model's for the rest of the run; its
+// poses join the registration set (never used to evaluate accuracy); the
+// result is kept (calibration()) and, with `output`, written as a
+// calibration file (relative names: PathOptions::output_dir).
 //
 // register: X (mount) and Y (base) are estimated from the solved sensor poses
 // of its plan (rotation diversity >= min_rotation_deg required) and replace
@@ -29,7 +42,10 @@
 // kTimeout from the step's interruption(). Thread-compatible.
 #pragma once
 
+#include <map>
 #include <optional>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "ypsrig/drivers/clock.hpp"
@@ -39,6 +55,7 @@
 #include "ypsrig/drivers/stage.hpp"
 #include "ypsrig/rig/engine/sequencer.hpp"
 #include "ypsrig/rig/procedure/pose_plan.hpp"
+#include "ypsrig/solver/calibration.hpp"
 #include "ypsrig/solver/line_peaks.hpp"
 #include "ypsrig/solver/pose.hpp"
 #include "ypsrig/solver/sensor.hpp"
@@ -48,6 +65,7 @@ namespace ypsrig::rig::engine {
 // What the sequencer knows about the rig (the rig file's content).
 struct RigModel {
   solver::Sensor sensor;                    // the model measured with (nominal or calibrated)
+  solver::Sensor nominal_sensor;            // start of a calibrate step; no units = `sensor`
   std::vector<solver::Vec3> leds_world_mm;  // index = LedBank index
   solver::Rigid T_flange_body;              // X, mount
   solver::Rigid T_world_base;               // Y, base
@@ -68,7 +86,22 @@ struct PathOptions {
   Nanoseconds home_timeout = std::chrono::seconds(120);
   Nanoseconds capture_timeout = std::chrono::seconds(1);
   solver::PeakOptions peaks;
+  std::string output_dir;  // relative calibrate outputs go here ("" = current directory)
+  std::string source;      // provenance written into calibration files, e.g. "journal.db run 3"
 };
+
+// The result of the last calibrate step of a run.
+struct CalibrationOutcome {
+  std::string step;
+  solver::SensorCalibration calibration;
+  solver::Rigid T_flange_body, T_world_base;  // X and Y used by the final fit
+  bool joint = false;                         // X/Y estimated jointly
+  int iterations = 0;
+  std::string written;  // the calibration file, "" when not written
+};
+
+inline constexpr int kJointIterations = 4;
+inline constexpr double kJointMinRotationDeg = 30.0;
 
 // Conversions between the procedure's and the drivers' stage positions (same
 // axis order, mm and rad).
@@ -88,6 +121,17 @@ class HardwareExecutor final : public StepExecutor {
   void safe_state() noexcept override;
 
   const RigModel& model() const { return model_; }
+  const std::optional<CalibrationOutcome>& calibration() const { return calibration_; }
+
+  // Resume: poses an earlier run of the same procedure journaled, by (step
+  // name, attempt), each in index order. A pose found here is not measured
+  // again: its journaled axis positions and every unit's readings are used as
+  // if just acquired (and committed to the current run), so registration,
+  // calibration and every statistic are rebuilt from the journal and the
+  // stage only moves for the poses that follow.
+  using ReplayPoses = std::map<std::pair<std::string, int>, std::vector<journal::PoseRecord>>;
+  void set_replay(ReplayPoses poses) { replay_ = std::move(poses); }
+  std::int64_t replayed_poses() const { return replayed_; }
 
  private:
   struct Samples;
@@ -101,8 +145,13 @@ class HardwareExecutor final : public StepExecutor {
     int seen = 0;
   };
   Result<Acquired> acquire(StepContext& ctx, const drivers::StagePose& target, bool keep_raw);
+  // The journaled pose `index` of this step attempt if set_replay() has it,
+  // else acquire().
+  Result<Acquired> acquire_or_replay(StepContext& ctx, const drivers::StagePose& target,
+                                     bool keep_raw, std::int64_t index);
   Result<std::vector<double>> register_xy(StepContext& ctx, const procedure::RegisterStep& r);
   Result<std::vector<double>> measure(StepContext& ctx, const procedure::MeasureStep& m);
+  Result<std::vector<double>> calibrate(StepContext& ctx, const procedure::CalibrateStep& c);
   Result<std::vector<double>> check(StepContext& ctx, const procedure::CheckStep& c);
   Result<void> home(StepContext& ctx, const procedure::HomeStep& h);
 
@@ -110,6 +159,9 @@ class HardwareExecutor final : public StepExecutor {
   RigModel model_;
   PathOptions opt_;
   std::vector<procedure::StageTarget> registered_;  // the registration set
+  std::optional<CalibrationOutcome> calibration_;
+  ReplayPoses replay_;
+  std::int64_t replayed_ = 0;
 };
 
 }  // namespace ypsrig::rig::engine
