@@ -11,6 +11,7 @@
 
 #include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/csv.hpp"
+#include "ypsrig/rig/engine/statistics.hpp"
 #include "ypsrig/solver/fov.hpp"
 #include "ypsrig/solver/pose.hpp"
 #include "ypsrig/solver/reconstruction.hpp"
@@ -19,35 +20,7 @@ namespace ypsrig::rig::engine {
 
 namespace {
 
-using procedure::Statistic;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-double reduce(std::vector<double> v, Statistic s) {
-  if (s == Statistic::kCount) return static_cast<double>(v.size());
-  if (v.empty()) return kNaN;
-  switch (s) {
-    case Statistic::kMax:
-      return *std::max_element(v.begin(), v.end());
-    case Statistic::kMin:
-      return *std::min_element(v.begin(), v.end());
-    case Statistic::kMean:
-      return std::accumulate(v.begin(), v.end(), 0.0) / double(v.size());
-    case Statistic::kRms: {
-      double ss = 0;
-      for (double x : v) ss += x * x;
-      return std::sqrt(ss / double(v.size()));
-    }
-    case Statistic::kP95: {
-      // Nearest-rank percentile: the smallest value with >= 95 % at or below it.
-      const auto k = static_cast<std::size_t>(std::ceil(0.95 * double(v.size()))) - 1;
-      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-      return v[k];
-    }
-    case Statistic::kCount:
-      break;
-  }
-  return kNaN;
-}
 
 journal::PoseValues pose_values(const solver::Rigid& T) {
   Eigen::Quaterniond q(T.R);
@@ -84,35 +57,41 @@ procedure::StageTarget to_target(const drivers::StagePose& q) {
   return t;
 }
 
-// Per-metric samples of one step attempt.
+// Per-metric statistics of one step attempt, streamed (bounded memory).
 struct HardwareExecutor::Samples {
-  std::map<std::string, std::vector<double>> by_metric;
-  // Repeatability: per plan pose, the body points of each LED and the solved
-  // positions over the repeats.
-  std::map<std::pair<std::size_t, int>, std::vector<solver::Vec3>> led_points;
-  std::map<std::size_t, std::vector<solver::Vec3>> positions;
-
-  void add(const char* metric, double v) { by_metric[metric].push_back(v); }
-
-  static double spread(const std::vector<solver::Vec3>& pts) {
+  std::map<std::string, StreamingStat> by_metric;
+  // Repeatability (repeat >= 2 only): per plan pose, a running mean and sum
+  // of squared deviations (Welford) of each LED's body point and of the
+  // solved position over the repeats.
+  struct Spread {
+    int n = 0;
     solver::Vec3 mean = solver::Vec3::Zero();
-    for (const auto& p : pts) mean += p;
-    mean /= double(pts.size());
-    double ss = 0;
-    for (const auto& p : pts) ss += (p - mean).squaredNorm();
-    return std::sqrt(ss / double(pts.size()));
-  }
+    double m2 = 0;
+    void add(const solver::Vec3& p) {
+      ++n;
+      const solver::Vec3 d = p - mean;
+      mean += d / double(n);
+      m2 += d.dot(p - mean);
+    }
+    double rms() const { return std::sqrt(m2 / double(n)); }
+  };
+  std::map<std::pair<std::size_t, int>, Spread> led_points;
+  std::map<std::size_t, Spread> positions;
+
+  void add(const char* metric, double v) { by_metric[metric].add(v); }
+
   void finish_repeatability() {
-    for (const auto& [k, pts] : led_points)
-      if (pts.size() >= 2) add("point_repeatability_mm", spread(pts));
-    for (const auto& [k, pts] : positions)
-      if (pts.size() >= 2) add("position_repeatability_mm", spread(pts));
+    for (const auto& [k, sp] : led_points)
+      if (sp.n >= 2) add("point_repeatability_mm", sp.rms());
+    for (const auto& [k, sp] : positions)
+      if (sp.n >= 2) add("position_repeatability_mm", sp.rms());
   }
   std::vector<double> values(const std::vector<procedure::MeasurementSpec>& specs) const {
     std::vector<double> out;
     for (const auto& s : specs) {
       auto it = by_metric.find(s.metric);
-      out.push_back(reduce(it == by_metric.end() ? std::vector<double>{} : it->second, s.stat));
+      out.push_back(it == by_metric.end() ? StreamingStat{}.value(s.stat)
+                                          : it->second.value(s.stat));
     }
     return out;
   }
@@ -382,7 +361,7 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
         s.add("point_error_x_mm", std::abs(d.x()));
         s.add("point_error_y_mm", std::abs(d.y()));
         s.add("point_error_z_mm", std::abs(d.z()));
-        s.led_points[{pi, int(a->leds[k])}].push_back(rc.p_body);
+        if (m.repeat >= 2) s.led_points[{pi, int(a->leds[k])}].add(rc.p_body);
       }
       s.add("leds_seen", a->seen);
       // 5. The pose, directly from the image readings; the stage's nominal
@@ -398,7 +377,7 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
         s.add("attitude_error_deg",
               Eigen::AngleAxisd(pose.T_world_body.R.transpose() * T_true.R).angle() * 180.0 / M_PI);
         s.add("image_rms_px", pose.rms_px);
-        s.positions[pi].push_back(pose.T_world_body.t);
+        if (m.repeat >= 2) s.positions[pi].add(pose.T_world_body.t);
       }
       // 7. Durable before the next pose starts.
       if (ctx.journal)
