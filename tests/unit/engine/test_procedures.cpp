@@ -173,6 +173,8 @@ TEST_F(Procedures, ResumeContinuesAndMatchesAnUninterruptedRun) {
     cut_poses = *j->pose_count(1);
   }
   ASSERT_GT(cut_poses, 0) << cut.output;
+  ASSERT_NE(cut.output.find("outcome=ABORTED"), std::string::npos)
+      << "stopped before its end: " << cut.output;
   const auto resumed =
       ypsrig("run " + proc + " --rig " + kSim + " --batch --out " + out + " --resume 1");
   ASSERT_EQ(resumed.code, 0) << resumed.output;
