@@ -1,11 +1,14 @@
-// `ypsrig validate FILE...` — checks procedure and sensor files without
-// touching hardware. The kind of a file is its top-level key (`procedure:`,
-// `sensor:`), so rig and register-map files join by adding a branch here.
+// `ypsrig validate FILE...` — checks procedure, sensor, rig and register-map
+// files without touching hardware. The kind of a file is its top-level key
+// (`procedure:`, `sensor:`, `rig:`, `map:`).
 // Prints every error (file:line:column: key: got 'value', expected ...) and
 // exits 2 when any file is bad, 0 when all are good.
+#include <filesystem>
 #include <iostream>
 
 #include "cli.hpp"
+#include "ypsrig/rig/config/register_map_file.hpp"
+#include "ypsrig/rig/config/rig_file.hpp"
 #include "ypsrig/rig/config/sensor_file.hpp"
 #include "ypsrig/rig/config/yaml_reader.hpp"
 #include "ypsrig/rig/procedure/loader.hpp"
@@ -37,14 +40,27 @@ std::vector<rig::ConfigError> validate_file(const std::string& path, std::ostrea
       }
       return r.errors;
     }
+    // Before `sensor`: a rig file names its sensor file under `sensor:`.
+    if (doc.is_map() && doc.has("rig")) {
+      const auto dir = std::filesystem::path(path).parent_path().string();
+      const auto r = rig::parse_rig(doc, dir);
+      out << path << ": ok (rig '" << r.name << "': stage " << r.stage.driver << ", leds "
+          << r.leds.driver << ", ccd " << r.ccd.driver << ")\n";
+      return {};
+    }
     if (doc.is_map() && doc.has("sensor")) {
       const auto s = rig::parse_sensor(doc);
       out << path << ": ok (sensor '" << s.name << "', " << s.size() << " units)\n";
       return {};
     }
+    if (doc.is_map() && doc.has("map")) {
+      const auto m = rig::parse_register_map(doc);
+      out << path << ": ok (register map '" << m.name << "')\n";
+      return {};
+    }
     return {rig::ConfigError(doc.location(), "", "",
-                             "a procedure or sensor file (top-level key "
-                             "'procedure' or 'sensor')")};
+                             "a procedure, sensor, rig or register-map file (top-level key "
+                             "'procedure', 'sensor', 'rig' or 'map')")};
   } catch (const rig::ConfigError& e) {
     return {e};
   }
@@ -53,7 +69,8 @@ std::vector<rig::ConfigError> validate_file(const std::string& path, std::ostrea
 }  // namespace
 
 void add_validate_command(CLI::App& app, int& exit_code) {
-  auto* cmd = app.add_subcommand("validate", "Check procedure and sensor files (no hardware)");
+  auto* cmd = app.add_subcommand(
+      "validate", "Check procedure, sensor, rig and register-map files (no hardware)");
   auto files = std::make_shared<std::vector<std::string>>();
   cmd->add_option("FILE", *files, "files to check")->required()->check(CLI::ExistingFile);
   cmd->callback([files, &exit_code] {

@@ -21,8 +21,9 @@ int guarded(const std::function<int()>& body) {
 
 int main(int argc, char** argv) {
   using namespace ypsrig::cli;
-  CLI::App app{"ypsrig — controller for hardware-in-the-loop test rigs of linear-CCD positioning "
-               "sensors"};
+  CLI::App app{
+      "ypsrig — controller for hardware-in-the-loop test rigs of linear-CCD positioning "
+      "sensors"};
   app.set_version_flag("--version", std::string("ypsrig ") + YPSRIG_VERSION);
   app.require_subcommand(1);
   int exit_code = kExitPass;

@@ -50,8 +50,8 @@ RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options
   if (rig.ccd.driver == "sim")
     d.ccd = std::make_unique<drivers::sim::SimCcdArray>(*d.world);
   else if (rig.ccd.driver == "usb" && rig.ccd.node)
-    d.ccd = std::make_unique<drivers::UsbCcdArray>(parse_usb_ccd(*rig.ccd.node, rig.sensor),
-                                                   *d.clock);
+    d.ccd =
+        std::make_unique<drivers::UsbCcdArray>(parse_usb_ccd(*rig.ccd.node, rig.sensor), *d.clock);
   else
     unsupported(rig.ccd.node, rig.ccd.driver, "ccd");
   return d;

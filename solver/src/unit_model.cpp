@@ -25,8 +25,8 @@ UnitFrame unit_frame(const PhysicalUnit& u) {
   const Vec3 a(std::cos(u.theta_rad), std::sin(u.theta_rad), 0);
   const Vec3 ey0 = -a, ez0 = Vec3::UnitZ();
   const Vec3 ex0 = ey0.cross(ez0);
-  const Mat3 M = (Eigen::AngleAxisd(u.beta_rad, ey0) * Eigen::AngleAxisd(u.alpha_rad, ex0))
-                     .toRotationMatrix();
+  const Mat3 M =
+      (Eigen::AngleAxisd(u.beta_rad, ey0) * Eigen::AngleAxisd(u.alpha_rad, ex0)).toRotationMatrix();
   return {M * ex0, M * ey0, M * ez0, u.c_mm * a + u.h_mm * ez0};
 }
 
@@ -53,9 +53,12 @@ Lcoef4 lcoef4_from_physical(const PhysicalUnit& u) {
 
 const char* to_string(UnitModelKind kind) {
   switch (kind) {
-    case UnitModelKind::kLcoef4: return "lcoef4";
-    case UnitModelKind::kDlt7: return "dlt7";
-    case UnitModelKind::kPhysical: return "physical";
+    case UnitModelKind::kLcoef4:
+      return "lcoef4";
+    case UnitModelKind::kDlt7:
+      return "dlt7";
+    case UnitModelKind::kPhysical:
+      return "physical";
   }
   return "?";
 }

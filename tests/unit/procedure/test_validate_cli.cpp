@@ -69,7 +69,27 @@ TEST_F(ValidateCli, UnknownKindOfFile) {
   const auto other = write("other.yaml", "something: else\n");
   const auto r = ypsrig("validate " + other);
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.output.find("a procedure or sensor file"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("a procedure, sensor, rig or register-map file"), std::string::npos)
+      << r.output;
+}
+
+TEST_F(ValidateCli, ShippedRigsAndRegisterMapsAreValid) {
+  const std::string src = YPSRIG_SOURCE_DIR;
+  std::string files;
+  for (const char* dir : {"/fixtures/rigs", "/fixtures/stages"})
+    for (const auto& e : fs::directory_iterator(src + dir))
+      if (e.path().extension() == ".yaml") files += " " + e.path().string();
+  const auto r = ypsrig("validate" + files);
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("example-hardware.yaml: ok (rig"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("oriental-az.yaml: ok (register map"), std::string::npos) << r.output;
+}
+
+TEST_F(ValidateCli, BadRigFileNamesLineAndColumn) {
+  const auto bad = write("bad-rig.yaml", "rig: r\nstage: {driver: sim, axes: [x, q]}\n");
+  const auto r = ypsrig("validate " + bad);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(bad + ":2:"), std::string::npos) << r.output;
 }
 
 }  // namespace

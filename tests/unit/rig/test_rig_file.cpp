@@ -268,7 +268,8 @@ namespace ypsrig::rig {
 namespace {
 
 TEST(RigFactory, ShippedHardwareExampleBuildsWithoutIo) {
-  const auto rig = load_rig_file(std::string(YPSRIG_SOURCE_DIR) + "/fixtures/rigs/example-hardware.yaml");
+  const auto rig =
+      load_rig_file(std::string(YPSRIG_SOURCE_DIR) + "/fixtures/rigs/example-hardware.yaml");
   EXPECT_EQ(rig.stage.driver, "modbus");
   EXPECT_EQ(rig.leds.driver, "modbus");
   EXPECT_EQ(rig.ccd.driver, "usb");

@@ -16,7 +16,8 @@ constexpr double kExactTol = 1e-12;
 TEST(Conventions, MeasuringDirectionsOfTheNominalY) {
   const auto units = nominal_y_units(YLayout{});
   ASSERT_EQ(units.size(), 3u);
-  const Vec3 expected[3] = {{0, 1, 0}, {-std::sqrt(3.0) / 2, -0.5, 0}, {std::sqrt(3.0) / 2, -0.5, 0}};
+  const Vec3 expected[3] = {
+      {0, 1, 0}, {-std::sqrt(3.0) / 2, -0.5, 0}, {std::sqrt(3.0) / 2, -0.5, 0}};
   Vec3 sum = Vec3::Zero();
   for (int i = 0; i < 3; ++i) {
     const UnitFrame fr = unit_frame(units[i]);

@@ -45,7 +45,11 @@ double rotation_angle_between(const Mat3& R_a, const Mat3& R_b);
 Rigid rigid_from_xyz_rpy(const Vec3& xyz_mm, const EulerZyx& rpy);
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double deg2rad(double deg) { return deg * kPi / 180.0; }
-constexpr double rad2deg(double rad) { return rad * 180.0 / kPi; }
+constexpr double deg2rad(double deg) {
+  return deg * kPi / 180.0;
+}
+constexpr double rad2deg(double rad) {
+  return rad * 180.0 / kPi;
+}
 
 }  // namespace ypsrig::solver

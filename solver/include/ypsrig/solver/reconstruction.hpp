@@ -18,18 +18,18 @@ namespace ypsrig::solver {
 
 enum class ReconstructionStatus {
   kOk,
-  kMissingReading,   // fewer than three units read the point
-  kIllConditioned,   // the planes (nearly) share a line: depth or a direction undetermined
-  kBehind,           // the solution lies behind a lens (inconsistent readings)
+  kMissingReading,  // fewer than three units read the point
+  kIllConditioned,  // the planes (nearly) share a line: depth or a direction undetermined
+  kBehind,          // the solution lies behind a lens (inconsistent readings)
 };
 const char* to_string(ReconstructionStatus s);
 
 struct Reconstruction {
   ReconstructionStatus status = ReconstructionStatus::kMissingReading;
-  Vec3 p_body = Vec3::Constant(std::nan(""));  // mm
+  Vec3 p_body = Vec3::Constant(std::nan(""));      // mm
   Mat3 covariance = Mat3::Constant(std::nan(""));  // mm^2, from sigma_y
-  double condition = std::nan("");  // 2-norm condition number of the image Jacobian
-  double rms_residual_mm = std::nan("");  // image residual RMS, 0 for exactly 3 units
+  double condition = std::nan("");                 // 2-norm condition number of the image Jacobian
+  double rms_residual_mm = std::nan("");           // image residual RMS, 0 for exactly 3 units
   int units_used = 0;
 };
 
@@ -43,7 +43,8 @@ struct ReconstructionOptions {
 
 // readings_mm[i]: unit i's measured reading (mm), nullopt when not seen.
 // Precondition: readings_mm.size() == sensor.size().
-Reconstruction reconstruct(const Sensor& sensor, const std::vector<std::optional<double>>& readings_mm,
+Reconstruction reconstruct(const Sensor& sensor,
+                           const std::vector<std::optional<double>>& readings_mm,
                            const ReconstructionOptions& options = {});
 
 // Image Jacobian (rows dy_i/dp, 1/1) of the visible units at p_body; rows for

@@ -31,10 +31,10 @@ const char* to_string(ErrorCode code);
 
 struct Error {
   ErrorCode code = ErrorCode::kInvalidArgument;
-  std::string message;    // human-readable, names the value and what was expected
-  bool retryable = false; // true when the same call may succeed later (transient)
-  std::string device;     // e.g. "stage axis x", "ccd board", "" for pure math
-  std::string where;      // register, endpoint, file:line, parameter name
+  std::string message;     // human-readable, names the value and what was expected
+  bool retryable = false;  // true when the same call may succeed later (transient)
+  std::string device;      // e.g. "stage axis x", "ccd board", "" for pure math
+  std::string where;       // register, endpoint, file:line, parameter name
 
   std::string describe() const;
 };
@@ -44,7 +44,9 @@ struct Unexpected {
   E error;
 };
 
-inline Unexpected<Error> fail(Error e) { return {std::move(e)}; }
+inline Unexpected<Error> fail(Error e) {
+  return {std::move(e)};
+}
 inline Unexpected<Error> fail(ErrorCode code, std::string message, bool retryable = false) {
   return {Error{code, std::move(message), retryable, {}, {}}};
 }
@@ -52,7 +54,8 @@ inline Unexpected<Error> fail(ErrorCode code, std::string message, bool retryabl
 template <typename T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : v_(std::in_place_index<0>, std::move(value)) {}  // NOLINT: implicit like expected
+  Result(T value)
+      : v_(std::in_place_index<0>, std::move(value)) {}  // NOLINT: implicit like expected
   Result(Unexpected<Error> e) : v_(std::in_place_index<1>, std::move(e.error)) {}  // NOLINT
 
   bool has_value() const { return v_.index() == 0; }

@@ -29,7 +29,8 @@ class CsvTable {
   // A finite number, or NaN for `nan` / empty when allow_missing.
   double number(std::size_t row, const std::string& column, bool allow_missing = false) const;
   long long integer(std::size_t row, const std::string& column) const;
-  [[noreturn]] void fail(std::size_t row, const std::string& column, const std::string& expected) const;
+  [[noreturn]] void fail(std::size_t row, const std::string& column,
+                         const std::string& expected) const;
 
  private:
   std::size_t index_of(const std::string& column) const;

@@ -42,7 +42,7 @@ class YamlNode {
   bool has(const std::string& key) const;
   YamlNode at(const std::string& key) const;  // throws when missing
   std::optional<YamlNode> find(const std::string& key) const;
-  std::vector<YamlNode> items() const;  // throws unless a sequence
+  std::vector<YamlNode> items() const;                            // throws unless a sequence
   std::vector<std::pair<std::string, YamlNode>> entries() const;  // throws unless a map
 
   // Scalars, with a description of what was expected for the message.
@@ -54,7 +54,8 @@ class YamlNode {
 
   // Shorthands: required / optional keys of a mapping.
   double get_double(const std::string& key, const std::string& expected = "a number") const;
-  double get_double(const std::string& key, double fallback, const std::string& expected = "a number") const;
+  double get_double(const std::string& key, double fallback,
+                    const std::string& expected = "a number") const;
   long long get_int(const std::string& key, long long fallback) const;
   std::string get_string(const std::string& key) const;
   std::string get_string(const std::string& key, const std::string& fallback) const;
