@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "support/run_command.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
 
 namespace {
@@ -22,31 +23,15 @@ namespace fs = std::filesystem;
 const std::string kSrc = YPSRIG_SOURCE_DIR;
 const std::string kSim = kSrc + "/fixtures/rigs/sim.yaml";
 
-struct Exec {
-  int code;
-  std::string output;
-};
+using Exec = ypsrig::testing::CommandRun;
+using ypsrig::testing::slurp;
 
 Exec shell(const std::string& cmd) {
-  FILE* p = ::popen(cmd.c_str(), "r");
-  Exec r{-1, ""};
-  if (!p) return r;
-  std::array<char, 512> buf{};
-  while (std::fgets(buf.data(), buf.size(), p)) r.output += buf.data();
-  const int st = ::pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
+  return ypsrig::testing::run_shell(cmd);
 }
 
 Exec ypsrig(const std::string& args) {
-  return shell(std::string(YPSRIG_EXE) + " " + args + " 2>&1");
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  return ypsrig::testing::run_ypsrig(args);
 }
 
 nlohmann::json record(const std::string& output) {

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "support/run_command.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
 
 namespace {
@@ -20,40 +21,16 @@ namespace {
 namespace fs = std::filesystem;
 const std::string kSrc = YPSRIG_SOURCE_DIR;
 
-struct Run {
-  int code;
-  std::string output;
-};
+using Run = ypsrig::testing::CommandRun;
+using ypsrig::testing::slurp;
 
 Run ypsrig(const std::string& args) {
-  const std::string cmd = std::string(YPSRIG_EXE) + " " + args + " 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  Run r{-1, ""};
-  if (!p) return r;
-  std::array<char, 512> buf{};
-  while (std::fgets(buf.data(), buf.size(), p)) r.output += buf.data();
-  const int st = ::pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
+  return ypsrig::testing::run_ypsrig(args);
 }
 
 // A shell command line (for job control in a test).
 Run ypsrig_sh(const std::string& line) {
-  FILE* p = ::popen(("sh -c '" + line + "' 2>&1").c_str(), "r");
-  Run r{-1, ""};
-  if (!p) return r;
-  std::array<char, 512> buf{};
-  while (std::fgets(buf.data(), buf.size(), p)) r.output += buf.data();
-  const int st = ::pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  return ypsrig::testing::run_shell("sh -c '" + line + "' 2>&1");
 }
 
 class RunCli : public ::testing::Test {

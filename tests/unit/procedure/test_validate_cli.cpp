@@ -8,25 +8,16 @@
 #include <filesystem>
 #include <fstream>
 
+#include "support/run_command.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Run {
-  int code;
-  std::string output;  // stdout and stderr
-};
+using Run = ypsrig::testing::CommandRun;
 
 Run ypsrig(const std::string& args) {
-  const std::string cmd = std::string(YPSRIG_EXE) + " " + args + " 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  Run r{-1, ""};
-  if (!p) return r;
-  std::array<char, 512> buf{};
-  while (std::fgets(buf.data(), buf.size(), p)) r.output += buf.data();
-  const int st = ::pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
+  return ypsrig::testing::run_ypsrig(args);
 }
 
 class ValidateCli : public ::testing::Test {
