@@ -3,7 +3,9 @@
 # model for the rest of the run, no file is written — then a short accuracy
 # check on poses disjoint from the calibration set. A change in the drivers,
 # the line-image finder, the solver or the sequencer that degrades accuracy
-# makes it FAIL.
+# makes it FAIL. `ctest -L nightly` runs it through the protocol-level
+# simulators (real libmodbus and libusb in `ypsrig run`; README.md, "Nightly
+# regression"; tests/protocol/test_nightly_regression.cpp).
 procedure: yps-nightly-regression
 version: 1
 description: Calibrate, then point and pose accuracy on a few poses, in one run.

@@ -240,6 +240,11 @@ Result<ModbusStage::Snapshot> ModbusStage::read_axis(int axis) {
       ++j;
     }
     auto words = link_.read_registers(want[i].table, unit, want[i].addr, end - want[i].addr);
+    // A read is idempotent: one late reply (kTimeout; the link has flushed it)
+    // is retried once, so a single slow answer does not end a run. A drive
+    // that stays silent still fails after the retry.
+    if (!words && words.error().code == ErrorCode::kTimeout)
+      words = link_.read_registers(want[i].table, unit, want[i].addr, end - want[i].addr);
     if (!words) return fail(words.error());
     for (std::size_t k = i; k < j; ++k) {
       const Want& w = want[k];
@@ -513,17 +518,25 @@ Result<void> ModbusLedBank::cleanup() {
 }
 
 Result<void> ModbusLedBank::write_pattern(std::optional<std::size_t> on) {
+  // Coil writes set states (idempotent): one late reply (kTimeout) is retried
+  // once; a module that stays silent still fails after the retry.
+  const auto write = [this](int address, const std::vector<bool>& bits) {
+    auto r = link_.write_bits(config_.unit, address, bits);
+    if (!r && r.error().code == ErrorCode::kTimeout)
+      r = link_.write_bits(config_.unit, address, bits);
+    return r;
+  };
   if (contiguous_) {
     std::vector<bool> bits(config_.coils.size(), false);
     if (on) bits[*on] = true;
-    return link_.write_bits(config_.unit, first_, bits);
+    return write(first_, bits);
   }
   for (std::size_t i = 0; i < config_.coils.size(); ++i) {
     if (on && i == *on) continue;
-    if (auto r = link_.write_bits(config_.unit, config_.coils[i], {false}); !r) return r;
+    if (auto r = write(config_.coils[i], {false}); !r) return r;
   }
   if (!on) return {};
-  return link_.write_bits(config_.unit, config_.coils[*on], {true});
+  return write(config_.coils[*on], {true});
 }
 
 Result<void> ModbusLedBank::set_only(std::size_t index) {

@@ -32,6 +32,17 @@ journal::AxisValues axis_values(const drivers::StagePose& q) {
   return {q.x_mm, q.y_mm, q.z_mm, q.yaw_rad, q.pitch_rad, q.roll_rad};
 }
 
+// One line set; a retryable capture error (no frame in time, a streak of
+// corrupt frames) is retried up to opt.capture_retries times with the LEDs as
+// they are, so one lost frame does not end a run. A disconnect is not
+// retryable and ends the step at once.
+Result<drivers::LineSet> capture_set(drivers::LinearCcdArray& ccd, const PathOptions& opt) {
+  auto set = ccd.capture(opt.capture_timeout);
+  for (int k = 0; k < opt.capture_retries && !set && set.error().retryable; ++k)
+    set = ccd.capture(opt.capture_timeout);
+  return set;
+}
+
 Error with_step(Error e, const std::string& step) {
   if (e.where.empty()) e.where = "step " + step;
   return e;
@@ -132,10 +143,10 @@ procedure::StageEnvelope HardwareExecutor::envelope() const {
 void HardwareExecutor::safe_state() noexcept {
   try {
     if (dev_.leds.state() == drivers::LifecycleState::kActive) (void)dev_.leds.all_off();
-    if (dev_.stage.state() != drivers::LifecycleState::kUnconfigured) {
-      auto st = dev_.stage.poll();
-      if (!st || st->motion != drivers::MotionState::kIdle) (void)dev_.stage.quick_stop();
-    }
+    // The stop goes out whatever a status read says: after a fault the
+    // status may be stale (a lost reply, a drive that stopped answering
+    // mid-move), and an idle drive ignores a stop.
+    if (dev_.stage.state() != drivers::LifecycleState::kUnconfigured) (void)dev_.stage.quick_stop();
   } catch (...) {
     // The safe state is best effort by nature; the devices' own deactivate()
     // (called by their owner) repeats it.
@@ -180,7 +191,7 @@ Result<std::vector<double>> HardwareExecutor::check(StepContext& ctx,
   const auto T = model_.T_world_body(st->actual);
   const auto& ccd = dev_.ccd.geometry();
   if (auto r = dev_.leds.all_off(); !r) return fail(r.error());
-  auto dark_set = dev_.ccd.capture(opt_.capture_timeout);
+  auto dark_set = capture_set(dev_.ccd, opt_);
   if (!dark_set) return fail(dark_set.error());
   std::vector<std::vector<std::int32_t>> dark;
   solver::LineScratch scratch(ccd);
@@ -198,7 +209,7 @@ Result<std::vector<double>> HardwareExecutor::check(StepContext& ctx,
   for (std::size_t led : solver::visible_leds(model_.sensor, T, model_.leds_world_mm)) {
     if (auto e = ctx.interruption()) return fail(*e);
     if (auto r = dev_.leds.set_only(led); !r) return fail(r.error());
-    auto set = dev_.ccd.capture(opt_.capture_timeout);
+    auto set = capture_set(dev_.ccd, opt_);
     if (!set) return fail(set.error());
     bool all = true;
     for (std::size_t u = 0; u < set->lines.size(); ++u) {
@@ -237,7 +248,7 @@ Result<HardwareExecutor::Acquired> HardwareExecutor::acquire(StepContext& ctx,
   rec.solved.fill(kNaN);
 
   if (auto r = dev_.leds.all_off(); !r) return fail(r.error());
-  auto dark_set = dev_.ccd.capture(opt_.capture_timeout);
+  auto dark_set = capture_set(dev_.ccd, opt_);
   if (!dark_set) return fail(dark_set.error());
   std::vector<std::vector<std::int32_t>> dark;
   for (std::size_t u = 0; u < dark_set->lines.size(); ++u) {
@@ -250,7 +261,7 @@ Result<HardwareExecutor::Acquired> HardwareExecutor::acquire(StepContext& ctx,
   for (std::size_t led : solver::visible_leds(model_.sensor, a.T_model, model_.leds_world_mm)) {
     if (auto e = ctx.interruption()) return fail(*e);
     if (auto r = dev_.leds.set_only(led); !r) return fail(r.error());
-    auto set = dev_.ccd.capture(opt_.capture_timeout);
+    auto set = capture_set(dev_.ccd, opt_);
     if (auto r = dev_.leds.all_off(); !r) return fail(r.error());
     if (!set) return fail(set.error());
     solver::LedObservation o;

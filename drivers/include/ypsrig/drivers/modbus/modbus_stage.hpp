@@ -18,6 +18,9 @@
 // On `done`, the position must be within the map's tolerance of the target,
 // or poll() reports kDevice.
 //
+// Status reads are idempotent: a read that times out (one late reply, which
+// the link flushes) is retried once before poll() reports kTimeout. Command
+// writes are never retried (a trigger may not be idempotent).
 // Errors: as Stage; transport errors come from ModbusLink with unit, function,
 // address and libmodbus's message in Error::where / message.
 // Time: waits (pulse widths, wait/sleep steps) run on the injected Clock.
@@ -116,7 +119,8 @@ struct ModbusLedBankConfig {
 
 // ModbusLedBank — LEDs on the coils of a digital-output module. set_only()
 // is one fc15 write when the coils are contiguous (the module switches them
-// together), else "others off, then this one on". Errors as LedBank, with the
+// together), else "others off, then this one on". A coil write that times out
+// is retried once (states are idempotent). Errors as LedBank, with the
 // link's context. Thread-compatible.
 class ModbusLedBank final : public LedBank {
  public:

@@ -36,8 +36,11 @@
 // any pose of the registration set is refused (kInvalidArgument), so
 // accuracy is always evaluated on a disjoint pose set.
 //
+// Faults: a retryable capture error (a lost frame, a corrupt streak) is
+// retried PathOptions::capture_retries times; everything else ends the step.
 // Lifecycle: the devices must be kActive (bring_up() does configure +
-// activate). safe_state() works in any state and never throws.
+// activate). safe_state() works in any state and never throws: all LEDs off,
+// then the stage's quick stop, always (not only when a poll says it moves).
 // Errors: the device's Result error (its code, device and where), kAborted /
 // kTimeout from the step's interruption(). Thread-compatible.
 #pragma once
@@ -85,6 +88,9 @@ struct PathOptions {
   Nanoseconds settle_timeout = std::chrono::seconds(30);
   Nanoseconds home_timeout = std::chrono::seconds(120);
   Nanoseconds capture_timeout = std::chrono::seconds(1);
+  // Extra attempts after a retryable capture error (a lost frame, a corrupt
+  // streak); non-retryable errors (disconnect) are never retried.
+  int capture_retries = 1;
   solver::PeakOptions peaks;
   std::string output_dir;  // relative calibrate outputs go here ("" = current directory)
   std::string source;      // provenance written into calibration files, e.g. "journal.db run 3"
