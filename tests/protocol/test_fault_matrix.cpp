@@ -344,6 +344,7 @@ TEST_F(FaultMatrix, ModbusExceptionReply) {
     sims_->server.inject(f);
   });
   expect_row(r, Outcome::kError, kFaultAfterPose);
+  expect_engine_stopped(r);
   EXPECT_NE(r.report.message.find("exception"), std::string::npos) << r.report.message;
 }
 
