@@ -16,6 +16,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
+#include <stdexcept>
 #include <thread>
 
 #include <fmt/format.h>
@@ -26,6 +28,7 @@
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
 #include "ypsrig/rig/engine/measurement_path.hpp"
+#include "ypsrig/rig/engine/resume.hpp"
 #include "ypsrig/rig/engine/sequencer.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
 #include "ypsrig/rig/procedure/loader.hpp"
@@ -44,7 +47,7 @@ struct RunArgs {
   std::string calibration;  // calibration file: the sensor model instead of the rig's nominal
   std::vector<std::string> answers;
   bool batch = false;
-  long long resume = 0;
+  std::string resume;  // RUN or "last"; "" = a new run
 };
 
 std::string sha_or_empty(const std::string& path) {
@@ -238,36 +241,27 @@ int run_command(const RunArgs& a) {
   id.calibration_date = calibration_date;
   id.command_line = "ypsrig run " + a.procedure + " --rig " + a.rig +
                     (a.calibration.empty() ? "" : " --calibration " + a.calibration);
+  // Every pose is journaled with the rig's state token when the rig has one
+  // (simulated rigs), so that a resume continues exactly.
+  exec.set_rig_state(devices.state.get());
   // Resume: the earlier run's poses are replayed from the journal (the same
   // procedure and rig file, checked by hash); the new run records them again
-  // and measures only what follows the resume point.
-  std::int64_t replay_count = 0;
-  if (a.resume != 0) {
-    auto old = journal->run(a.resume);
-    if (!old) {
-      std::cerr << "ypsrig: --resume " << a.resume << ": " << old.error().describe() << "\n";
+  // and measures only what follows the resume point, the rig's state given
+  // back after the last replayed pose of each step.
+  std::optional<rig::engine::ResumePlan> resume;
+  if (!a.resume.empty()) {
+    auto plan = rig::engine::plan_resume(*journal, a.resume, id);
+    if (!plan) {
+      if (plan.error().code != ErrorCode::kInvalidArgument)
+        throw std::runtime_error(plan.error().describe());
+      std::cerr << "ypsrig: " << plan.error().message << "\n";
       return kExitBadInput;
     }
-    if (old->identity.procedure_sha256 != id.procedure_sha256 ||
-        old->identity.rig_sha256 != id.rig_sha256) {
-      std::cerr << "ypsrig: --resume " << a.resume
-                << ": the procedure or the rig file differs from the run's (sha256); resume "
-                   "needs the same files\n";
-      return kExitBadInput;
-    }
-    auto steps = journal->steps(a.resume);
-    if (!steps) throw std::runtime_error(steps.error().describe());
-    rig::engine::HardwareExecutor::ReplayPoses replay;
-    for (const auto& st : *steps) {
-      auto poses = journal->poses(a.resume, st.step, st.attempt, true);
-      if (!poses) throw std::runtime_error(poses.error().describe());
-      replay_count += static_cast<std::int64_t>(poses->size());
-      if (!poses->empty()) replay[{st.step, st.attempt}] = std::move(*poses);
-    }
-    exec.set_replay(std::move(replay));
-    id.command_line += " --resume " + std::to_string(a.resume);
+    resume = std::move(*plan);
+    exec.set_replay(std::move(resume->replay));
+    id.command_line += " --resume " + std::to_string(resume->from);
   }
-  auto run_id = journal->begin_run(id);
+  auto run_id = resume ? journal->begin_resumed_run(id, resume->from) : journal->begin_run(id);
   if (!run_id) throw std::runtime_error(run_id.error().describe());
 
   // 3. Devices up, run, record.
@@ -311,9 +305,15 @@ int run_command(const RunArgs& a) {
                   << fmt::format("{:.1f} s elapsed, ETA {:.1f} s", el, eta) << (k == n ? "\n" : "")
                   << std::flush;
     };
-  if (a.resume != 0)
-    std::cout << "resuming run " << a.resume << " as run " << *run_id << ": " << replay_count
-              << " poses from the journal\n";
+  if (resume)
+    std::cout << "resuming run " << resume->from << " as run " << *run_id << ": " << resume->poses
+              << " poses from the journal"
+              << (resume->poses == 0 ? ""
+                  : resume->tokens && devices.state
+                      ? "; the rig's state is restored after them (exact resume)"
+                      : "; the rig continues as it is (no state to restore)")
+              << "\n"
+              << std::flush;
   rig::engine::Sequencer seq(proc, exec, *devices.clock, control, &*journal, *run_id);
   const auto rep = seq.run(opt);
   if (auto r = journal->finish_run(*run_id, rep.outcome, rep.message); !r)
@@ -365,8 +365,11 @@ void add_run_command(CLI::App& app, int& exit_code) {
                   "calibration file: measure with this sensor model instead of the rig's nominal")
       ->check(CLI::ExistingFile);
   cmd->add_option("--resume", a->resume,
-                  "continue run RUN of the journal (same procedure and rig): its poses are taken "
-                  "from the journal, the stage moves only for the rest; recorded as a new run");
+                  "continue run RUN of the journal, or the last one ('last'), after a crash or a "
+                  "stop (same procedure and rig): its poses are taken from the journal, the "
+                  "stage moves only for the rest; recorded as a new run. Refused for a run that "
+                  "finished PASS or FAIL or was already resumed")
+      ->type_name("RUN|last");
   cmd->callback([a, &exit_code] { exit_code = guarded([&] { return run_command(*a); }); });
 }
 

@@ -1,6 +1,8 @@
 #include "ypsrig/rig/rig_factory.hpp"
 
 #include <algorithm>
+#include <span>
+#include <string>
 
 #include "ypsrig/drivers/sim/sim_devices.hpp"
 #include "ypsrig/drivers/usb/usb_ccd_array.hpp"
@@ -19,6 +21,66 @@ namespace {
   throw ConfigError({}, std::string(section) + ".driver", driver, expected);
 }
 
+// The simulated rig's state: the world's snapshot and the clock's reading.
+// Token: "YPSR", version (u32), clock ns (i64), world snapshot; little-endian.
+class SimRigState final : public drivers::RigStateSnapshots {
+ public:
+  SimRigState(drivers::sim::SimWorld& world, drivers::SimClock& clock)
+      : world_(world), clock_(clock) {}
+
+  Result<std::vector<std::uint8_t>> save_state() override {
+    std::vector<std::uint8_t> out;
+    put(out, kMagic, 4);
+    put(out, kVersion, 4);
+    put(out, static_cast<std::uint64_t>(clock_.now().count()), 8);
+    const auto w = world_.save_state();
+    out.insert(out.end(), w.begin(), w.end());
+    return out;
+  }
+
+  Result<void> restore_state(std::span<const std::uint8_t> token) override {
+    constexpr std::size_t kHeader = 16;
+    if (token.size() < kHeader || get(token, 0, 4) != kMagic)
+      return bad("not a simulated rig's state token");
+    if (const auto v = get(token, 4, 4); v != kVersion)
+      return bad("token version " + std::to_string(v) + ", this build reads version " +
+                 std::to_string(kVersion));
+    const auto saved = static_cast<std::int64_t>(get(token, 8, 8));
+    // The world's snapshot is checked before the clock moves.
+    const auto world = token.subspan(kHeader);
+    if (auto r = world_.restore_state(world); !r) return r;
+    // Time is part of the simulated rig: a fresh process is behind the run
+    // it resumes. Advance, then restore again so the world's times are
+    // exactly as saved (restoring is idempotent).
+    if (const auto now = clock_.now().count(); now < saved) {
+      clock_.advance(drivers::Nanoseconds(saved - now));
+      return world_.restore_state(world);
+    }
+    return {};
+  }
+
+ private:
+  static constexpr std::uint64_t kMagic = 0x52535059;  // "YPSR"
+  static constexpr std::uint64_t kVersion = 1;
+
+  static void put(std::vector<std::uint8_t>& out, std::uint64_t v, int bytes) {
+    for (int i = 0; i < bytes; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
+  }
+  static std::uint64_t get(std::span<const std::uint8_t> in, std::size_t at, int bytes) {
+    std::uint64_t v = 0;
+    for (int i = 0; i < bytes; ++i)
+      v |= std::uint64_t(in[at + static_cast<std::size_t>(i)]) << (8 * i);
+    return v;
+  }
+  static Result<void> bad(const std::string& why) {
+    return fail(Error{ErrorCode::kInvalidArgument, "sim rig state: " + why, false, "sim rig",
+                      "restore_state"});
+  }
+
+  drivers::sim::SimWorld& world_;
+  drivers::SimClock& clock_;
+};
+
 }  // namespace
 
 RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options) {
@@ -30,8 +92,11 @@ RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options
         rig.stage.driver != "sim" || rig.leds.driver != "sim" || rig.ccd.driver != "sim";
     const double scale =
         real_driver ? std::max(options.sim_clock_scale, 1.0) : options.sim_clock_scale;
-    d.clock = std::make_unique<drivers::SimClock>(scale);
-    d.world = std::make_unique<drivers::sim::SimWorld>(sim_world_config(rig), *d.clock);
+    auto sim_clock = std::make_unique<drivers::SimClock>(scale);
+    d.world = std::make_unique<drivers::sim::SimWorld>(sim_world_config(rig), *sim_clock);
+    // Only when the world is the whole rig: a real driver has state of its own.
+    if (!real_driver) d.state = std::make_unique<SimRigState>(*d.world, *sim_clock);
+    d.clock = std::move(sim_clock);
   } else {
     d.clock = std::make_unique<drivers::SteadyClock>();
   }

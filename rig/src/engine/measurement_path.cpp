@@ -320,8 +320,34 @@ Result<HardwareExecutor::Acquired> HardwareExecutor::acquire_or_replay(
     a.complete.push_back(static_cast<std::size_t>(g) == units);
     a.seen += a.complete.back() ? 1 : 0;
   }
+  a.replayed = true;
   ++replayed_;
+  // The last journaled pose of this attempt: the rig back to where it was
+  // when that pose was committed, before anything touches a device again.
+  const auto next = static_cast<std::size_t>(index) + 1;
+  const bool last =
+      next >= it->second.size() || it->second[next].index != static_cast<std::int64_t>(next);
+  if (last && state_) {
+    if (r.rig_state.empty()) {
+      ++restore_skipped_;
+    } else if (auto rs = state_->restore_state(r.rig_state); !rs) {
+      Error e = rs.error();
+      e.message = fmt::format("cannot re-establish the rig state of journaled pose {}: {}", index,
+                              e.message);
+      return fail(with_step(e, ctx.step.name));
+    } else {
+      ++restored_;
+    }
+  }
   return a;
+}
+
+Result<void> HardwareExecutor::keep_state(Acquired& a) {
+  if (!state_ || a.replayed) return {};
+  auto token = state_->save_state();
+  if (!token) return fail(token.error());
+  a.record.rig_state = std::move(*token);
+  return {};
 }
 
 Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
@@ -379,9 +405,11 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
         s.add("image_rms_px", pose.rms_px);
         if (m.repeat >= 2) s.positions[pi].add(pose.T_world_body.t);
       }
-      // 7. Durable before the next pose starts.
-      if (ctx.journal)
+      // 7. Durable before the next pose starts (with the rig's state, for resume).
+      if (ctx.journal) {
+        if (auto k = keep_state(*a); !k) return fail(k.error());
         if (auto r = ctx.journal->commit_pose(ctx.run, rec); !r) return fail(r.error());
+      }
       ctx.pose_done(index + 1, static_cast<std::int64_t>(plan.size()) * m.repeat);
     }
   }
@@ -487,8 +515,10 @@ Result<std::vector<double>> HardwareExecutor::register_xy(StepContext& ctx,
       S.push_back(pose.T_world_body);
       s.add("valid_poses", 1);
     }
-    if (ctx.journal)
+    if (ctx.journal) {
+      if (auto k = keep_state(*a); !k) return fail(k.error());
       if (auto c = ctx.journal->commit_pose(ctx.run, rec); !c) return fail(c.error());
+    }
     ctx.pose_done(static_cast<std::int64_t>(pi) + 1, static_cast<std::int64_t>(plan.size()));
   }
   if (S.size() < 3)
@@ -546,8 +576,10 @@ Result<std::vector<double>> HardwareExecutor::calibrate(StepContext& ctx,
     if (!a) return fail(a.error());
     a->record.index = static_cast<std::int64_t>(pi);
     a->record.status = "calibration";
-    if (ctx.journal)
+    if (ctx.journal) {
+      if (auto k = keep_state(*a); !k) return fail(k.error());
       if (auto r = ctx.journal->commit_pose(ctx.run, a->record); !r) return fail(r.error());
+    }
     data.push_back({model_.kinematics.T_base_flange(a->actual), std::move(a->obs)});
     ctx.pose_done(static_cast<std::int64_t>(pi) + 1, static_cast<std::int64_t>(plan.size()));
   }

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <ctime>
 #include <fstream>
 #include <limits>
@@ -56,6 +57,17 @@ CREATE TABLE IF NOT EXISTS raw_lines (
   pose_id INTEGER NOT NULL REFERENCES poses(id), led INTEGER NOT NULL, unit INTEGER NOT NULL,
   counts BLOB NOT NULL, PRIMARY KEY (pose_id, led, unit)) WITHOUT ROWID;
 INSERT OR IGNORE INTO meta VALUES ('schema_version', '1');
+)sql";
+
+// The version this build writes, and the upgrade to it from each older one
+// (every statement idempotent; run in one transaction with the version bump).
+constexpr int kSchemaVersion = 2;
+constexpr const char* kUpgradeTo2 = R"sql(
+CREATE TABLE IF NOT EXISTS pose_rig_state (
+  pose_id INTEGER PRIMARY KEY REFERENCES poses(id), state BLOB NOT NULL);
+CREATE TABLE IF NOT EXISTS resumes (
+  run_id INTEGER PRIMARY KEY REFERENCES runs(id),
+  resumed_from INTEGER NOT NULL UNIQUE REFERENCES runs(id));
 )sql";
 
 std::string hex(const unsigned char* d, unsigned n) {
@@ -132,6 +144,11 @@ class Stmt {
       out[k] = static_cast<std::uint16_t>(p[2 * k] | (p[2 * k + 1] << 8));  // little-endian
     return out;
   }
+  std::vector<std::uint8_t> blob_bytes(int c) const {
+    const auto* p = static_cast<const std::uint8_t*>(sqlite3_column_blob(s_, c));
+    return p ? std::vector<std::uint8_t>(p, p + sqlite3_column_bytes(s_, c))
+             : std::vector<std::uint8_t>{};
+  }
   Error error() const {
     return Error{ErrorCode::kIo, fmt::format("sqlite: {}", sqlite3_errmsg(db_)), false, "journal",
                  sql_};
@@ -174,6 +191,36 @@ struct Journal::Impl {
     auto& s = cache[sql];
     if (!s) s = std::make_unique<Stmt>(db, sql);
     return s->reset();
+  }
+  // Brings a file of an older schema to kSchemaVersion; refuses a newer one.
+  Result<void> upgrade() {
+    int version = 0;
+    {
+      auto& s = stmt("SELECT value FROM meta WHERE key='schema_version'");
+      if (!s.ok() || s.step() != SQLITE_ROW) return fail(s.error());
+      version = std::atoi(s.text(0).c_str());
+      s.reset();
+    }
+    if (version > kSchemaVersion)
+      return fail(Error{ErrorCode::kIo,
+                        fmt::format("the journal has schema version {}; this ypsrig reads up to "
+                                    "version {} (use a newer ypsrig)",
+                                    version, kSchemaVersion),
+                        false, "journal", path});
+    if (version == kSchemaVersion) return {};
+    if (auto r = exec("BEGIN IMMEDIATE;"); !r) return r;
+    auto body = [&]() -> Result<void> {
+      if (version < 2)
+        if (auto r = exec(kUpgradeTo2); !r) return r;
+      auto& s = stmt("UPDATE meta SET value=? WHERE key='schema_version'");
+      s.bind(std::to_string(kSchemaVersion));
+      return done(s);
+    };
+    if (auto r = body(); !r) {
+      (void)exec("ROLLBACK;");
+      return r;
+    }
+    return exec("COMMIT;");
   }
   Result<void> done(Stmt& s) {
     if (!s.ok()) return fail(s.error());
@@ -229,6 +276,7 @@ Result<Journal> Journal::open(const std::string& path, Durability d) {
       !r)
     return fail(r.error());
   if (auto r = impl->exec(kSchema); !r) return fail(r.error());
+  if (auto r = impl->upgrade(); !r) return fail(r.error());
   Journal j(std::move(impl));
   auto mode = j.journal_mode();
   if (!mode) return fail(mode.error());
@@ -259,6 +307,52 @@ Result<RunId> Journal::begin_run(const RunIdentity& id) {
   s.bind(id.started_utc.empty() ? utc_now() : id.started_utc);
   if (auto r = impl_->done(s); !r) return fail(r.error());
   return static_cast<RunId>(sqlite3_last_insert_rowid(impl_->db));
+}
+
+Result<RunId> Journal::begin_resumed_run(const RunIdentity& id, RunId from) {
+  if (auto r = impl_->exec("BEGIN IMMEDIATE;"); !r) return fail(r.error());
+  auto body = [&]() -> Result<RunId> {
+    if (auto old = run(from); !old) return fail(old.error());
+    auto run_id = begin_run(id);
+    if (!run_id) return run_id;
+    auto& s = impl_->stmt("INSERT INTO resumes (run_id, resumed_from) VALUES (?,?)");
+    s.bind(*run_id).bind(from);
+    if (!s.ok() || s.step() != SQLITE_DONE) {
+      if (sqlite3_extended_errcode(impl_->db) == SQLITE_CONSTRAINT_UNIQUE)
+        return fail(ErrorCode::kInvalidArgument,
+                    fmt::format("run {} was already resumed by another run", from));
+      return fail(s.error());
+    }
+    s.reset();
+    return run_id;
+  };
+  auto r = body();
+  if (!r) {
+    (void)impl_->exec("ROLLBACK;");
+    return r;
+  }
+  if (auto c = impl_->exec("COMMIT;"); !c) return fail(c.error());
+  return r;
+}
+
+namespace {
+Result<std::optional<RunId>> one_run(Stmt& s, RunId run) {
+  s.bind(run);
+  const int rc = s.step();
+  if (rc == SQLITE_DONE) return std::optional<RunId>{};
+  if (rc != SQLITE_ROW) return fail(s.error());
+  const RunId other = s.i64(0);
+  s.reset();
+  return std::optional<RunId>{other};
+}
+}  // namespace
+
+Result<std::optional<RunId>> Journal::resumed_from(RunId run) {
+  return one_run(impl_->stmt("SELECT resumed_from FROM resumes WHERE run_id=?"), run);
+}
+
+Result<std::optional<RunId>> Journal::resumed_by(RunId run) {
+  return one_run(impl_->stmt("SELECT run_id FROM resumes WHERE resumed_from=?"), run);
 }
 
 Result<void> Journal::finish_run(RunId run, Outcome outcome, const std::string& message) {
@@ -446,6 +540,11 @@ Result<void> Journal::commit_pose(RunId run, const PoseRecord& p) {
       sr.bind(pose_id).bind(l.led).bind(l.unit).bind_blob(bytes.data(), bytes.size());
       if (auto r = impl_->done(sr); !r) return r;
     }
+    if (!p.rig_state.empty()) {
+      auto& st = impl_->stmt("INSERT INTO pose_rig_state (pose_id, state) VALUES (?,?)");
+      st.bind(pose_id).bind_blob(p.rig_state.data(), p.rig_state.size());
+      if (auto r = impl_->done(st); !r) return r;
+    }
     return {};
   };
   if (auto r = body(); !r) {
@@ -494,6 +593,11 @@ Result<std::vector<PoseRecord>> Journal::poses(RunId run, const std::string& ste
       out[k].observations.push_back(
           {static_cast<int>(s.i64(0)), static_cast<int>(s.i64(1)), s.real(2), s.text(3)});
     if (rc != SQLITE_DONE) return fail(s.error());
+    auto& st = impl_->stmt("SELECT state FROM pose_rig_state WHERE pose_id=?");
+    st.bind(ids[k]);
+    if ((rc = st.step()) == SQLITE_ROW) out[k].rig_state = st.blob_bytes(0);
+    if (rc != SQLITE_ROW && rc != SQLITE_DONE) return fail(st.error());
+    st.reset();
     if (!with_raw) continue;
     auto& r =
         impl_->stmt("SELECT led, unit, counts FROM raw_lines WHERE pose_id=? ORDER BY led, unit");

@@ -3,8 +3,12 @@
 // as their drivers land — they extend build_rig here).
 //
 // Ownership: RigDevices owns everything it built; devices refer to the clock
-// and the world, which it destroys last. Devices come back UNCONFIGURED (no
-// I/O has happened). Errors: ConfigError (at the driver key) for a driver this
+// and the world, which it destroys last. A rig whose devices are ALL sim gets
+// `state` (drivers/rig_state.hpp): its token is the world's snapshot plus the
+// simulated clock's reading; restoring it advances the clock to that reading
+// when the clock is behind (a fresh process), then restores the world, so a
+// resumed run continues bit for bit. Rigs with any real driver get none. Devices come back
+// UNCONFIGURED (no I/O has happened). Errors: ConfigError (at the driver key) for a driver this
 // build cannot construct.
 #pragma once
 
@@ -13,6 +17,7 @@
 #include "ypsrig/drivers/clock.hpp"
 #include "ypsrig/drivers/led_bank.hpp"
 #include "ypsrig/drivers/linear_ccd_array.hpp"
+#include "ypsrig/drivers/rig_state.hpp"
 #include "ypsrig/drivers/sim/sim_world.hpp"
 #include "ypsrig/drivers/stage.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
@@ -32,6 +37,7 @@ struct RigDevices {
   std::unique_ptr<drivers::Stage> stage;
   std::unique_ptr<drivers::LedBank> leds;
   std::unique_ptr<drivers::LinearCcdArray> ccd;
+  std::unique_ptr<drivers::RigStateSnapshots> state;  // all-sim rigs only, else null
 };
 
 RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options = {});

@@ -33,6 +33,7 @@
 #include <mutex>
 #include <optional>
 #include <random>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -216,6 +217,24 @@ class SimWorld final {
   bool led_timeout();
   bool ccd_timeout();
   bool consume_dropped_frame();  // true (once per pending drop) if this set is lost
+
+  // ---- state snapshot (resume after a crash) ----
+  // An opaque, versioned serialisation of everything mutable: the noise
+  // stream counters, every axis' motion state (profile, ringing, settle,
+  // repeatability error, homing, stall, pending and latched alarms), drive
+  // enable, LED on/off and faults, ambient, stray light, reflections, pending
+  // frame drops and timeouts. The config is not in it (it is immutable; a
+  // fingerprint of it is, so a snapshot of another world is refused).
+  // Times are stored with the clock reading they refer to: restore_state()
+  // shifts them by (now - that reading), so a restored world continues from
+  // the clock's now, whatever time it shows; on a clock that shows the same
+  // time the state is restored bit for bit. Restoring then making the same
+  // calls gives bit-identical lines. Reading the state does not change it.
+  std::vector<std::uint8_t> save_state();
+  // kInvalidArgument for a snapshot of another version, another world or a
+  // truncated/corrupt one; the world is then unchanged.
+  Result<void> restore_state(std::span<const std::uint8_t> state);
+  static constexpr std::uint32_t kStateVersion = 1;
 
  private:
   struct Impl;

@@ -52,6 +52,7 @@
 #include "ypsrig/drivers/kinematics.hpp"
 #include "ypsrig/drivers/led_bank.hpp"
 #include "ypsrig/drivers/linear_ccd_array.hpp"
+#include "ypsrig/drivers/rig_state.hpp"
 #include "ypsrig/drivers/stage.hpp"
 #include "ypsrig/rig/engine/sequencer.hpp"
 #include "ypsrig/rig/procedure/pose_plan.hpp"
@@ -129,9 +130,26 @@ class HardwareExecutor final : public StepExecutor {
   // if just acquired (and committed to the current run), so registration,
   // calibration and every statistic are rebuilt from the journal and the
   // stage only moves for the poses that follow.
+  //
+  // Exact resume: with set_rig_state(), every pose measured here is
+  // committed with the rig's state token taken right after its last capture
+  // (PoseRecord::rig_state), and after the LAST replayed pose of each step
+  // attempt that token is given back to the rig before any device is touched
+  // again — so the rig continues as it was when that pose was committed and,
+  // with the same seeds, the run ends exactly as an uninterrupted one.
+  // Steps without poses (home, check, ...) run again; they run on the same
+  // state as in the earlier run (the state at the start for those before
+  // the first pose, a restored one after it). A replayed pose without a
+  // token (a rig without snapshots, an older journal) is used as is and the
+  // rig stays as it is (restore_skipped() counts them). A token the rig
+  // refuses ends the step ERROR.
   using ReplayPoses = std::map<std::pair<std::string, int>, std::vector<journal::PoseRecord>>;
   void set_replay(ReplayPoses poses) { replay_ = std::move(poses); }
   std::int64_t replayed_poses() const { return replayed_; }
+  // The rig's state snapshots (rig_factory: sim rigs only); null = none.
+  void set_rig_state(drivers::RigStateSnapshots* state) { state_ = state; }
+  std::int64_t restored_states() const { return restored_; }
+  std::int64_t restore_skipped() const { return restore_skipped_; }
 
  private:
   struct Samples;
@@ -143,12 +161,15 @@ class HardwareExecutor final : public StepExecutor {
     std::vector<std::size_t> leds;  // LED index of each obs
     std::vector<bool> complete;     // every unit read it
     int seen = 0;
+    bool replayed = false;  // from the journal (record.rig_state is the journaled token)
   };
   Result<Acquired> acquire(StepContext& ctx, const drivers::StagePose& target, bool keep_raw);
   // The journaled pose `index` of this step attempt if set_replay() has it,
   // else acquire().
   Result<Acquired> acquire_or_replay(StepContext& ctx, const drivers::StagePose& target,
                                      bool keep_raw, std::int64_t index);
+  // Before a pose is committed: the rig's state token into its record.
+  Result<void> keep_state(Acquired& a);
   Result<std::vector<double>> register_xy(StepContext& ctx, const procedure::RegisterStep& r);
   Result<std::vector<double>> measure(StepContext& ctx, const procedure::MeasureStep& m);
   Result<std::vector<double>> calibrate(StepContext& ctx, const procedure::CalibrateStep& c);
@@ -162,6 +183,8 @@ class HardwareExecutor final : public StepExecutor {
   std::optional<CalibrationOutcome> calibration_;
   ReplayPoses replay_;
   std::int64_t replayed_ = 0;
+  drivers::RigStateSnapshots* state_ = nullptr;
+  std::int64_t restored_ = 0, restore_skipped_ = 0;
 };
 
 }  // namespace ypsrig::rig::engine

@@ -8,8 +8,12 @@
 // (Durability::kProcessCrash, synchronous=NORMAL) or also a power cut
 // (Durability::kPowerLoss, synchronous=FULL, the default).
 //
-// Schema (version 1; `sqlite3 FILE .schema` shows it): runs, steps,
-// measurements, poses, observations, raw_lines. Times: *_utc are ISO-8601 UTC
+// Schema (version 2; `sqlite3 FILE .schema` shows it): runs, steps,
+// measurements, poses, observations, raw_lines; pose_rig_state (the rig's
+// state token of a pose, written in the pose's transaction) and resumes
+// (which run continued which), both added by version 2 — open() upgrades a
+// version-1 file in place (the new tables start empty) and refuses a file of
+// a newer version than it knows. Times: *_utc are ISO-8601 UTC
 // wall-clock strings; *_ns are the run clock's monotonic nanoseconds.
 // Positions in mm, angles in radians (the record's units; reports convert).
 //
@@ -115,6 +119,9 @@ struct PoseRecord {
   std::int64_t t_ns = 0;  // run clock at capture
   std::vector<Observation> observations;
   std::vector<RawLine> raw_lines;  // empty unless the step keeps them
+  // The rig's state right after this pose (drivers/rig_state.hpp), opaque;
+  // empty when the rig offers none. A resumed run gives it back to the rig.
+  std::vector<std::uint8_t> rig_state;
 };
 
 // Where a run stopped: the last pose committed in the last step that has one.
@@ -138,6 +145,14 @@ class Journal {
   Result<std::string> journal_mode();
 
   Result<RunId> begin_run(const RunIdentity& id);
+  // begin_run() and "this run continues run `from`" in one transaction (so a
+  // crash never leaves a resumed run without its link). kInvalidArgument when
+  // `from` is not in the journal.
+  Result<RunId> begin_resumed_run(const RunIdentity& id, RunId from);
+  // The run `run` continues (nullopt: it was started afresh) ...
+  Result<std::optional<RunId>> resumed_from(RunId run);
+  // ... and the run that continues `run` (nullopt: none yet).
+  Result<std::optional<RunId>> resumed_by(RunId run);
   Result<void> finish_run(RunId run, Outcome outcome, const std::string& message);
   Result<RunSummary> run(RunId run);
   Result<std::vector<RunSummary>> runs();
@@ -150,11 +165,11 @@ class Journal {
   Result<void> add_measurement(RunId run, const MeasurementRecord& m);
   Result<std::vector<MeasurementRecord>> measurements(RunId run);
 
-  // One transaction: the pose, its observations and raw lines. Refuses a pose
-  // (run, step, attempt, index) that is already there.
+  // One transaction: the pose, its observations, raw lines and rig state.
+  // Refuses a pose (run, step, attempt, index) that is already there.
   Result<void> commit_pose(RunId run, const PoseRecord& pose);
-  // Poses of one step attempt, in index order (observations included, raw
-  // lines only when with_raw).
+  // Poses of one step attempt, in index order (observations and rig state
+  // included, raw lines only when with_raw).
   Result<std::vector<PoseRecord>> poses(RunId run, const std::string& step, int attempt,
                                         bool with_raw = false);
   Result<std::int64_t> pose_count(RunId run);
