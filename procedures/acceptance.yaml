@@ -20,6 +20,14 @@ setup:
         leds_seen: {min: 3}
 
 main:
+  # Every LED the model predicts visible from home must light: a dead or weak
+  # ceiling LED is a rig fault (min SNR ~60 on a healthy rig, ~3 with a dead
+  # LED). In main, so that the sensor's accuracy is still measured.
+  - check:
+      name: led-bank
+      limits:
+        peak_snr: {min: 20, marginal: 10}
+
   - register:
       name: registration
       poses: {grid: {x: [-150, 150], y: [-150, 150], z: [40], yaw_deg: [-120, 0, 120]}}

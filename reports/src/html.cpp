@@ -216,50 +216,68 @@ std::string plot_xy_vectors(const std::vector<Sample>& s) {
   return p.render();
 }
 
+// Depth as the optics see it: the mean distance from the sensor (the pose's
+// true position) to the LEDs it saw at that pose (world mm); NaN when the
+// record has no LED positions or the pose saw none.
+double depth_mm(const Record& r, const PoseSample& p) {
+  std::set<int> seen;
+  for (const auto& o : p.observations)
+    if (std::isfinite(o.u_px) && o.led >= 0 &&
+        static_cast<std::size_t>(o.led) < r.leds_world_mm.size())
+      seen.insert(o.led);
+  if (seen.empty() || !std::isfinite(p.truth[0])) return kNaN;
+  double sum = 0;
+  for (int led : seen) {
+    const auto& l = r.leds_world_mm[static_cast<std::size_t>(led)];
+    sum += std::sqrt((l[0] - p.truth[0]) * (l[0] - p.truth[0]) +
+                     (l[1] - p.truth[1]) * (l[1] - p.truth[1]) +
+                     (l[2] - p.truth[2]) * (l[2] - p.truth[2]));
+  }
+  return sum / static_cast<double>(seen.size());
+}
+
 struct Band {
   double lo = 0, hi = 0, mean = 0, max = 0;
   int n = 0;
 };
-std::vector<Band> depth_bands(const std::vector<Sample>& s) {
-  double z0 = 1e300, z1 = -1e300;
-  for (const auto& x : s) z0 = std::min(z0, x.pose->truth[2]), z1 = std::max(z1, x.pose->truth[2]);
-  // A few planned heights: one band each (to 1 mm); otherwise five equal bands.
-  std::set<long> levels;
-  for (const auto& x : s) levels.insert(std::lround(x.pose->truth[2]));
-  std::vector<Band> b;
-  if (levels.size() <= 6) {
-    for (long z : levels) {
-      Band band;
-      band.lo = static_cast<double>(z) - 0.5;
-      band.hi = static_cast<double>(z) + 0.5;
-      b.push_back(band);
-    }
-  } else {
-    for (int i = 0; i < 5; ++i) {
-      Band band;
-      band.lo = z0 + (z1 - z0) * i / 5;
-      band.hi = z0 + (z1 - z0) * (i + 1) / 5;
-      b.push_back(band);
-    }
-  }
-  const int n = static_cast<int>(b.size());
+// Bands of kDepthBandMm (rounded outwards) over the depths of the samples.
+constexpr double kDepthBandMm = 50;
+std::vector<Band> depth_bands(const Record& r, const std::vector<Sample>& s) {
+  std::vector<std::pair<double, double>> de;  // depth, |error|
   for (const auto& x : s) {
-    int i = 0;
-    while (i + 1 < n && x.pose->truth[2] >= b[static_cast<std::size_t>(i) + 1].lo) ++i;
-    const double e = x.pose->position_error_norm_mm();
-    b[i].mean += e, b[i].max = std::max(b[i].max, e), ++b[i].n;
+    const double d = depth_mm(r, *x.pose);
+    if (std::isfinite(d)) de.push_back({d, x.pose->position_error_norm_mm()});
+  }
+  std::vector<Band> b;
+  if (de.empty()) return b;
+  double d0 = 1e300, d1 = -1e300;
+  for (const auto& [d, e] : de) d0 = std::min(d0, d), d1 = std::max(d1, d);
+  const double lo = std::floor(d0 / kDepthBandMm) * kDepthBandMm;
+  const int n = std::clamp(static_cast<int>(std::floor((d1 - lo) / kDepthBandMm)) + 1, 1, 40);
+  for (int i = 0; i < n; ++i) {
+    Band band;
+    band.lo = lo + kDepthBandMm * i;
+    band.hi = band.lo + kDepthBandMm;
+    b.push_back(band);
+  }
+  for (const auto& [d, e] : de) {
+    auto& band = b[static_cast<std::size_t>(
+        std::clamp(static_cast<int>((d - lo) / kDepthBandMm), 0, n - 1))];
+    band.mean += e, band.max = std::max(band.max, e), ++band.n;
   }
   for (auto& x : b)
     if (x.n) x.mean /= x.n;
+  // Empty bands at either end say nothing.
+  while (!b.empty() && b.back().n == 0) b.pop_back();
   return b;
 }
 
-std::string plot_depth_bands(const std::vector<Sample>& s) {
-  if (s.empty()) return no_data("Error by depth band");
-  const auto bands = depth_bands(s);
+std::string plot_depth_bands(const Record& r, const std::vector<Sample>& s) {
+  const auto bands = depth_bands(r, s);
+  if (bands.empty()) return no_data("Error by depth band");
   double ymax = 0;
   for (const auto& b : bands) ymax = std::max(ymax, b.max);
-  Plot p("Error by height band (mean, max)", "height band (truth z, mm)", "|error| (mm)", 0,
+  Plot p("Error by depth band (mean, max)", "distance to the LEDs seen (mm)", "|error| (mm)", 0,
          static_cast<double>(bands.size()), 0, ymax);
   std::vector<std::string> labels;
   for (const auto& b : bands) labels.push_back(fmt((b.lo + b.hi) / 2, "%.0f"));
@@ -360,6 +378,74 @@ std::string plot_residuals(const Record& r) {
   return p.render();
 }
 
+const char* level_class(const std::string& level) {
+  return level == "ERROR" ? "error" : level == "WARNING" ? "marg" : "";
+}
+
+std::string source_text(const SensorModelInfo& m) {
+  if (m.source == "rig") return "the rig file's nominal sensor (not calibrated)";
+  if (m.source == "calibration") return "calibration file";
+  return "calibrate step '" + m.step + "' (attempt " + std::to_string(m.attempt) + ")";
+}
+
+// The calibration in use at the start of the run, beside the verdict.
+void calibration_block(std::ostringstream& o, const Record& r) {
+  if (r.sensor_models.empty()) return;
+  const auto& m = r.sensor_models.front();
+  o << "<h2>Calibration in use</h2><table><tr><th>Source</th><td>" << esc(source_text(m))
+    << "</td></tr><tr><th>File</th><td>" << esc(m.path.empty() ? "-" : m.path)
+    << "</td></tr><tr><th>SHA-256</th><td><code>" << esc(m.sha256.empty() ? "-" : m.sha256)
+    << "</code></td></tr><tr><th>Date</th><td>" << esc(m.created_utc.empty() ? "-" : m.created_utc)
+    << "</td></tr><tr><th>Model</th><td>" << esc(m.model) << "</td></tr>";
+  if (m.source != "rig")
+    o << "<tr><th>Points</th><td>" << m.points << "</td></tr><tr><th>Design check</th><td>"
+      << esc(m.design_verdict + (m.design_message.empty() ? "" : ": " + m.design_message))
+      << "</td></tr>";
+  double worst = kNaN;
+  for (const auto& u : m.units)
+    if (std::isfinite(u.rms_px))
+      worst = std::isfinite(worst) ? std::max(worst, u.rms_px) : u.rms_px;
+  o << "<tr><th>Worst unit RMS (px)</th><td>" << fmt(worst, "%.4f") << "</td></tr></table>\n";
+}
+
+std::string pose_text(const Pose& p) {
+  const double w = std::clamp(p[3], -1.0, 1.0);
+  const double angle = 2 * std::acos(std::abs(w)) * 180 / std::numbers::pi;
+  return fmt(p[0], "%.3f") + ", " + fmt(p[1], "%.3f") + ", " + fmt(p[2], "%.3f") + " mm; " +
+         fmt(angle, "%.4f") + " deg";
+}
+
+// Every sensor model and X/Y the run measured with, in the order they took effect.
+void models_section(std::ostringstream& o, const Record& r) {
+  if (r.sensor_models.size() > 1) {
+    o << "<h2>Sensor models in use</h2><table><tr><th>#</th><th>Source</th><th>Model</th>"
+         "<th>Points</th><th>Design</th><th>X/Y jointly</th><th>Unit RMS (px)</th><th>File</th>"
+         "</tr>";
+    for (std::size_t i = 0; i < r.sensor_models.size(); ++i) {
+      const auto& m = r.sensor_models[i];
+      std::string rms;
+      for (const auto& u : m.units) rms += (rms.empty() ? "" : ", ") + fmt(u.rms_px, "%.4f");
+      o << "<tr><td class=\"n\">" << i + 1 << "</td><td>" << esc(source_text(m)) << "</td><td>"
+        << esc(m.model) << "</td><td class=\"n\">" << m.points << "</td><td>"
+        << esc(m.design_verdict) << "</td><td>" << (m.joint_mount_base ? "yes" : "no")
+        << "</td><td>" << rms << "</td><td>" << esc(m.path) << "</td></tr>";
+    }
+    o << "</table>\n";
+  }
+  if (!r.placements.empty()) {
+    o << "<h2>Mount X and base Y in use</h2><table><tr><th>#</th><th>Source</th><th>Step</th>"
+         "<th>X = T_flange_body (t; angle)</th><th>Y = T_world_base (t; angle)</th>"
+         "<th>Fit RMS (mm)</th></tr>";
+    for (std::size_t i = 0; i < r.placements.size(); ++i) {
+      const auto& p = r.placements[i];
+      o << "<tr><td class=\"n\">" << i + 1 << "</td><td>" << esc(p.source) << "</td><td>"
+        << esc(p.step) << "</td><td>" << pose_text(p.mount) << "</td><td>" << pose_text(p.base)
+        << "</td><td class=\"n\">" << fmt(p.rms_mm, "%.4f") << "</td></tr>";
+    }
+    o << "</table>\n";
+  }
+}
+
 const char* kCss = R"(
 body{font-family:"DejaVu Sans",Arial,sans-serif;font-size:10pt;color:#111;margin:16px;max-width:190mm}
 h1{font-size:15pt;margin:0 0 4px}h2{font-size:12pt;margin:14px 0 4px;border-bottom:1px solid #999}
@@ -406,6 +492,7 @@ std::string to_html(const Record& r) {
       o << "<tr><td>" << esc(d.code) << "</td><td>" << esc(d.description) << "</td></tr>";
     o << "</table>\n";
   }
+  calibration_block(o, r);
   o << "<h2>Identity and traceability</h2><table>";
   for (const auto& [k, v] : r.metadata)
     o << "<tr><th>" << esc(k) << "</th><td>" << esc(v) << "</td></tr>";
@@ -445,7 +532,7 @@ std::string to_html(const Record& r) {
   // Plots.
   const auto s = solved_samples(r);
   o << "<h2>Plots</h2><div class=\"plots\">" << plot_error_per_pose(s, point_limit)
-    << plot_xy_vectors(s) << plot_depth_bands(s) << plot_histogram(s) << plot_fov(r, s)
+    << plot_xy_vectors(s) << plot_depth_bands(r, s) << plot_histogram(s) << plot_fov(r, s)
     << plot_residuals(r) << "</div>\n";
 
   // Paper-style tables: per-axis error, fitted coefficients.
@@ -469,12 +556,13 @@ std::string to_html(const Record& r) {
       << (a == 4 ? "deg" : "mm") << "</td><td class=\"n\">" << s.size() << "</td></tr>";
   }
   o << "</table>\n";
-  if (!s.empty()) {
-    o << "<h2>Error by height band</h2><table><tr><th>z from (mm)</th><th>z to (mm)</th>"
+  if (const auto bands = depth_bands(r, s); !bands.empty()) {
+    o << "<h2>Error by depth band</h2><p>Depth: the mean distance from the sensor to the LEDs it "
+         "saw at the pose.</p><table><tr><th>from (mm)</th><th>to (mm)</th>"
          "<th>Poses</th><th>Mean |e| (mm)</th><th>Max |e| (mm)</th></tr>";
-    for (const auto& b : depth_bands(s))
-      o << "<tr><td class=\"n\">" << fmt(b.lo, "%.1f") << "</td><td class=\"n\">"
-        << fmt(b.hi, "%.1f") << "</td><td class=\"n\">" << b.n << "</td><td class=\"n\">"
+    for (const auto& b : bands)
+      o << "<tr><td class=\"n\">" << fmt(b.lo, "%.0f") << "</td><td class=\"n\">"
+        << fmt(b.hi, "%.0f") << "</td><td class=\"n\">" << b.n << "</td><td class=\"n\">"
         << fmt(b.n ? b.mean : kNaN, "%.4f") << "</td><td class=\"n\">"
         << fmt(b.n ? b.max : kNaN, "%.4f") << "</td></tr>";
     o << "</table>\n";
@@ -498,6 +586,7 @@ std::string to_html(const Record& r) {
     }
     o << "</table>\n";
   }
+  models_section(o, r);
   if (!r.attachments.empty()) {
     o << "<h2>Attachments</h2><table><tr><th>Name</th><th>Path</th><th>SHA-256</th></tr>";
     for (const auto& a : r.attachments)
@@ -506,10 +595,11 @@ std::string to_html(const Record& r) {
     o << "</table>\n";
   }
   if (!r.log_records.empty()) {
-    o << "<h2>Log</h2><table><tr><th>Time</th><th>Level</th><th>Message</th></tr>";
+    o << "<h2>Log</h2><table><tr><th>Time</th><th>Level</th><th>Source</th><th>Message</th></tr>";
     for (const auto& l : r.log_records)
-      o << "<tr><td>" << iso_utc(l.timestamp_millis) << "</td><td>" << esc(l.level) << "</td><td>"
-        << esc(l.message) << "</td></tr>";
+      o << "<tr><td>" << iso_utc(l.timestamp_millis) << "</td><td class=\"" << level_class(l.level)
+        << "\">" << esc(l.level) << "</td><td>" << esc(l.logger) << "</td><td>" << esc(l.message)
+        << "</td></tr>";
     o << "</table>\n";
   }
   o << "</body></html>\n";

@@ -26,6 +26,32 @@ J arr(const std::array<double, N>& a) {
   return j;
 }
 
+// OpenHTF's log records carry Python logging's numeric levels.
+int log_level_number(const std::string& level) {
+  if (level == "DEBUG") return 10;
+  if (level == "INFO") return 20;
+  if (level == "WARNING") return 30;
+  if (level == "ERROR") return 40;
+  if (level == "CRITICAL") return 50;
+  return 0;
+}
+std::string log_level_name(int level) {
+  switch (level) {
+    case 10:
+      return "DEBUG";
+    case 20:
+      return "INFO";
+    case 30:
+      return "WARNING";
+    case 40:
+      return "ERROR";
+    case 50:
+      return "CRITICAL";
+    default:
+      return "NOTSET";
+  }
+}
+
 J unit_json(const Unit& u) {
   return J{{"name", u.name}, {"code", u.code}, {"suffix", u.suffix}};
 }
@@ -73,6 +99,20 @@ J pose_json(const PoseSample& p) {
            {"position_error_mm", arr(p.position_error_mm())},
            {"rotation_error_rad", num(p.rotation_error_rad())},
            {"observations", obs}};
+}
+
+J units_json(const std::vector<UnitModelInfo>& us) {
+  J units = J::array();
+  for (const auto& u : us) {
+    J params = J::object();
+    for (const auto& [k, v] : u.parameters) params[k] = num(v);
+    units.push_back(J{{"name", u.name},
+                      {"model", u.model},
+                      {"parameters", params},
+                      {"rms_px", num(u.rms_px)},
+                      {"points_used", u.points_used}});
+  }
+  return units;
 }
 
 J phase_json(const Phase& p) {
@@ -207,6 +247,25 @@ Phase read_phase(const Reader& r) {
   return p;
 }
 
+std::vector<UnitModelInfo> read_units(const Reader& us) {
+  std::vector<UnitModelInfo> out;
+  for (std::size_t i = 0; i < us.size(); ++i) {
+    const auto u = us.at(i);
+    UnitModelInfo info;
+    info.name = u.at("name").str();
+    info.model = u.at("model").str();
+    const auto ps = u.at("parameters");
+    if (!ps.j.is_object()) ps.bad("an object");
+    for (const auto& [k, v] : ps.j.items())
+      info.parameters[k] = Reader{v, ps.path + "." + k}.number();
+    info.rms_px = u.at("rms_px").number();
+    info.points_used =
+        u.j.contains("points_used") ? static_cast<int>(u.at("points_used").integer()) : 0;
+    out.push_back(info);
+  }
+  return out;
+}
+
 }  // namespace
 
 std::string to_json(const Record& r) {
@@ -226,19 +285,36 @@ std::string to_json(const Record& r) {
                      {"size", a.size}});
   J logs = J::array();
   for (const auto& l : r.log_records)
-    logs.push_back(J{{"level", l.level},
+    logs.push_back(J{{"level", log_level_number(l.level)},
                      {"logger_name", l.logger},
-                     {"message", l.message},
-                     {"timestamp_millis", l.timestamp_millis}});
+                     {"source", "ypsrig"},
+                     {"lineno", 0},
+                     {"timestamp_millis", l.timestamp_millis},
+                     {"message", l.message}});
   J leds = J::array();
   for (const auto& l : r.leds_world_mm) leds.push_back(arr(l));
-  J units = J::array();
-  for (const auto& u : r.sensor_units) {
-    J params = J::object();
-    for (const auto& [k, v] : u.parameters) params[k] = num(v);
-    units.push_back(
-        J{{"name", u.name}, {"model", u.model}, {"parameters", params}, {"rms_px", num(u.rms_px)}});
-  }
+  J models = J::array();
+  for (const auto& m : r.sensor_models)
+    models.push_back(J{{"source", m.source},
+                       {"step", m.step},
+                       {"attempt", m.attempt},
+                       {"path", m.path},
+                       {"sha256", m.sha256},
+                       {"created_utc", m.created_utc},
+                       {"model", m.model},
+                       {"points", m.points},
+                       {"design_verdict", m.design_verdict},
+                       {"design_message", m.design_message},
+                       {"joint_mount_base", m.joint_mount_base},
+                       {"units", units_json(m.units)}});
+  J places = J::array();
+  for (const auto& p : r.placements)
+    places.push_back(J{{"source", p.source},
+                       {"step", p.step},
+                       {"attempt", p.attempt},
+                       {"mount", arr(p.mount)},
+                       {"base", arr(p.base)},
+                       {"rms_mm", num(p.rms_mm)}});
   const J j{{"format", "ypsrig-record-1"},
             {"dut_id", r.dut_id},
             {"station_id", r.station_id},
@@ -252,7 +328,9 @@ std::string to_json(const Record& r) {
             {"attachments", atts},
             {"log_records", logs},
             {"leds_world_mm", leds},
-            {"sensor_units", units}};
+            {"sensor_units", units_json(r.sensor_units)},
+            {"sensor_models", models},
+            {"placements", places}};
   return j.dump(2) + "\n";
 }
 
@@ -288,24 +366,44 @@ Record from_json(const std::string& text) {
   const auto lg = r.at("log_records");
   for (std::size_t i = 0; i < lg.size(); ++i) {
     const auto l = lg.at(i);
-    rec.log_records.push_back({l.at("level").str(), l.at("logger_name").str(),
-                               l.at("message").str(), l.at("timestamp_millis").integer()});
+    const auto level = l.at("level");
+    rec.log_records.push_back(
+        {level.j.is_string() ? level.str() : log_level_name(static_cast<int>(level.integer())),
+         l.at("logger_name").str(), l.at("message").str(), l.at("timestamp_millis").integer()});
   }
   const auto leds = r.at("leds_world_mm");
   for (std::size_t i = 0; i < leds.size(); ++i)
     rec.leds_world_mm.push_back(leds.at(i).numbers<3>());
-  const auto us = r.at("sensor_units");
-  for (std::size_t i = 0; i < us.size(); ++i) {
-    const auto u = us.at(i);
-    UnitModelInfo info;
-    info.name = u.at("name").str();
-    info.model = u.at("model").str();
-    const auto ps = u.at("parameters");
-    if (!ps.j.is_object()) ps.bad("an object");
-    for (const auto& [k, v] : ps.j.items())
-      info.parameters[k] = Reader{v, ps.path + "." + k}.number();
-    info.rms_px = u.at("rms_px").number();
-    rec.sensor_units.push_back(info);
+  rec.sensor_units = read_units(r.at("sensor_units"));
+  // Since ypsrig 0.2 (absent from older records).
+  if (r.j.contains("sensor_models")) {
+    const auto ms = r.at("sensor_models");
+    for (std::size_t i = 0; i < ms.size(); ++i) {
+      const auto m = ms.at(i);
+      SensorModelInfo info;
+      info.source = m.at("source").str();
+      info.step = m.at("step").str();
+      info.attempt = static_cast<int>(m.at("attempt").integer());
+      info.path = m.at("path").str();
+      info.sha256 = m.at("sha256").str();
+      info.created_utc = m.at("created_utc").str();
+      info.model = m.at("model").str();
+      info.points = static_cast<int>(m.at("points").integer());
+      info.design_verdict = m.at("design_verdict").str();
+      info.design_message = m.at("design_message").str();
+      info.joint_mount_base = m.at("joint_mount_base").boolean();
+      info.units = read_units(m.at("units"));
+      rec.sensor_models.push_back(std::move(info));
+    }
+  }
+  if (r.j.contains("placements")) {
+    const auto ps = r.at("placements");
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      const auto p = ps.at(i);
+      rec.placements.push_back(
+          {p.at("source").str(), p.at("step").str(), static_cast<int>(p.at("attempt").integer()),
+           p.at("mount").numbers<7>(), p.at("base").numbers<7>(), p.at("rms_mm").number()});
+    }
   }
   return rec;
 }

@@ -53,6 +53,9 @@ Unit unit_for(const std::string& suffix) {
       {"px", {"pixel", "E37"}},
       {"V", {"volt", "VLT"}},
       {"A", {"ampere", "AMP"}},
+      // Counts (LEDs seen, poses, SNR, ADC counts) are dimensionless.
+      {"1", {"one", "C62"}},
+      {"counts", {"one", "C62"}},
   };
   if (suffix.empty()) return {};
   const auto it = kUnits.find(suffix);

@@ -98,8 +98,8 @@ void add_report_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--db", a->db, "journal database (ypsrig run's default: runs/journal.db)")
       ->capture_default_str();
   cmd->add_flag("--no-files", a->no_files,
-                "do not read the procedure and rig files the run names (no groups, LEDs, "
-                "residuals)");
+                "journals of version 1 only (before ypsrig 0.2 kept groups, LEDs and sensor "
+                "models): do not look them up in the procedure and rig files the run names");
   cmd->callback([a, &exit_code] { exit_code = guarded([&] { return report_command(*a); }); });
 }
 

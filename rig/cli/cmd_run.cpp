@@ -4,13 +4,12 @@
 // Order: load and validate the procedure and the rig; check every pose
 // against the soft limits and the field of view (all before the stage
 // moves); open the journal and record the run's identity; bring the devices
-// up; run; record the outcome; write the run record; devices back to safe.
+// up; run; record the outcome; write the run record (the canonical record
+// from the journal, as `ypsrig report RUN --format json`); devices back to safe.
 // Exit codes: 0 PASS, 1 FAIL, 2 bad input, 3 ERROR or ABORTED.
 #include <pthread.h>
 #include <signal.h>
 #include <unistd.h>
-
-#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <filesystem>
@@ -21,6 +20,7 @@
 #include <fmt/format.h>
 
 #include "cli.hpp"
+#include "ypsrig/reports/writers.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/config_error.hpp"
 #include "ypsrig/rig/config/csv.hpp"
@@ -28,8 +28,10 @@
 #include "ypsrig/rig/engine/measurement_path.hpp"
 #include "ypsrig/rig/engine/sequencer.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
+#include "ypsrig/rig/journal/run_models.hpp"
 #include "ypsrig/rig/procedure/loader.hpp"
 #include "ypsrig/rig/procedure/pose_plan.hpp"
+#include "ypsrig/rig/report_loader.hpp"
 #include "ypsrig/rig/rig_factory.hpp"
 
 namespace ypsrig::cli {
@@ -51,72 +53,6 @@ std::string sha_or_empty(const std::string& path) {
   if (path.empty()) return "";
   auto h = rig::journal::sha256_file(path);
   return h ? *h : "";
-}
-
-nlohmann::json calibration_json(const rig::engine::CalibrationOutcome& c) {
-  nlohmann::json j = {{"step", c.step},
-                      {"model", solver::to_string(c.calibration.kind)},
-                      {"points", c.calibration.points},
-                      {"design_verdict", solver::to_string(c.calibration.design.verdict)},
-                      {"design_message", c.calibration.design.message},
-                      {"joint_mount_base", c.joint},
-                      {"iterations", c.iterations},
-                      {"file", c.written}};
-  for (const auto& u : c.calibration.units)
-    j["units"].push_back({{"rms_px", u.rms_px}, {"points_used", u.points_used}});
-  auto placement = [](const solver::Rigid& T) {
-    return nlohmann::json{{"xyz_mm", {T.t.x(), T.t.y(), T.t.z()}}};
-  };
-  j["mount"] = placement(c.T_flange_body);
-  j["base"] = placement(c.T_world_base);
-  return j;
-}
-
-nlohmann::json record_json(const rig::journal::RunSummary& run, const rig::engine::RunReport& rep,
-                           const rig::engine::HardwareExecutor& exec) {
-  nlohmann::json j;
-  if (exec.calibration()) j["calibration"] = calibration_json(*exec.calibration());
-  const auto& id = run.identity;
-  j["run"] = run.id;
-  j["outcome"] = to_string(rep.outcome);
-  j["marginal"] = rep.marginal();
-  j["message"] = rep.message;
-  j["identity"] = {{"procedure", id.procedure_name},
-                   {"procedure_version", id.procedure_version},
-                   {"serial", id.serial},
-                   {"station", id.station},
-                   {"operator", id.operator_name},
-                   {"software_version", id.software_version},
-                   {"procedure_sha256", id.procedure_sha256},
-                   {"rig_sha256", id.rig_sha256},
-                   {"sensor_sha256", id.sensor_sha256},
-                   {"calibration_date", id.calibration_date},
-                   {"started_utc", id.started_utc}};
-  for (const auto& s : rep.steps) {
-    nlohmann::json st = {{"step", s.step},
-                         {"kind", s.kind},
-                         {"section", s.section},
-                         {"attempts", s.attempts},
-                         {"outcome", to_string(s.outcome)},
-                         {"counts", s.counts},
-                         {"message", s.message}};
-    for (const auto& m : s.measurements) {
-      nlohmann::json mj = {{"name", m.spec.name},
-                           {"metric", m.spec.metric},
-                           {"unit", m.spec.unit},
-                           {"statistic", rig::procedure::to_string(m.spec.stat)},
-                           {"limits", m.spec.limits.describe()},
-                           {"outcome", m.verdict.pass ? "PASS" : "FAIL"},
-                           {"marginal", m.verdict.marginal}};
-      if (std::isfinite(m.value))
-        mj["value"] = m.value;
-      else
-        mj["value"] = nullptr;
-      st["measurements"].push_back(mj);
-    }
-    j["steps"].push_back(st);
-  }
-  return j;
 }
 
 // Ctrl-C (or SIGTERM) once: terminate (the current step stops, teardown
@@ -156,6 +92,46 @@ class StopSignals {
   std::thread thread_;
 };
 
+// What the run measures with, into the journal before the first pose: the
+// sensor model (calibration or nominal), the rig's X and Y, the LEDs, the
+// files (hashed), so that its record is rebuilt from the journal alone.
+Result<void> journal_what_the_run_uses(rig::journal::Journal& j, rig::journal::RunId run,
+                                       const RunArgs& a, const rig::RigDescription& desc,
+                                       const std::optional<rig::CalibrationFile>& calibration,
+                                       const std::string& calibration_path) {
+  namespace jr = rig::journal;
+  const std::string calibration_sha = sha_or_empty(calibration_path);
+  if (auto r = j.add_sensor_model(
+          run, calibration
+                   ? jr::calibration_file_record(*calibration, calibration_path, calibration_sha)
+                   : jr::rig_sensor_record(desc.sensor, desc.sensor_file,
+                                           sha_or_empty(desc.sensor_file)));
+      !r)
+    return r;
+  const auto rig_xy = jr::placement_record("rig", "", 0, desc.mount.value_or(solver::Rigid{}),
+                                           desc.base.value_or(solver::Rigid{}), std::nan(""));
+  if (auto r = j.add_placement(run, rig_xy); !r) return r;
+  std::vector<jr::LedRecord> leds;
+  for (std::size_t i = 0; i < desc.leds.leds.size(); ++i) {
+    const auto& p = desc.leds.leds[i].position_world_mm;
+    leds.push_back({static_cast<int>(i), desc.leds.leds[i].name, {p.x(), p.y(), p.z()}});
+  }
+  if (auto r = j.set_leds(run, leds); !r) return r;
+  for (const auto& [name, path] : {std::pair<std::string, std::string>{"procedure", a.procedure},
+                                   {"rig", a.rig},
+                                   {"sensor", desc.sensor_file},
+                                   {"calibration", calibration_path}}) {
+    if (path.empty()) continue;
+    std::error_code ec;
+    const auto size = fs::file_size(path, ec);
+    if (auto r = j.add_attachment(run, {name, path, "application/yaml", sha_or_empty(path),
+                                        ec ? -1 : static_cast<std::int64_t>(size)});
+        !r)
+      return r;
+  }
+  return {};
+}
+
 int exit_for(Outcome o) {
   switch (o) {
     case Outcome::kPass:
@@ -184,15 +160,22 @@ int run_command(const RunArgs& a) {
   rig::engine::RigModel model;
   model.sensor = desc.sensor;
   model.nominal_sensor = desc.sensor;
-  std::string calibration_date;
+  // The calibration measured with: --calibration, else the rig file's
+  // `calibration:`, else none (the nominal sensor).
+  std::optional<rig::CalibrationFile> calibration = desc.calibration;
+  std::string calibration_path = desc.calibration_file;
   if (!a.calibration.empty()) {
-    const auto cal = rig::load_calibration_file(a.calibration);
-    if (cal.sensor.size() != desc.sensor.size())
+    calibration = rig::load_calibration_file(a.calibration);
+    calibration_path = a.calibration;
+    if (calibration->sensor.size() != desc.sensor.size())
       throw rig::ConfigError(
-          {a.calibration, 0, 0}, "units", std::to_string(cal.sensor.size()),
+          {a.calibration, 0, 0}, "units", std::to_string(calibration->sensor.size()),
           "as many units as the rig's sensor (" + std::to_string(desc.sensor.size()) + ")");
-    model.sensor = cal.sensor;
-    calibration_date = cal.created;
+  }
+  std::string calibration_date;
+  if (calibration) {
+    model.sensor = calibration->sensor;
+    calibration_date = calibration->created;
   }
   for (const auto& l : desc.leds.leds) model.leds_world_mm.push_back(l.position_world_mm);
   model.T_flange_body = desc.mount.value_or(solver::Rigid{});
@@ -269,6 +252,9 @@ int run_command(const RunArgs& a) {
   }
   auto run_id = journal->begin_run(id);
   if (!run_id) throw std::runtime_error(run_id.error().describe());
+  if (auto r = journal_what_the_run_uses(*journal, *run_id, a, desc, calibration, calibration_path);
+      !r)
+    throw std::runtime_error(r.error().describe());
 
   // 3. Devices up, run, record.
   if (auto r = exec.bring_up(); !r) {
@@ -323,13 +309,15 @@ int run_command(const RunArgs& a) {
                              static_cast<drivers::Device*>(devices.stage.get())})
     if (d->state() == drivers::LifecycleState::kActive) (void)d->deactivate();
 
-  auto summary = journal->run(*run_id);
+  // The canonical record, byte-identical to `ypsrig report RUN --format json`.
   const std::string record =
       (fs::path(a.out) / ("run-" + std::to_string(*run_id) + ".json")).string();
-  if (summary) {
+  if (auto rec = rig::load_record(*journal, *run_id)) {
     rig::AtomicOutput out(record);
-    out.stream() << record_json(*summary, rep, exec).dump(2) << "\n";
+    out.stream() << reports::to_json(*rec);
     out.commit();
+  } else {
+    std::cerr << "ypsrig: cannot write the record: " << rec.error().describe() << "\n";
   }
   if (a.batch) {
     std::cout << "outcome=" << to_string(rep.outcome) << " marginal=" << (rep.marginal() ? 1 : 0)

@@ -5,6 +5,7 @@
 #include <map>
 
 #include "ypsrig/rig/config/rig_file.hpp"
+#include "ypsrig/rig/journal/run_models.hpp"
 #include "ypsrig/rig/procedure/loader.hpp"
 #include "ypsrig/solver/geometry.hpp"
 
@@ -14,6 +15,8 @@ namespace {
 
 namespace fs = std::filesystem;
 using reports::kNaN;
+
+// ---- version-1 journals: groups and the rig from the files ------------------
 
 void collect_groups(const std::vector<procedure::Step>& steps, const std::string& group,
                     std::map<std::string, std::string>& out) {
@@ -39,44 +42,33 @@ std::map<std::string, std::string> step_groups(const std::string& path) {
   return out;
 }
 
-std::vector<reports::UnitModelInfo> unit_infos(const solver::Sensor& s) {
+// ---- sensor models ----------------------------------------------------------
+
+std::vector<reports::UnitModelInfo> unit_infos(const CalibrationFile& f, bool fitted) {
   std::vector<reports::UnitModelInfo> v;
-  for (std::size_t i = 0; i < s.units.size(); ++i) {
-    const auto& u = s.units[i];
+  for (std::size_t i = 0; i < f.units.size(); ++i) {
+    const auto& u = f.units[i];
     reports::UnitModelInfo info;
     info.name = "unit " + std::to_string(i + 1);
-    info.model = solver::to_string(u.kind());
-    if (u.kind() == solver::UnitModelKind::kPhysical && u.physical()) {
-      const auto& p = *u.physical();
-      info.parameters = {{"theta_deg", solver::rad2deg(p.theta_rad)},
-                         {"c_mm", p.c_mm},
-                         {"f_mm", p.f_mm},
-                         {"h_mm", p.h_mm},
-                         {"y0_mm", p.y0_mm},
-                         {"alpha_deg", solver::rad2deg(p.alpha_rad)},
-                         {"beta_deg", solver::rad2deg(p.beta_rad)},
-                         {"k3_per_mm2", p.k3_per_mm2}};
-    } else if (u.kind() == solver::UnitModelKind::kLcoef4 && u.lcoef4()) {
-      for (int k = 0; k < 4; ++k) info.parameters["L" + std::to_string(k + 1)] = u.lcoef4()->L[k];
-      info.parameters["f_mm"] = u.lcoef4()->f_mm;
-    } else {
-      for (int k = 0; k < 7; ++k) info.parameters["L" + std::to_string(k + 1)] = u.linear().L[k];
-    }
-    v.push_back(info);
+    info.model = solver::to_string(u.model.kind());
+    for (const auto& p : u.parameters) info.parameters[p.name] = p.value;
+    info.rms_px = fitted ? u.rms_px : kNaN;
+    info.points_used = u.points_used;
+    v.push_back(std::move(info));
   }
   return v;
 }
+
+struct ModelInUse {
+  std::int64_t after_pose = 0;
+  solver::Sensor sensor;
+};
 
 // observed - predicted u (px) of every observation, at the solved pose.
 void add_residuals(reports::PoseSample& p, const solver::Sensor& sensor,
                    const std::vector<solver::Vec3>& leds) {
   if (!std::isfinite(p.solved[0]) || !std::isfinite(p.solved[3])) return;
-  solver::Rigid T_world_body;
-  T_world_body.t = {p.solved[0], p.solved[1], p.solved[2]};
-  T_world_body.R = solver::Quat(p.solved[3], p.solved[4], p.solved[5], p.solved[6])
-                       .normalized()
-                       .toRotationMatrix();
-  const solver::Rigid T_body_world = T_world_body.inverse();
+  const solver::Rigid T_body_world = journal::rigid(p.solved).inverse();
   for (auto& o : p.observations) {
     if (!std::isfinite(o.u_px) || o.led < 0 || static_cast<std::size_t>(o.led) >= leds.size() ||
         o.unit < 0 || static_cast<std::size_t>(o.unit) >= sensor.size())
@@ -91,6 +83,10 @@ std::string file_sha(const std::string& path) {
   if (path.empty()) return "";
   const auto h = journal::sha256_file(path);
   return h ? *h : "";
+}
+
+std::string logger_of(const std::string& step) {
+  return step.empty() ? "ypsrig.run" : "ypsrig.phase." + step;
 }
 
 }  // namespace
@@ -119,6 +115,16 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
   if (!steps) return fail(steps.error());
   auto measurements = j.measurements(run);
   if (!measurements) return fail(measurements.error());
+  auto models = j.sensor_models(run);
+  if (!models) return fail(models.error());
+  auto placements = j.placements(run);
+  if (!placements) return fail(placements.error());
+  auto led_rows = j.leds(run);
+  if (!led_rows) return fail(led_rows.error());
+  auto attachments = j.attachments(run);
+  if (!attachments) return fail(attachments.error());
+  auto logs = j.logs(run);
+  if (!logs) return fail(logs.error());
 
   const auto& id = summary->identity;
   reports::Record r;
@@ -130,6 +136,7 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
   if (!summary->message.empty())
     r.outcome_details.push_back({reports::to_string(r.outcome), summary->message});
   r.metadata = {{"run_id", std::to_string(run)},
+                {"test_name", id.procedure_name},
                 {"procedure", id.procedure_name},
                 {"procedure_version", id.procedure_version},
                 {"operator", id.operator_name},
@@ -144,40 +151,85 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
                 {"command_line", id.command_line},
                 {"started_utc", id.started_utc},
                 {"finished_utc", summary->finished_utc}};
-  for (const auto& [name, path, sha] :
-       {std::tuple{"procedure", id.procedure_path, id.procedure_sha256},
-        std::tuple{"rig", id.rig_path, id.rig_sha256},
-        std::tuple{"sensor", id.sensor_path, id.sensor_sha256}}) {
-    if (path.empty()) continue;
-    std::error_code ec;
-    const auto size = fs::file_size(path, ec);
-    r.attachments.push_back(
-        {name, path, "application/yaml", sha, ec ? -1 : static_cast<std::int64_t>(size)});
+  for (const auto& l : *logs)
+    r.log_records.push_back({l.level, logger_of(l.step), l.message,
+                             reports::parse_iso_utc(l.utc).value_or(r.start_time_millis)});
+  for (const auto& a : *attachments)
+    r.attachments.push_back({a.name, a.path, a.mimetype, a.sha256, a.size});
+
+  // The sensor models, each from the pose after `after_pose` on.
+  std::vector<ModelInUse> in_use;
+  for (const auto& m : *models) {
+    CalibrationFile f;
+    try {
+      f = journal::parse_sensor_text(m.sensor_text);
+    } catch (const std::exception& e) {
+      return fail(
+          Error{ErrorCode::kIo,
+                "the journal's sensor model (" + m.source + ") does not read back: " + e.what(),
+                false, "journal", j.path()});
+    }
+    r.sensor_models.push_back({m.source, m.step, m.attempt, m.path, m.sha256, m.created_utc,
+                               m.model, m.points, m.design_verdict, m.design_message,
+                               m.joint_mount_base, unit_infos(f, m.source != "rig")});
+    in_use.push_back({m.after_pose, f.sensor});
+  }
+  for (const auto& p : *placements)
+    r.placements.push_back({p.source, p.step, p.attempt, p.mount, p.base, p.rms_mm});
+  if (!r.sensor_models.empty()) {
+    const auto& first = r.sensor_models.front();
+    r.metadata["calibration_source"] = first.source;
+    r.metadata["calibration_path"] = first.path;
+    r.metadata["calibration_sha256"] = first.sha256;
+    r.metadata["calibration_model"] = first.model;
+    r.sensor_units = r.sensor_models.back().units;
+  }
+  std::vector<solver::Vec3> leds;
+  for (const auto& l : *led_rows) {
+    if (static_cast<std::size_t>(l.led) != leds.size()) break;  // the bank is indexed densely
+    leds.push_back({l.position_world_mm[0], l.position_world_mm[1], l.position_world_mm[2]});
+    r.leds_world_mm.push_back(l.position_world_mm);
   }
 
+  // A version-1 journal: groups, LEDs and the nominal sensor from the files.
   std::map<std::string, std::string> groups;
-  std::optional<RigDescription> rig;
-  std::vector<solver::Vec3> leds;
-  if (options.with_files) {
+  const bool v1 = models->empty();
+  if (v1 && options.with_files) {
     groups = step_groups(id.procedure_path);
+    for (const auto& [name, path, sha] :
+         {std::tuple{"procedure", id.procedure_path, id.procedure_sha256},
+          std::tuple{"rig", id.rig_path, id.rig_sha256},
+          std::tuple{"sensor", id.sensor_path, id.sensor_sha256}}) {
+      if (path.empty() || !attachments->empty()) continue;
+      std::error_code ec;
+      const auto size = fs::file_size(path, ec);
+      r.attachments.push_back(
+          {name, path, "application/yaml", sha, ec ? -1 : static_cast<std::int64_t>(size)});
+    }
     if (!id.rig_path.empty() && fs::exists(id.rig_path)) {
       try {
-        rig = load_rig_file(id.rig_path);
-        for (const auto& l : rig->leds.leds) {
-          leds.push_back(l.position_world_mm);
-          r.leds_world_mm.push_back(
-              {l.position_world_mm.x(), l.position_world_mm.y(), l.position_world_mm.z()});
-        }
-        r.sensor_units = unit_infos(rig->sensor);
-        // The sensor the run used must be the one the rig names now.
-        if (!id.sensor_sha256.empty() && file_sha(rig->sensor_file) != id.sensor_sha256)
-          r.log_records.push_back(
-              {"WARNING", "report",
-               "sensor file changed since the run; residuals use the current one",
-               r.end_time_millis});
+        const auto rig = load_rig_file(id.rig_path);
+        if (leds.empty())
+          for (const auto& l : rig.leds.leds) {
+            leds.push_back(l.position_world_mm);
+            r.leds_world_mm.push_back(
+                {l.position_world_mm.x(), l.position_world_mm.y(), l.position_world_mm.z()});
+          }
+        const auto f = journal::uncalibrated_file(rig.sensor);
+        r.sensor_units = unit_infos(f, false);
+        in_use.push_back({0, rig.sensor});
+        r.log_records.push_back(
+            {"WARNING", "ypsrig.report",
+             "journal version 1: groups, LEDs and the sensor model are read from the procedure "
+             "and rig files now (the nominal sensor" +
+                 std::string(!id.sensor_sha256.empty() &&
+                                     file_sha(rig.sensor_file) != id.sensor_sha256
+                                 ? ", which changed since the run"
+                                 : "") +
+                 "), not from the run",
+             r.end_time_millis});
       } catch (const std::exception& e) {
-        rig.reset();
-        r.log_records.push_back({"WARNING", "report",
+        r.log_records.push_back({"WARNING", "ypsrig.report",
                                  std::string("rig file not loaded: ") + e.what(),
                                  r.end_time_millis});
       }
@@ -188,7 +240,7 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
     reports::Phase p;
     p.name = s.step;
     p.kind = s.kind;
-    p.group = groups.contains(s.step) ? groups[s.step] : "";
+    p.group = !s.group.empty() ? s.group : groups.contains(s.step) ? groups[s.step] : "";
     p.attempt = s.attempt;
     p.outcome = to_report_outcome(s.outcome);
     p.message = s.message;
@@ -221,14 +273,13 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
       q.t_ns = ps.t_ns;
       for (const auto& o : ps.observations)
         q.observations.push_back({o.led, o.unit, o.u_px, kNaN, o.status});
-      if (rig) add_residuals(q, rig->sensor, leds);
+      // The model in use at this pose: the last one recorded before it.
+      const ModelInUse* model = nullptr;
+      for (const auto& m : in_use)
+        if (m.after_pose < ps.row_id) model = &m;
+      if (model) add_residuals(q, model->sensor, leds);
       p.poses.push_back(std::move(q));
     }
-    r.log_records.push_back({p.outcome == reports::Outcome::kPass ? "INFO" : "WARNING", "sequencer",
-                             s.step + " (" + s.kind + ", attempt " + std::to_string(s.attempt) +
-                                 "): " + reports::to_string(p.outcome) +
-                                 (s.message.empty() ? "" : " -- " + s.message),
-                             r.start_time_millis + s.finished_ns / 1000000});
     r.phases.push_back(std::move(p));
   }
   return r;

@@ -100,7 +100,20 @@ inline Record sample_record(Kind kind) {
                                {"c_mm", 55.4},
                                {"f_mm", 38.0 + 0.01 * u},
                                {"k3_per_mm2", 0.0}},
-                              0.04 + 0.005 * u});
+                              0.04 + 0.005 * u,
+                              60 + u});
+  r.sensor_models = {{"calibration", "", 0, "runs/calibration.yaml", std::string(64, 'c'),
+                      "2026-12-11T16:00:00Z", "physical", 180, "ok", "", true, r.sensor_units}};
+  r.placements = {{"rig", "", 0, {0, 0, 85, 1, 0, 0, 0}, {0, 0, 0, 1, 0, 0, 0}, kNaN},
+                  {"register",
+                   "registration",
+                   1,
+                   {0.35, -0.22, 85.4, 0.9999999, 0.0004, -0.0003, 0.0001},
+                   {2.5, -1.8, 0.6, 1, 0, 0, 0},
+                   0.031}};
+  r.metadata["calibration_source"] = "calibration";
+  r.metadata["calibration_path"] = "runs/calibration.yaml";
+  r.metadata["calibration_sha256"] = std::string(64, 'c');
 
   Phase home;
   home.name = "home";
@@ -137,9 +150,12 @@ inline Record sample_record(Kind kind) {
     }
   }
   r.end_time_millis = r.start_time_millis + r.phases.back().end_ns / 1000000;
-  r.log_records = {{"INFO", "sequencer", "run started", r.start_time_millis},
-                   {"INFO", "sequencer", std::string("run finished: ") + to_string(r.outcome),
-                    r.end_time_millis}};
+  r.log_records = {
+      {"INFO", "ypsrig.phase.serial", "prompt 'serial': answer 'YPS-0002'", r.start_time_millis},
+      {"WARNING", "ypsrig.phase.accuracy", "retrying accuracy in 1 s (attempt 2 of 2)",
+       r.start_time_millis + 8000},
+      {"INFO", "ypsrig.run", std::string("run finished: ") + to_string(r.outcome),
+       r.end_time_millis}};
   return r;
 }
 

@@ -398,7 +398,8 @@ solver::Rigid parse_placement(const YamlNode& n) {
 }
 
 RigDescription parse_rig(const YamlNode& root, const std::string& base_dir) {
-  root.expect_keys({"rig", "stage", "leds", "ccd", "sensor", "mount", "base", "world"});
+  root.expect_keys(
+      {"rig", "stage", "leds", "ccd", "sensor", "calibration", "mount", "base", "world"});
   RigDescription r;
   r.name = root.get_string("rig");
   r.file = root.file();
@@ -406,6 +407,15 @@ RigDescription parse_rig(const YamlNode& root, const std::string& base_dir) {
   r.leds = parse_leds(root.at("leds"), base_dir);
   r.ccd = parse_ccd_device(root.at("ccd"));
   r.sensor = parse_sensor_ref(root.at("sensor"), base_dir, &r.sensor_file);
+  if (auto c = root.find("calibration")) {
+    r.calibration_file = resolve(base_dir, c->as_string("a calibration file path"));
+    if (!std::filesystem::is_regular_file(r.calibration_file))
+      c->fail("an existing calibration file (" + r.calibration_file + ")");
+    r.calibration = load_calibration_file(r.calibration_file);
+    if (r.calibration->sensor.size() != r.sensor.size())
+      c->fail("a calibration of as many units as the sensor (" + std::to_string(r.sensor.size()) +
+              "; the file has " + std::to_string(r.calibration->sensor.size()) + ")");
+  }
   if (auto m = root.find("mount")) r.mount = parse_placement(*m);
   if (auto b = root.find("base")) r.base = parse_placement(*b);
   if (auto w = root.find("world")) {

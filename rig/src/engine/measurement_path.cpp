@@ -12,6 +12,7 @@
 #include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/rig/engine/statistics.hpp"
+#include "ypsrig/rig/journal/run_models.hpp"
 #include "ypsrig/solver/fov.hpp"
 #include "ypsrig/solver/pose.hpp"
 #include "ypsrig/solver/reconstruction.hpp"
@@ -370,6 +371,11 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
       po.initial_T_world_body = T_true;
       const auto pose = solver::solve_pose_direct(model_.sensor, a->obs, po);
       rec.status = solver::to_string(pose.status);
+      if (pose.status != solver::PoseStatus::kOk)
+        if (auto j = ctx.log("WARNING", fmt::format("pose {}: not solved ({}; {} LEDs seen)", index,
+                                                    rec.status, a->seen));
+            !j)
+          return fail(j.error());
       if (pose.status == solver::PoseStatus::kOk) {
         rec.solved = pose_values(pose.T_world_body);
         s.add("valid_poses", 1);
@@ -507,11 +513,23 @@ Result<std::vector<double>> HardwareExecutor::register_xy(StepContext& ctx,
                       false, "", ctx.step.name});
 
   solver::Rigid X, Y;
-  s.add("registration_rms_mm",
-        fit_mount_base(K, S, model_.T_flange_body, model_.T_world_base, X, Y));
+  const double rms = fit_mount_base(K, S, model_.T_flange_body, model_.T_world_base, X, Y);
+  s.add("registration_rms_mm", rms);
   model_.T_flange_body = X;
   model_.T_world_base = Y;
   for (const auto& p : plan) registered_.push_back(p.target);
+  // What the following poses are measured with, from here on.
+  if (ctx.journal) {
+    if (auto j = ctx.journal->add_placement(
+            ctx.run, journal::placement_record("register", ctx.step.name, ctx.attempt, X, Y, rms));
+        !j)
+      return fail(j.error());
+    if (auto j = ctx.log("INFO", fmt::format("registered X and Y from {} poses: rms {:.4f} mm, "
+                                             "mount t = [{:.3f}, {:.3f}, {:.3f}] mm",
+                                             S.size(), rms, X.t.x(), X.t.y(), X.t.z()));
+        !j)
+      return fail(j.error());
+  }
   return s.values(r.measurements);
 }
 
@@ -622,6 +640,26 @@ Result<std::vector<double>> HardwareExecutor::calibrate(StepContext& ctx,
   model_.T_flange_body = X;
   model_.T_world_base = Y;
   for (const auto& p : plan) registered_.push_back(p.target);
+  // The calibrated sensor (and X/Y) measure every pose from here on.
+  if (ctx.journal) {
+    auto rec = journal::calibrate_step_record(*cal, ctx.step.name, ctx.attempt, joint,
+                                              outcome.written, utc_now_iso8601());
+    if (auto j = ctx.journal->add_sensor_model(ctx.run, rec); !j) return fail(j.error());
+    if (auto j = ctx.journal->add_placement(
+            ctx.run,
+            journal::placement_record("calibrate", ctx.step.name, ctx.attempt, X, Y, kNaN));
+        !j)
+      return fail(j.error());
+    if (auto j = ctx.log(cal->design.verdict == solver::DesignVerdict::kOk ? "INFO" : "WARNING",
+                         fmt::format("calibrated {} from {} points (worst unit rms {:.4f} px, "
+                                     "design {}{}){}",
+                                     solver::to_string(cal->kind), cal->points, worst,
+                                     solver::to_string(cal->design.verdict),
+                                     cal->design.message.empty() ? "" : ": " + cal->design.message,
+                                     joint ? "; X and Y estimated jointly" : ""));
+        !j)
+      return fail(j.error());
+  }
   calibration_ = std::move(outcome);
   return s.values(c.measurements);
 }

@@ -52,6 +52,11 @@ std::optional<Error> StepContext::interruption() const {
   return std::nullopt;
 }
 
+Result<void> StepContext::log(const char* level, const std::string& message) const {
+  if (!journal) return {};
+  return journal->add_log(run, {"", clock.now().count(), level, step.name, attempt, message});
+}
+
 bool StepReport::marginal() const {
   return std::any_of(measurements.begin(), measurements.end(),
                      [](const MeasurementResult& m) { return m.verdict.marginal; });
@@ -79,6 +84,12 @@ struct Sequencer::Impl {
     throw std::runtime_error("run journal: " + r.error().describe());
   }
 
+  void log(const char* level, const std::string& step, int attempt, const std::string& message) {
+    if (s.journal_)
+      journal_check(
+          s.journal_->add_log(s.run_, {"", s.clock_.now().count(), level, step, attempt, message}));
+  }
+
   // One attempt of a leaf step; returns its outcome and fills `rep`.
   Outcome attempt_leaf(const Step& step, int attempt, Nanoseconds deadline, StepReport& rep) {
     rep.measurements.clear();
@@ -95,7 +106,7 @@ struct Sequencer::Impl {
       return Outcome::kPass;
     }
     if (const auto* p = std::get_if<procedure::PromptStep>(&step.body))
-      return prompt(step, *p, rep);
+      return prompt(step, attempt, *p, rep);
 
     auto values = s.executor_.execute(ctx);
     if (!values) return from_error(values.error(), rep);
@@ -133,22 +144,28 @@ struct Sequencer::Impl {
     return e.code == ErrorCode::kAborted ? Outcome::kAborted : Outcome::kError;
   }
 
-  Outcome prompt(const Step& step, const procedure::PromptStep& p, StepReport& rep) {
+  Outcome prompt(const Step& step, int attempt, const procedure::PromptStep& p, StepReport& rep) {
     const std::string key = p.into.empty() ? step.name : p.into;
     std::string answer;
+    const char* from = "the command line";
     if (auto it = opt.answers.find(key); it != opt.answers.end()) {
       answer = it->second;
     } else if (opt.batch || !opt.in) {
       rep.message = fmt::format("no answer for prompt '{}' (batch mode: pass --answer {}=VALUE)",
                                 p.text, key);
+      log("ERROR", step.name, attempt, "prompt '" + p.text + "': " + rep.message);
       return Outcome::kError;
     } else {
       if (opt.out) *opt.out << p.text << ": " << std::flush;
       if (!std::getline(*opt.in, answer)) {
         rep.message = "no answer (end of input)";
+        log("ERROR", step.name, attempt, "prompt '" + p.text + "': " + rep.message);
         return Outcome::kError;
       }
+      from = "the operator";
     }
+    log("INFO", step.name, attempt,
+        fmt::format("prompt '{}': answer '{}' ({}, into {})", p.text, answer, from, key));
     if (!p.pattern.empty() && !std::regex_search(answer, std::regex(p.pattern))) {
       rep.message = fmt::format("answer '{}' does not match {}", answer, p.pattern);
       return Outcome::kFail;
@@ -158,7 +175,9 @@ struct Sequencer::Impl {
   }
 
   // A step with its retries; returns the outcome that counts for the run.
-  Outcome run_step(const Step& step, const std::string& section, Nanoseconds outer_deadline) {
+  // `group`: the section and the enclosing groups, dot-separated.
+  Outcome run_step(const Step& step, const std::string& section, const std::string& group,
+                   Nanoseconds outer_deadline) {
     const int max_attempts = 1 + (step.retry ? step.retry->limit : 0);
     const std::size_t slot = report.steps.size();
     report.steps.push_back({step.name, step.kind(), section, 0, Outcome::kRunning, true, "", {}});
@@ -168,14 +187,15 @@ struct Sequencer::Impl {
       Nanoseconds deadline = outer_deadline;
       if (step.timeout) deadline = std::min(deadline, s.clock_.now() + Nanoseconds(*step.timeout));
       journal::StepRecord jr{
-          step.name, step.kind(), attempt, Outcome::kRunning, "", s.clock_.now().count(), 0};
+          step.name, step.kind(), attempt, Outcome::kRunning, "", s.clock_.now().count(),
+          0,         section,     group};
       if (s.journal_) journal_check(s.journal_->begin_step(s.run_, jr));
 
       StepReport rep{step.name, step.kind(), section, k, Outcome::kRunning, true, "", {}};
       if (const auto* g = std::get_if<procedure::GroupStep>(&step.body)) {
         out = Outcome::kPass;
         for (const auto& child : g->steps) {
-          const Outcome c = run_step(child, section, deadline);
+          const Outcome c = run_step(child, section, group + "." + step.name, deadline);
           out = worse(out, c);
           if (c == Outcome::kError || c == Outcome::kAborted || stop_run || stopping()) break;
         }
@@ -224,10 +244,29 @@ struct Sequencer::Impl {
       report.steps[slot].measurements = rep.measurements;
       if (opt.on_step) opt.on_step(report.steps[slot]);
 
+      if (out != Outcome::kPass)
+        log(out == Outcome::kFail      ? "WARNING"
+            : out == Outcome::kAborted ? "WARNING"
+                                       : "ERROR",
+            step.name, attempt,
+            fmt::format("{} ({}, attempt {} of {}): {}{}", step.name, step.kind(), k, max_attempts,
+                        to_string(out), rep.message.empty() ? "" : " -- " + rep.message));
+      else if (k > 1)
+        log("INFO", step.name, attempt,
+            fmt::format("{} passed on attempt {} of {} (recovered)", step.name, k, max_attempts));
       if (out == Outcome::kPass || out == Outcome::kAborted || stopping()) break;
-      if (k < max_attempts && step.retry && step.retry->delay.count() > 0)
-        s.clock_.sleep_for(step.retry->delay);
+      if (k < max_attempts && step.retry) {
+        log("WARNING", step.name, attempt,
+            fmt::format("retrying {} in {:g} s (attempt {} of {})", step.name,
+                        std::chrono::duration<double>(step.retry->delay).count(), k + 1,
+                        max_attempts));
+        if (step.retry->delay.count() > 0) s.clock_.sleep_for(step.retry->delay);
+      }
     }
+    if (step.retry && (out == Outcome::kFail || out == Outcome::kError))
+      log(out == Outcome::kFail ? "WARNING" : "ERROR", step.name, attempts[step.name],
+          fmt::format("{}: {} attempts did not pass; on_exhausted: {}", step.name,
+                      report.steps[slot].attempts, procedure::to_string(step.retry->on_exhausted)));
     if (out == Outcome::kFail || out == Outcome::kError) {
       const OnExhausted on = step.retry ? step.retry->on_exhausted : OnExhausted::kFail;
       if (step.retry && on == OnExhausted::kError) out = Outcome::kError;
@@ -250,7 +289,7 @@ struct Sequencer::Impl {
     Outcome out = Outcome::kPass;
     for (const auto& step : steps) {
       if (stopping()) return worse(out, Outcome::kAborted);
-      const Outcome o = run_step(step, name, kNoDeadline);
+      const Outcome o = run_step(step, name, name, kNoDeadline);
       out = worse(out, o);
       if (report.message.empty() && o != Outcome::kPass)
         report.message =
@@ -287,6 +326,15 @@ RunReport Sequencer::run(const SequencerOptions& options) {
     out = Outcome::kError;
     if (im.report.message.empty()) im.report.message = e.what();
   }
+  if (control_.stop_requested()) {
+    try {
+      im.log("WARNING", "", 0,
+             control_.abort_requested() ? "abort requested: straight to the safe state"
+                                        : "terminate requested: teardown runs");
+    } catch (const std::exception&) {
+      // The journal's own failure is already the run's problem.
+    }
+  }
   if (!control_.abort_requested()) {
     // Teardown runs whatever happened (terminate included); its own stop
     // requests are ignored except abort.
@@ -296,7 +344,7 @@ RunReport Sequencer::run(const SequencerOptions& options) {
       Outcome td = Outcome::kPass;
       for (const auto& step : procedure_.teardown) {
         if (control_.abort_requested()) break;
-        const Outcome o = im.run_step(step, "teardown", kNoDeadline);
+        const Outcome o = im.run_step(step, "teardown", "teardown", kNoDeadline);
         td = worse(td, o == Outcome::kAborted ? Outcome::kError : o);
       }
       if (td != Outcome::kPass && severity(out) < severity(Outcome::kError)) out = Outcome::kError;

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <ctime>
 #include <fstream>
 #include <limits>
@@ -34,6 +35,7 @@ CREATE TABLE IF NOT EXISTS steps (
   run_id INTEGER NOT NULL REFERENCES runs(id), step TEXT NOT NULL, attempt INTEGER NOT NULL,
   kind TEXT NOT NULL, outcome TEXT NOT NULL, message TEXT NOT NULL,
   started_ns INTEGER NOT NULL, finished_ns INTEGER,
+  section TEXT NOT NULL DEFAULT '', grp TEXT NOT NULL DEFAULT '',
   PRIMARY KEY (run_id, step, attempt));
 CREATE TABLE IF NOT EXISTS measurements (
   id INTEGER PRIMARY KEY, run_id INTEGER NOT NULL REFERENCES runs(id),
@@ -55,8 +57,41 @@ CREATE TABLE IF NOT EXISTS observations (
 CREATE TABLE IF NOT EXISTS raw_lines (
   pose_id INTEGER NOT NULL REFERENCES poses(id), led INTEGER NOT NULL, unit INTEGER NOT NULL,
   counts BLOB NOT NULL, PRIMARY KEY (pose_id, led, unit)) WITHOUT ROWID;
-INSERT OR IGNORE INTO meta VALUES ('schema_version', '1');
+CREATE TABLE IF NOT EXISTS sensor_models (
+  id INTEGER PRIMARY KEY, run_id INTEGER NOT NULL REFERENCES runs(id),
+  source TEXT NOT NULL, step TEXT NOT NULL, attempt INTEGER NOT NULL, after_pose INTEGER NOT NULL,
+  path TEXT NOT NULL, sha256 TEXT NOT NULL, created_utc TEXT NOT NULL, model TEXT NOT NULL,
+  points INTEGER NOT NULL, design_verdict TEXT NOT NULL, design_message TEXT NOT NULL,
+  joint_mount_base INTEGER NOT NULL, sensor_text TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS placements (
+  id INTEGER PRIMARY KEY, run_id INTEGER NOT NULL REFERENCES runs(id),
+  source TEXT NOT NULL, step TEXT NOT NULL, attempt INTEGER NOT NULL, after_pose INTEGER NOT NULL,
+  mount_x REAL, mount_y REAL, mount_z REAL, mount_qw REAL, mount_qx REAL, mount_qy REAL,
+  mount_qz REAL, base_x REAL, base_y REAL, base_z REAL, base_qw REAL, base_qx REAL, base_qy REAL,
+  base_qz REAL, rms_mm REAL);
+CREATE TABLE IF NOT EXISTS leds (
+  run_id INTEGER NOT NULL REFERENCES runs(id), led INTEGER NOT NULL, name TEXT NOT NULL,
+  x REAL, y REAL, z REAL, PRIMARY KEY (run_id, led)) WITHOUT ROWID;
+CREATE TABLE IF NOT EXISTS attachments (
+  id INTEGER PRIMARY KEY, run_id INTEGER NOT NULL REFERENCES runs(id), name TEXT NOT NULL,
+  path TEXT NOT NULL, mimetype TEXT NOT NULL, sha256 TEXT NOT NULL, size INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS log_records (
+  id INTEGER PRIMARY KEY, run_id INTEGER NOT NULL REFERENCES runs(id), utc TEXT NOT NULL,
+  t_ns INTEGER NOT NULL, level TEXT NOT NULL, step TEXT NOT NULL, attempt INTEGER NOT NULL,
+  message TEXT NOT NULL);
 )sql";
+
+// Version 1 -> 2: columns added to existing tables (new tables come from
+// kSchema's CREATE TABLE IF NOT EXISTS).
+struct AddedColumn {
+  const char* table;
+  const char* column;
+  const char* ddl;
+};
+constexpr AddedColumn kAddedColumns[] = {
+    {"steps", "section", "ALTER TABLE steps ADD COLUMN section TEXT NOT NULL DEFAULT '';"},
+    {"steps", "grp", "ALTER TABLE steps ADD COLUMN grp TEXT NOT NULL DEFAULT '';"},
+};
 
 std::string hex(const unsigned char* d, unsigned n) {
   static const char* k = "0123456789abcdef";
@@ -170,9 +205,15 @@ struct Journal::Impl {
     return {};
   }
   // Statements are prepared once and reused: the per-pose cost is binding only.
+  // Every other cached statement is reset first: one left on a row (a
+  // single-row read) would keep the connection's implicit transaction open,
+  // so that later autocommit writes would not be committed (nor durable) and
+  // would hold the write lock against other connections.
   Stmt& stmt(const char* sql) {
     auto& s = cache[sql];
     if (!s) s = std::make_unique<Stmt>(db, sql);
+    for (auto& [k, other] : cache)
+      if (other.get() != s.get()) other->reset();
     return s->reset();
   }
   Result<void> done(Stmt& s) {
@@ -180,6 +221,54 @@ struct Journal::Impl {
     if (s.step() != SQLITE_DONE) return fail(s.error());
     s.reset();
     return {};
+  }
+  // Creates the tables or upgrades an older file, in one transaction. A file
+  // already at kSchemaVersion is only read (a report beside a running run
+  // takes no write lock).
+  Result<void> upgrade() {
+    {
+      Stmt v(db, "SELECT value FROM meta WHERE key='schema_version'");
+      if (v.ok() && v.step() == SQLITE_ROW && std::atoi(v.text(0).c_str()) == kSchemaVersion)
+        return {};
+    }
+    if (auto r = exec("BEGIN IMMEDIATE;"); !r) return r;
+    auto body = [&]() -> Result<void> {
+      if (auto r = exec("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT "
+                        "NULL);");
+          !r)
+        return r;
+      int version = kSchemaVersion;
+      {
+        Stmt v(db, "SELECT value FROM meta WHERE key='schema_version'");
+        if (!v.ok()) return fail(v.error());
+        if (v.step() == SQLITE_ROW) version = std::atoi(v.text(0).c_str());
+      }
+      if (version > kSchemaVersion)
+        return fail(Error{ErrorCode::kInvalidArgument,
+                          fmt::format("the journal has schema version {}; this ypsrig reads up to "
+                                      "{} (a newer ypsrig wrote it)",
+                                      version, kSchemaVersion),
+                          false, "journal", path});
+      if (auto r = exec(kSchema); !r) return r;
+      for (const auto& c : kAddedColumns) {
+        const std::string q = fmt::format(
+            "SELECT count(*) FROM pragma_table_info('{}') WHERE name='{}'", c.table, c.column);
+        Stmt info(db, q.c_str());
+        if (!info.ok() || info.step() != SQLITE_ROW) return fail(info.error());
+        if (info.i64(0) == 0)
+          if (auto r = exec(c.ddl); !r) return r;
+      }
+      Stmt set(db,
+               "INSERT INTO meta VALUES ('schema_version', ?) ON CONFLICT(key) DO UPDATE SET "
+               "value=excluded.value");
+      set.bind(std::to_string(kSchemaVersion));
+      return done(set);
+    };
+    if (auto r = body(); !r) {
+      (void)exec("ROLLBACK;");
+      return r;
+    }
+    return exec("COMMIT;");
   }
 };
 
@@ -228,7 +317,7 @@ Result<Journal> Journal::open(const std::string& path, Durability d) {
                                                       : "PRAGMA synchronous=NORMAL;");
       !r)
     return fail(r.error());
-  if (auto r = impl->exec(kSchema); !r) return fail(r.error());
+  if (auto r = impl->upgrade(); !r) return fail(r.error());
   Journal j(std::move(impl));
   auto mode = j.journal_mode();
   if (!mode) return fail(mode.error());
@@ -325,10 +414,11 @@ Result<std::vector<RunSummary>> Journal::runs() {
 
 Result<void> Journal::begin_step(RunId run, const StepRecord& st) {
   auto& s = impl_->stmt(
-      "INSERT INTO steps (run_id, step, attempt, kind, outcome, message, started_ns) "
-      "VALUES (?,?,?,?,?,?,?)");
+      "INSERT INTO steps (run_id, step, attempt, kind, outcome, message, started_ns, section, grp) "
+      "VALUES (?,?,?,?,?,?,?,?,?)");
   s.bind(run).bind(st.step).bind(st.attempt).bind(st.kind);
   s.bind(std::string(to_string(Outcome::kRunning))).bind(st.message).bind(st.started_ns);
+  s.bind(st.section).bind(st.group);
   return impl_->done(s);
 }
 
@@ -348,8 +438,8 @@ Result<void> Journal::finish_step(RunId run, const StepRecord& st) {
 
 Result<std::vector<StepRecord>> Journal::steps(RunId run) {
   auto& s = impl_->stmt(
-      "SELECT step, kind, attempt, outcome, message, started_ns, finished_ns FROM steps "
-      "WHERE run_id=? ORDER BY started_ns, rowid");
+      "SELECT step, kind, attempt, outcome, message, started_ns, finished_ns, section, grp FROM "
+      "steps WHERE run_id=? ORDER BY started_ns, rowid");
   s.bind(run);
   std::vector<StepRecord> out;
   int rc;
@@ -362,6 +452,8 @@ Result<std::vector<StepRecord>> Journal::steps(RunId run) {
     r.message = s.text(4);
     r.started_ns = s.i64(5);
     r.finished_ns = s.i64(6);
+    r.section = s.text(7);
+    r.group = s.text(8);
     out.push_back(r);
   }
   if (rc != SQLITE_DONE) return fail(s.error());
@@ -481,6 +573,7 @@ Result<std::vector<PoseRecord>> Journal::poses(RunId run, const std::string& ste
       for (double& v : p.solved) v = s.real(c++);
       p.status = s.text(c++);
       p.t_ns = s.i64(c);
+      p.row_id = ids.back();
       out.push_back(std::move(p));
     }
     if (rc != SQLITE_DONE) return fail(s.error());
@@ -529,6 +622,171 @@ Result<std::optional<ResumePoint>> Journal::resume_point(RunId run) {
   if (rc == SQLITE_DONE) return std::optional<ResumePoint>{};
   if (rc != SQLITE_ROW) return fail(s.error());
   return std::optional<ResumePoint>{ResumePoint{s.text(0), static_cast<int>(s.i64(1)), s.i64(2)}};
+}
+
+Result<std::int64_t> Journal::last_pose_row(RunId run) {
+  auto& s = impl_->stmt("SELECT coalesce(max(id), 0) FROM poses WHERE run_id=?");
+  s.bind(run);
+  if (s.step() != SQLITE_ROW) return fail(s.error());
+  return s.i64(0);
+}
+
+Result<void> Journal::add_sensor_model(RunId run, const SensorModelRecord& m) {
+  auto after = last_pose_row(run);
+  if (!after) return fail(after.error());
+  auto& s = impl_->stmt(
+      "INSERT INTO sensor_models (run_id, source, step, attempt, after_pose, path, sha256, "
+      "created_utc, model, points, design_verdict, design_message, joint_mount_base, sensor_text) "
+      "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+  s.bind(run).bind(m.source).bind(m.step).bind(m.attempt).bind(*after).bind(m.path).bind(m.sha256);
+  s.bind(m.created_utc).bind(m.model).bind(m.points).bind(m.design_verdict).bind(m.design_message);
+  s.bind(int(m.joint_mount_base)).bind(m.sensor_text);
+  return impl_->done(s);
+}
+
+Result<std::vector<SensorModelRecord>> Journal::sensor_models(RunId run) {
+  auto& s = impl_->stmt(
+      "SELECT source, step, attempt, after_pose, path, sha256, created_utc, model, points, "
+      "design_verdict, design_message, joint_mount_base, sensor_text FROM sensor_models WHERE "
+      "run_id=? ORDER BY id");
+  s.bind(run);
+  std::vector<SensorModelRecord> out;
+  int rc;
+  while ((rc = s.step()) == SQLITE_ROW) {
+    SensorModelRecord m;
+    m.source = s.text(0);
+    m.step = s.text(1);
+    m.attempt = static_cast<int>(s.i64(2));
+    m.after_pose = s.i64(3);
+    m.path = s.text(4);
+    m.sha256 = s.text(5);
+    m.created_utc = s.text(6);
+    m.model = s.text(7);
+    m.points = static_cast<int>(s.i64(8));
+    m.design_verdict = s.text(9);
+    m.design_message = s.text(10);
+    m.joint_mount_base = s.i64(11) != 0;
+    m.sensor_text = s.text(12);
+    out.push_back(std::move(m));
+  }
+  if (rc != SQLITE_DONE) return fail(s.error());
+  return out;
+}
+
+Result<void> Journal::add_placement(RunId run, const PlacementRecord& p) {
+  auto after = last_pose_row(run);
+  if (!after) return fail(after.error());
+  auto& s = impl_->stmt(
+      "INSERT INTO placements (run_id, source, step, attempt, after_pose, mount_x, mount_y, "
+      "mount_z, mount_qw, mount_qx, mount_qy, mount_qz, base_x, base_y, base_z, base_qw, base_qx, "
+      "base_qy, base_qz, rms_mm) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+  s.bind(run).bind(p.source).bind(p.step).bind(p.attempt).bind(*after);
+  for (double v : p.mount) s.bind(v);
+  for (double v : p.base) s.bind(v);
+  s.bind(p.rms_mm);
+  return impl_->done(s);
+}
+
+Result<std::vector<PlacementRecord>> Journal::placements(RunId run) {
+  auto& s = impl_->stmt(
+      "SELECT source, step, attempt, after_pose, mount_x, mount_y, mount_z, mount_qw, mount_qx, "
+      "mount_qy, mount_qz, base_x, base_y, base_z, base_qw, base_qx, base_qy, base_qz, rms_mm "
+      "FROM placements WHERE run_id=? ORDER BY id");
+  s.bind(run);
+  std::vector<PlacementRecord> out;
+  int rc;
+  while ((rc = s.step()) == SQLITE_ROW) {
+    PlacementRecord p;
+    p.source = s.text(0);
+    p.step = s.text(1);
+    p.attempt = static_cast<int>(s.i64(2));
+    p.after_pose = s.i64(3);
+    int c = 4;
+    for (double& v : p.mount) v = s.real(c++);
+    for (double& v : p.base) v = s.real(c++);
+    p.rms_mm = s.real(c);
+    out.push_back(std::move(p));
+  }
+  if (rc != SQLITE_DONE) return fail(s.error());
+  return out;
+}
+
+Result<void> Journal::set_leds(RunId run, const std::vector<LedRecord>& leds) {
+  if (auto r = impl_->exec("BEGIN IMMEDIATE;"); !r) return r;
+  auto body = [&]() -> Result<void> {
+    for (const auto& l : leds) {
+      auto& s = impl_->stmt(
+          "INSERT OR REPLACE INTO leds (run_id, led, name, x, y, z) VALUES (?,?,?,?,?,?)");
+      s.bind(run).bind(l.led).bind(l.name);
+      for (double v : l.position_world_mm) s.bind(v);
+      if (auto r = impl_->done(s); !r) return r;
+    }
+    return {};
+  };
+  if (auto r = body(); !r) {
+    (void)impl_->exec("ROLLBACK;");
+    return r;
+  }
+  return impl_->exec("COMMIT;");
+}
+
+Result<std::vector<LedRecord>> Journal::leds(RunId run) {
+  auto& s = impl_->stmt("SELECT led, name, x, y, z FROM leds WHERE run_id=? ORDER BY led");
+  s.bind(run);
+  std::vector<LedRecord> out;
+  int rc;
+  while ((rc = s.step()) == SQLITE_ROW)
+    out.push_back({static_cast<int>(s.i64(0)), s.text(1), {s.real(2), s.real(3), s.real(4)}});
+  if (rc != SQLITE_DONE) return fail(s.error());
+  return out;
+}
+
+Result<void> Journal::add_attachment(RunId run, const AttachmentRecord& a) {
+  auto& s = impl_->stmt(
+      "INSERT INTO attachments (run_id, name, path, mimetype, sha256, size) VALUES (?,?,?,?,?,?)");
+  s.bind(run).bind(a.name).bind(a.path).bind(a.mimetype).bind(a.sha256).bind(a.size);
+  return impl_->done(s);
+}
+
+Result<std::vector<AttachmentRecord>> Journal::attachments(RunId run) {
+  auto& s = impl_->stmt(
+      "SELECT name, path, mimetype, sha256, size FROM attachments WHERE run_id=? ORDER BY id");
+  s.bind(run);
+  std::vector<AttachmentRecord> out;
+  int rc;
+  while ((rc = s.step()) == SQLITE_ROW)
+    out.push_back({s.text(0), s.text(1), s.text(2), s.text(3), s.i64(4)});
+  if (rc != SQLITE_DONE) return fail(s.error());
+  return out;
+}
+
+Result<void> Journal::add_log(RunId run, const LogRecord& l) {
+  auto& s = impl_->stmt(
+      "INSERT INTO log_records (run_id, utc, t_ns, level, step, attempt, message) VALUES "
+      "(?,?,?,?,?,?,?)");
+  s.bind(run).bind(l.utc.empty() ? utc_now() : l.utc).bind(l.t_ns).bind(l.level).bind(l.step);
+  s.bind(l.attempt).bind(l.message);
+  return impl_->done(s);
+}
+
+Result<std::vector<LogRecord>> Journal::logs(RunId run) {
+  auto& s = impl_->stmt(
+      "SELECT utc, t_ns, level, step, attempt, message FROM log_records WHERE run_id=? ORDER BY "
+      "id");
+  s.bind(run);
+  std::vector<LogRecord> out;
+  int rc;
+  while ((rc = s.step()) == SQLITE_ROW)
+    out.push_back(
+        {s.text(0), s.i64(1), s.text(2), s.text(3), static_cast<int>(s.i64(4)), s.text(5)});
+  if (rc != SQLITE_DONE) return fail(s.error());
+  return out;
+}
+
+Result<int> Journal::schema_version() {
+  auto& s = impl_->stmt("SELECT value FROM meta WHERE key='schema_version'");
+  if (s.step() != SQLITE_ROW) return fail(s.error());
+  return std::atoi(s.text(0).c_str());
 }
 
 Result<std::string> sha256_file(const std::string& path) {

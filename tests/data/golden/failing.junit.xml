@@ -6,6 +6,9 @@
       <property name="station_id" value="bench-1"/>
       <property name="outcome" value="FAIL"/>
       <property name="marginal" value="false"/>
+      <property name="calibration_path" value="runs/calibration.yaml"/>
+      <property name="calibration_sha256" value="cccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccc"/>
+      <property name="calibration_source" value="calibration"/>
       <property name="operator" value="A. Tester &lt;qa&amp;co&gt;"/>
       <property name="procedure" value="yps-acceptance"/>
       <property name="procedure_sha256" value="aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa"/>
@@ -22,6 +25,9 @@
       <property name="station_id" value="bench-1"/>
       <property name="outcome" value="FAIL"/>
       <property name="marginal" value="false"/>
+      <property name="calibration_path" value="runs/calibration.yaml"/>
+      <property name="calibration_sha256" value="cccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccccc"/>
+      <property name="calibration_source" value="calibration"/>
       <property name="operator" value="A. Tester &lt;qa&amp;co&gt;"/>
       <property name="procedure" value="yps-acceptance"/>
       <property name="procedure_sha256" value="aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa"/>

@@ -1,18 +1,22 @@
 // Procedure-level tests: every shipped procedure runs on the simulated rig
-// through `ypsrig run`. Calibration then acceptance (the demo's chain) PASSes;
+// through `ypsrig run`, read back from the canonical run record (OUT/run-N.json,
+// reports/record.hpp). Calibration then acceptance (the demo's chain) PASSes;
 // a sensor built badly (a tilted unit) measured with a good sensor's
-// calibration FAILs acceptance on accuracy while it still sees every LED.
+// calibration FAILs acceptance on accuracy while it still sees every LED; a
+// rig with a dead ceiling LED FAILs acceptance on its LED check only.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <vector>
 
 #include "support/run_command.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
@@ -42,14 +46,26 @@ nlohmann::json record(const std::string& output) {
   return nlohmann::json::parse(slurp(path));
 }
 
-// step.measurement -> PASS / FAIL
+// step.measurement -> PASS / FAIL (of the step's last attempt)
 std::map<std::string, std::string> outcomes(const nlohmann::json& rec) {
   std::map<std::string, std::string> out;
-  for (const auto& s : rec["steps"])
-    for (const auto& m : s.value("measurements", nlohmann::json::array()))
-      out[s["step"].get<std::string>() + "." + m["name"].get<std::string>()] = m["outcome"];
+  for (const auto& p : rec["phases"])
+    for (const auto& m : p["measurements"])
+      out[p["name"].get<std::string>() + "." + m["name"].get<std::string>()] = m["outcome"];
   return out;
 }
+
+// The sensor models of a record that a calibrate step produced.
+std::vector<nlohmann::json> calibrate_results(const nlohmann::json& rec) {
+  std::vector<nlohmann::json> out;
+  for (const auto& m : rec["sensor_models"])
+    if (m["source"] == "calibrate") out.push_back(m);
+  return out;
+}
+
+// Image residual RMS of a calibrated sensor at its solved poses: the peak
+// finder's noise is ~0.03 px on the sim rig; a wrong model gives pixels.
+constexpr double kResidualRmsPx = 0.1;
 
 class Procedures : public ::testing::Test {
  protected:
@@ -66,19 +82,22 @@ class Procedures : public ::testing::Test {
     return ypsrig("run " + kSrc + "/procedures/" + procedure + " --rig " + rig +
                   " --serial YPS-000001 --batch --out " + (dir_ / "out").string() + " " + extra);
   }
-  // sim.yaml with the as-built sensor's unit 0 tilted by `alpha_deg` more.
-  std::string tilted_rig(const std::string& alpha_deg) {
+  // sim.yaml (its relative paths made absolute) with `from` replaced by `to`.
+  std::string sim_variant(const std::string& name, const std::string& from, const std::string& to) {
     std::string rig = slurp(kSim);
-    const std::string unit0 = "alpha_deg: 0.08";
-    rig.replace(rig.find(unit0), unit0.size(), "alpha_deg: " + alpha_deg);
+    rig.replace(rig.find(from), from.size(), to);
     const std::string leds = "positions: sim-ceiling-leds.csv";
     rig.replace(rig.find(leds), leds.size(),
                 "positions: " + kSrc + "/fixtures/rigs/sim-ceiling-leds.csv");
     const std::string sensor = "sensor: ../sensors/yps-paper.yaml";
     rig.replace(rig.find(sensor), sensor.size(),
                 "sensor: " + kSrc + "/fixtures/sensors/yps-paper.yaml");
-    std::ofstream(dir_ / "tilted.yaml") << rig;
-    return (dir_ / "tilted.yaml").string();
+    std::ofstream(dir_ / name) << rig;
+    return (dir_ / name).string();
+  }
+  // sim.yaml with the as-built sensor's unit 0 tilted by `alpha_deg` more.
+  std::string tilted_rig(const std::string& alpha_deg) {
+    return sim_variant("tilted.yaml", "alpha_deg: 0.08", "alpha_deg: " + alpha_deg);
   }
   fs::path dir_;
 };
@@ -89,15 +108,79 @@ TEST_F(Procedures, CalibrationThenAcceptancePasses) {
   const fs::path file = dir_ / "out" / "calibration.yaml";
   ASSERT_TRUE(fs::exists(file)) << "the calibrate step's output goes into --out";
   const auto crec = record(cal.output);
-  EXPECT_EQ(crec["calibration"]["file"], file.string());
-  EXPECT_EQ(crec["calibration"]["units"].size(), 3u);
-  EXPECT_TRUE(crec["calibration"]["joint_mount_base"].get<bool>()) << "the plan has yaw diversity";
+  const auto results = calibrate_results(crec);
+  ASSERT_EQ(results.size(), 1u) << "the calibrate step's result is in the record";
+  EXPECT_EQ(results[0]["path"], file.string());
+  EXPECT_EQ(results[0]["units"].size(), 3u);
+  EXPECT_TRUE(results[0]["joint_mount_base"].get<bool>()) << "the plan has yaw diversity";
+  EXPECT_EQ(crec["sensor_models"][0]["source"], "rig") << "it started from the nominal sensor";
 
   const auto acc = run("acceptance.yaml", kSim, "--calibration " + file.string());
   ASSERT_EQ(acc.code, 0) << acc.output;
   const auto rec = record(acc.output);
   EXPECT_EQ(rec["outcome"], "PASS");
-  EXPECT_FALSE(rec["identity"]["calibration_date"].get<std::string>().empty());
+  EXPECT_FALSE(rec["metadata"]["calibration_date"].get<std::string>().empty());
+  EXPECT_EQ(rec["sensor_models"][0]["source"], "calibration");
+  EXPECT_EQ(rec["sensor_models"][0]["path"], file.string());
+  // The image residuals are computed with the calibration the run measured
+  // with (the nominal sensor would give 10-25 px on this as-built sensor).
+  double sq = 0;
+  std::size_t n = 0;
+  for (const auto& p : rec["phases"])
+    if (p["kind"] == "measure")
+      for (const auto& pose : p["poses"])
+        for (const auto& o : pose["observations"])
+          if (!o["residual_px"].is_null()) {
+            sq += o["residual_px"].get<double>() * o["residual_px"].get<double>();
+            ++n;
+          }
+  ASSERT_GT(n, 100u);
+  EXPECT_LT(std::sqrt(sq / double(n)), kResidualRmsPx);
+}
+
+TEST_F(Procedures, TheRigFilesCalibrationIsMeasuredWithAndValidated) {
+  ASSERT_EQ(run("calibration.yaml", kSim).code, 0);
+  const std::string cal = (dir_ / "out" / "calibration.yaml").string();
+  const auto rig = sim_variant("calibrated.yaml", "mount: {xyz: [0, 0, 85]",
+                               "calibration: " + cal + "\nmount: {xyz: [0, 0, 85]");
+  EXPECT_EQ(ypsrig("validate " + rig).code, 0);
+  const auto r = run("acceptance.yaml", rig);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto rec = record(r.output);
+  EXPECT_EQ(rec["sensor_models"][0]["source"], "calibration");
+  EXPECT_EQ(rec["sensor_models"][0]["path"], cal);
+  EXPECT_EQ(rec["metadata"]["calibration_path"], cal);
+
+  const auto bad = sim_variant("missing.yaml", "mount: {xyz: [0, 0, 85]",
+                               "calibration: no-such-calibration.yaml\nmount: {xyz: [0, 0, 85]");
+  const auto v = ypsrig("validate " + bad);
+  EXPECT_EQ(v.code, 2) << v.output;
+  EXPECT_NE(v.output.find("missing.yaml:"), std::string::npos) << v.output;
+  EXPECT_NE(v.output.find("calibration"), std::string::npos) << v.output;
+}
+
+TEST_F(Procedures, ADeadCeilingLedFailsAcceptanceOnTheLedCheckOnly) {
+  // A good sensor, calibrated, on a rig whose centre LED (L13, straight above
+  // home) is dead. The led-bank check at home flashes every LED the model
+  // predicts visible: L13 gives no line image, so its peak SNR (min over LEDs
+  // and units) FAILs. The sensor is fine: every pose still sees >= 3 other
+  // LEDs, so registration, accuracy and repeatability PASS — the failure
+  // points at the rig's lights, not at the sensor.
+  ASSERT_EQ(run("calibration.yaml", kSim).code, 0);
+  const auto r = run("acceptance.yaml",
+                     sim_variant("dead-led.yaml", "positions: sim-ceiling-leds.csv",
+                                 "positions: sim-ceiling-leds.csv\n  faults: {L13: {kind: dead}}"),
+                     "--calibration " + (dir_ / "out" / "calibration.yaml").string());
+  ASSERT_EQ(r.code, 1) << r.output;
+  const auto o = outcomes(record(r.output));
+  EXPECT_EQ(o.at("led-bank.peak_snr"), "FAIL");
+  std::size_t passing = 0;
+  for (const auto& [name, outcome] : o) {
+    if (name == "led-bank.peak_snr") continue;
+    EXPECT_EQ(outcome, "PASS") << name;
+    ++passing;
+  }
+  EXPECT_GE(passing, 12u) << "the other measurements were made";
 }
 
 TEST_F(Procedures, ATiltedUnitFailsAcceptanceOnAccuracy) {
@@ -126,7 +209,9 @@ TEST_F(Procedures, NightlyRegressionCalibratesInSetupAndPasses) {
   const auto r = run("nightly-regression.yaml", kSim);
   ASSERT_EQ(r.code, 0) << r.output;
   const auto rec = record(r.output);
-  EXPECT_TRUE(rec["calibration"]["file"].get<std::string>().empty()) << "kept in the run only";
+  const auto results = calibrate_results(rec);
+  ASSERT_EQ(results.size(), 1u);
+  EXPECT_TRUE(results[0]["path"].get<std::string>().empty()) << "kept in the run only";
   EXPECT_EQ(outcomes(rec)["accuracy.point_error_mm"], "PASS");
 }
 
@@ -144,12 +229,13 @@ TEST_F(Procedures, ResumeContinuesAndMatchesAnUninterruptedRun) {
   ASSERT_EQ(full.code, 0) << full.output;
   const std::string out = (dir_ / "cut").string();
   const std::string db = out + "/journal.db";
-  // Stop (SIGTERM: teardown runs) once some poses are in the WAL (bounded).
-  const std::string line = "( " + std::string(YPSRIG_EXE) + " run " + proc + " --rig " + kSim +
-                           " --batch --out " + out +
-                           " & p=$!; for i in $(seq 200); do [ $(stat -c %s " + db +
-                           "-wal 2>/dev/null || echo 0) -gt 100000 ] && break; sleep 0.05; done; "
-                           "kill -TERM $p; wait $p )";
+  // Stop (SIGTERM: teardown runs) once some poses are in the journal (bounded).
+  const std::string exe = YPSRIG_EXE;
+  const std::string line = "( " + exe + " run " + proc + " --rig " + kSim + " --batch --out " +
+                           out + " & p=$!; for i in $(seq 200); do [ $(" + exe +
+                           " report 1 --format csv --db " + db +
+                           " 2>/dev/null | grep -c ^observation) -gt 0 ] && break; sleep 0.05; "
+                           "done; kill -TERM $p; wait $p )";
   const auto cut = shell("sh -c '" + line + "' 2>&1");
   std::int64_t cut_poses = 0;
   {
@@ -173,10 +259,10 @@ TEST_F(Procedures, ResumeContinuesAndMatchesAnUninterruptedRun) {
   const auto a = record(full.output), b = record(resumed.output);
   std::map<std::string, double> va, vb;
   for (const auto& [rec, v] : {std::pair{&a, &va}, std::pair{&b, &vb}})
-    for (const auto& s : (*rec)["steps"])
-      for (const auto& m : s.value("measurements", nlohmann::json::array()))
-        (*v)[s["step"].get<std::string>() + "." + m["name"].get<std::string>()] =
-            m["value"].is_null() ? -1.0 : m["value"].get<double>();
+    for (const auto& p : (*rec)["phases"])
+      for (const auto& m : p["measurements"])
+        (*v)[p["name"].get<std::string>() + "." + m["name"].get<std::string>()] =
+            m["measured_value"].is_null() ? -1.0 : m["measured_value"].get<double>();
   EXPECT_EQ(outcomes(a), outcomes(b));
   ASSERT_EQ(va.size(), vb.size());
   for (const auto& [k, x] : va)

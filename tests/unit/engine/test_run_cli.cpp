@@ -78,9 +78,9 @@ TEST_F(RunCli, AcceptanceOfACalibratedSensorPasses) {
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("outcome=PASS"), std::string::npos) << r.output;
   const auto rec = record(r.output);
-  EXPECT_EQ(rec["identity"]["serial"], "YPS-000001");
-  EXPECT_EQ(rec["identity"]["procedure_sha256"].get<std::string>().size(), 64u);
-  EXPECT_EQ(rec["identity"]["rig_sha256"].get<std::string>().size(), 64u);
+  EXPECT_EQ(rec["dut_id"], "YPS-000001");
+  EXPECT_EQ(rec["metadata"]["procedure_sha256"].get<std::string>().size(), 64u);
+  EXPECT_EQ(rec["metadata"]["rig_sha256"].get<std::string>().size(), 64u);
   EXPECT_TRUE(fs::exists(dir_ / "out" / "journal.db"));
 }
 
@@ -93,9 +93,9 @@ TEST_F(RunCli, AnUncalibratedSensorFailsOnRegistrationAndAccuracy) {
   ASSERT_EQ(r.code, 1) << r.output;
   const auto rec = record(r.output);
   std::map<std::string, std::string> outcome;
-  for (const auto& s : rec["steps"])
-    for (const auto& m : s.value("measurements", nlohmann::json::array()))
-      outcome[s["step"].get<std::string>() + "." + m["name"].get<std::string>()] = m["outcome"];
+  for (const auto& p : rec["phases"])
+    for (const auto& m : p["measurements"])
+      outcome[p["name"].get<std::string>() + "." + m["name"].get<std::string>()] = m["outcome"];
   EXPECT_EQ(outcome["registration.registration_rms_mm"], "FAIL");
   EXPECT_EQ(outcome["accuracy-low.point_error_mm"], "FAIL");
   EXPECT_EQ(outcome["accuracy-low.leds_seen"], "PASS") << "it still sees the LEDs";

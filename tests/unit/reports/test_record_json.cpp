@@ -60,6 +60,38 @@ TEST(RecordJson, HasOpenHtfTestRecordShape) {
   EXPECT_EQ(j["attachments"][0]["sha256"].get<std::string>().size(), 64u);
 }
 
+TEST(RecordJson, ModelsPlacementsAndLogLevelsRoundTrip) {
+  const Record r = sample_record(Kind::kFailing);
+  const Record back = from_json(to_json(r));
+  ASSERT_EQ(back.sensor_models.size(), 1u);
+  EXPECT_EQ(back.sensor_models[0], r.sensor_models[0]);
+  ASSERT_EQ(back.placements.size(), 2u);
+  EXPECT_EQ(back.placements[1].mount, r.placements[1].mount);
+  EXPECT_EQ(back.placements[1].rms_mm, r.placements[1].rms_mm);
+  ASSERT_EQ(back.log_records.size(), r.log_records.size());
+  EXPECT_EQ(back.log_records[1].level, "WARNING") << "written as OpenHTF's 30, read back by name";
+}
+
+TEST(RecordJson, ARecordOfAnEarlierVersionStillReads) {
+  // Before sensor models, placements and numeric log levels.
+  auto j = nlohmann::json::parse(to_json(sample_record(Kind::kPassing)));
+  j.erase("sensor_models");
+  j.erase("placements");
+  j["log_records"][0]["level"] = "INFO";
+  const Record back = from_json(j.dump());
+  EXPECT_TRUE(back.sensor_models.empty());
+  EXPECT_EQ(back.log_records[0].level, "INFO");
+}
+
+TEST(RecordJson, EveryMetricUnitHasAnUneceCode) {
+  // The units of procedures/README.md's metric table.
+  for (const char* u : {"mm", "deg", "px", "1", "counts"})
+    EXPECT_FALSE(unit_for(u).code.empty()) << u;
+  EXPECT_EQ(unit_for("1").code, "C62");
+  EXPECT_EQ(unit_for("furlong").code, "") << "unknown: suffix kept, no code";
+  EXPECT_EQ(unit_for("furlong").suffix, "furlong");
+}
+
 TEST(RecordJson, RenderingTwiceGivesTheSameBytes) {
   EXPECT_EQ(to_json(sample_record(Kind::kFailing)), to_json(sample_record(Kind::kFailing)));
 }

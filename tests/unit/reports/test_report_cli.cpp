@@ -1,9 +1,11 @@
 // `ypsrig report` end to end: a failing acceptance run on the simulated rig
 // (the nominal sensor model against the as-built world) is rendered from the
-// journal in every format; the JSON record re-renders identically; JUnit
-// validates; bad input exits 2.
+// journal in every format; the run's own record is the canonical one; the
+// JSON record re-renders identically; JUnit validates; bad input exits 2.
 #include <gtest/gtest.h>
 #include <unistd.h>
+
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "report_test_util.hpp"
@@ -57,9 +59,45 @@ TEST_F(ReportCli, JsonFromTheJournalDescribesTheRun) {
   }
   EXPECT_GT(poses, 0u);
   EXPECT_GT(failed, 0u);
-  EXPECT_GT(residuals, 0u) << "residuals from the rig file's sensor at the solved poses";
-  EXPECT_FALSE(rec.leds_world_mm.empty());
-  EXPECT_FALSE(rec.sensor_units.empty());
+  EXPECT_GT(residuals, 0u) << "residuals with the run's sensor model at the solved poses";
+  EXPECT_EQ(rec.leds_world_mm.size(), 25u);
+  EXPECT_EQ(rec.sensor_units.size(), 3u);
+  ASSERT_EQ(rec.sensor_models.size(), 1u);
+  EXPECT_EQ(rec.sensor_models[0].source, "rig") << "no calibration: the nominal sensor";
+  EXPECT_EQ(rec.sensor_models[0].sha256, rec.metadata.at("sensor_sha256"));
+  EXPECT_EQ(rec.metadata.at("calibration_source"), "rig");
+  ASSERT_GE(rec.placements.size(), 2u);
+  EXPECT_EQ(rec.placements[0].source, "rig");
+  EXPECT_EQ(rec.placements[1].source, "register");
+  EXPECT_EQ(rec.attachments.size(), 3u) << "procedure, rig, sensor";
+}
+
+TEST_F(ReportCli, TheRunsRecordIsTheCanonicalRecord) {
+  const auto r = ypsrig("report 1 --format json --no-files" + db());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(testing::slurp(dir_ / "out" / "run-1.json"), r.output)
+      << "ypsrig run writes what ypsrig report renders, from the journal alone";
+}
+
+TEST_F(ReportCli, GroupsAndLogRecordsComeFromTheJournal) {
+  const auto r = ypsrig("report 1 --format json --no-files" + db());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const Record rec = from_json(r.output);
+  std::map<std::string, std::string> group;
+  for (const auto& p : rec.phases) group[p.name] = p.group;
+  EXPECT_EQ(group["home"], "setup");
+  EXPECT_EQ(group["registration"], "main");
+  EXPECT_EQ(group["repeatability"], "main.repeatability-group");
+  EXPECT_EQ(group["park"], "teardown");
+  bool prompt = false, failed = false;
+  for (const auto& l : rec.log_records) {
+    prompt |= l.level == "INFO" && l.message.find("answer 'YPS-000002'") != std::string::npos;
+    failed |= l.level == "WARNING" && l.message.find("accuracy-low") != std::string::npos;
+  }
+  EXPECT_TRUE(prompt) << "the serial prompt and its answer are logged";
+  EXPECT_TRUE(failed) << "the failing step is logged";
+  const auto j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["log_records"][0]["level"], 20) << "OpenHTF's numeric levels";
 }
 
 TEST_F(ReportCli, RecordFileRendersTheSameAsTheJournal) {

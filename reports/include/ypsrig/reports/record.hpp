@@ -121,7 +121,7 @@ struct Attachment {
 };
 
 struct LogRecord {
-  std::string level;  // "DEBUG", "INFO", "WARNING", "ERROR"
+  std::string level;  // "DEBUG", "INFO", "WARNING", "ERROR"; JSON: OpenHTF's 10, 20, 30, 40
   std::string logger;
   std::string message;
   std::int64_t timestamp_millis = 0;
@@ -133,6 +133,35 @@ struct UnitModelInfo {
   std::string name, model;                   // model: "physical", "dlt7", "lcoef4"
   std::map<std::string, double> parameters;  // the model's parameters, by name
   double rms_px = kNaN;                      // calibration residual RMS, if known
+  int points_used = 0;                       // calibration points this unit saw
+  bool operator==(const UnitModelInfo&) const = default;
+};
+
+// A sensor model the run measured with: the calibration in use at the start
+// (a calibration file, or the rig's nominal sensor) and each calibrate step's
+// result, which replaces it for the poses that follow.
+struct SensorModelInfo {
+  std::string source;  // "rig" (nominal sensor), "calibration" (a file), "calibrate" (a step)
+  std::string step;    // the calibrate step, "" otherwise
+  int attempt = 0;
+  std::string path, sha256;  // the file it came from or was written to
+  std::string created_utc;   // the calibration's date ("" for a nominal sensor)
+  std::string model;         // "physical", "dlt7", "lcoef4"
+  int points = 0;            // calibration points (0 for a nominal sensor)
+  std::string design_verdict, design_message;
+  bool joint_mount_base = false;  // X and Y were estimated with it
+  std::vector<UnitModelInfo> units;
+  bool operator==(const SensorModelInfo&) const = default;
+};
+
+// Mount X (T_flange_body) and base Y (T_world_base) in use from a step on:
+// the rig file's, or estimated by a calibrate or register step.
+struct PlacementInfo {
+  std::string source;  // "rig", "calibrate", "register"
+  std::string step;
+  int attempt = 0;
+  Pose mount{}, base{};
+  double rms_mm = kNaN;  // the register fit's residual
 };
 
 struct Record {
@@ -149,9 +178,14 @@ struct Record {
   std::vector<Phase> phases;
   std::vector<Attachment> attachments;
   std::vector<LogRecord> log_records;
-  // For the plots: LED positions (world mm) and the sensor model in use.
+  // For the plots: LED positions (world mm) and the sensor model in use at
+  // the end of the run (the coefficient tables).
   std::vector<std::array<double, 3>> leds_world_mm;
   std::vector<UnitModelInfo> sensor_units;
+  // Every sensor model and X/Y the run measured with, in the order they took
+  // effect (the first: the calibration in use at the start).
+  std::vector<SensorModelInfo> sensor_models;
+  std::vector<PlacementInfo> placements;
 
   bool marginal() const;  // any passing measurement flagged marginal
 };

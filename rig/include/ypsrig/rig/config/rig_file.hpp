@@ -20,6 +20,7 @@
 
 #include "ypsrig/drivers/axis.hpp"
 #include "ypsrig/drivers/sim/sim_world.hpp"
+#include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/yaml_reader.hpp"
 #include "ypsrig/solver/geometry.hpp"
 #include "ypsrig/solver/sensor.hpp"
@@ -69,8 +70,13 @@ struct RigDescription {
   StageDescription stage;
   LedsDescription leds;
   CcdDescription ccd;
-  std::string sensor_file;             // resolved path of the nominal sensor file
-  solver::Sensor sensor;               // the nominal sensor (what the procedure believes)
+  std::string sensor_file;  // resolved path of the nominal sensor file
+  solver::Sensor sensor;    // the nominal sensor (what the procedure believes)
+  // `calibration: FILE`: the calibration the rig measures with (resolved
+  // path; "" = none, measure with `sensor`). Loaded and checked (as many
+  // units as `sensor`) with the rig file; `ypsrig run --calibration` overrides it.
+  std::string calibration_file;
+  std::optional<CalibrationFile> calibration;
   std::optional<solver::Rigid> mount;  // nominal X = T_flange_body, if known
   std::optional<solver::Rigid> base;   // nominal Y = T_world_base, if known
   std::optional<WorldDescription> world;

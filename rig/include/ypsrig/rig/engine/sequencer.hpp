@@ -25,8 +25,11 @@
 // - EVERY exit path (normal end, FAIL, ERROR, abort, an exception from the
 //   executor) ends with StepExecutor::safe_state(): LEDs off, stage stopped.
 //
-// The journal (optional) gets each step attempt and measurement as it ends;
-// poses are committed by the executor. Thread-compatible (one run at a time).
+// The journal (optional) gets each step attempt (with its section and group)
+// and measurement as it ends, and log records: a step that did not pass,
+// each retry and how retries ended, a step that recovered on a later attempt,
+// every prompt with its answer (or why there was none), stop requests. Poses
+// are committed by the executor. Thread-compatible (one run at a time).
 #pragma once
 
 #include <atomic>
@@ -84,6 +87,10 @@ struct StepContext {
   // kAborted when a stop was requested, kTimeout (retryable) past the
   // deadline; nullopt to carry on. Call between operations.
   std::optional<Error> interruption() const;
+
+  // A log record of this step attempt in the journal (no-op without one):
+  // level "DEBUG" | "INFO" | "WARNING" | "ERROR"; e.g. a recovered fault.
+  Result<void> log(const char* level, const std::string& message) const;
 };
 
 // Executes the hardware steps (home, leds, measure, calibrate, register,

@@ -8,10 +8,23 @@
 // (Durability::kProcessCrash, synchronous=NORMAL) or also a power cut
 // (Durability::kPowerLoss, synchronous=FULL, the default).
 //
-// Schema (version 1; `sqlite3 FILE .schema` shows it): runs, steps,
-// measurements, poses, observations, raw_lines. Times: *_utc are ISO-8601 UTC
-// wall-clock strings; *_ns are the run clock's monotonic nanoseconds.
-// Positions in mm, angles in radians (the record's units; reports convert).
+// Schema (version kSchemaVersion; `sqlite3 FILE .schema` shows it): runs,
+// steps (with their section and group), measurements, poses, observations,
+// raw_lines; and what the run measured WITH, so that a record is rebuilt from
+// the journal alone: sensor_models (every sensor model in use: the rig's
+// nominal one, a calibration file, each calibrate step's result; the sensor
+// itself as calibration-file text), placements (mount X and base Y: the rig
+// file's, each calibrate or register step's), leds (world positions),
+// attachments (the files the run used, hashed), log_records (the run's
+// operator-visible events). A model or placement applies to the run's poses
+// committed after it (PoseRecord::row_id > after_pose).
+// Times: *_utc are ISO-8601 UTC wall-clock strings; *_ns are the run clock's
+// monotonic nanoseconds. Positions in mm, angles in radians (the record's
+// units; reports convert).
+//
+// Versions: 1 (no section/group, no models, logs, LEDs or attachments);
+// open() upgrades an older file in place (new tables, new columns with
+// defaults; nothing is lost) and refuses a newer one (kInvalidArgument).
 //
 // Lifecycle: open() creates or upgrades the file; the Journal owns the
 // connection and closes it on destruction. Errors: Result with kIo (SQLite
@@ -33,6 +46,8 @@
 namespace ypsrig::rig::journal {
 
 using RunId = std::int64_t;
+
+inline constexpr int kSchemaVersion = 2;
 
 enum class Durability { kProcessCrash, kPowerLoss };
 
@@ -68,6 +83,10 @@ struct StepRecord {
   Outcome outcome = Outcome::kRunning;
   std::string message;
   std::int64_t started_ns = 0, finished_ns = 0;
+  std::string section;  // "setup" | "main" | "teardown" ("" in version-1 files)
+  // The section and the enclosing step groups, dot-separated, e.g.
+  // "main.repeatability-group" ("" in version-1 files).
+  std::string group;
 };
 
 struct MeasurementRecord {
@@ -115,6 +134,61 @@ struct PoseRecord {
   std::int64_t t_ns = 0;  // run clock at capture
   std::vector<Observation> observations;
   std::vector<RawLine> raw_lines;  // empty unless the step keeps them
+  // The journal's row id, increasing in commit order over the whole file
+  // (set by poses(); ignored by commit_pose()).
+  std::int64_t row_id = 0;
+};
+
+// A sensor model the run measured with, from the pose after `after_pose` on.
+struct SensorModelRecord {
+  std::string
+      source;        // "rig" (the rig file's sensor), "calibration" (a file), "calibrate" (a step)
+  std::string step;  // the calibrate step ("" otherwise)
+  int attempt = 0;
+  std::int64_t after_pose = 0;  // set by add_sensor_model(): the last pose row id before it
+  std::string path, sha256;     // the file it came from ("" for a step's result)
+  std::string created_utc;      // the calibration's date ("" for a nominal sensor)
+  std::string model;            // "physical" | "dlt7" | "lcoef4"
+  int points = 0;               // calibration points (0 for a nominal sensor)
+  std::string design_verdict, design_message;  // "" for a nominal sensor
+  bool joint_mount_base = false;               // a calibrate step estimated X/Y jointly
+  // The sensor itself, as a calibration file's text (fixtures/README.md,
+  // "Calibration files"): ccd, every unit's parameters, rms_px, points_used.
+  std::string sensor_text;
+};
+
+// Mount X (T_flange_body) and base Y (T_world_base) in use from the pose after
+// `after_pose` on.
+struct PlacementRecord {
+  std::string source;  // "rig", "calibrate" or "register"
+  std::string step;
+  int attempt = 0;
+  std::int64_t after_pose = 0;  // set by add_placement()
+  PoseValues mount{}, base{};   // x, y, z (mm), qw, qx, qy, qz
+  double rms_mm = 0;            // register fit residual (NaN when not fitted)
+};
+
+struct LedRecord {
+  int led = 0;  // LedBank index
+  std::string name;
+  std::array<double, 3> position_world_mm{};
+};
+
+// A file the run used (procedure, rig, sensor, calibration).
+struct AttachmentRecord {
+  std::string name, path, mimetype, sha256;
+  std::int64_t size = -1;
+};
+
+// An event of the run: retries, timeouts, recovered faults, warnings, the
+// operator's prompts and answers.
+struct LogRecord {
+  std::string utc;  // wall clock; filled by add_log() when empty
+  std::int64_t t_ns = 0;
+  std::string level;  // "DEBUG" | "INFO" | "WARNING" | "ERROR"
+  std::string step;   // "" = the run itself
+  int attempt = 0;
+  std::string message;
 };
 
 // Where a run stopped: the last pose committed in the last step that has one.
@@ -162,9 +236,25 @@ class Journal {
   // The last committed pose of the run; nullopt when no pose was committed.
   Result<std::optional<ResumePoint>> resume_point(RunId run);
 
+  // What the run measured with. add_* stamp `after_pose` with the run's last
+  // committed pose row id (0 = before any pose). Read back in insertion order.
+  Result<void> add_sensor_model(RunId run, const SensorModelRecord& m);
+  Result<std::vector<SensorModelRecord>> sensor_models(RunId run);
+  Result<void> add_placement(RunId run, const PlacementRecord& p);
+  Result<std::vector<PlacementRecord>> placements(RunId run);
+  Result<void> set_leds(RunId run, const std::vector<LedRecord>& leds);
+  Result<std::vector<LedRecord>> leds(RunId run);
+  Result<void> add_attachment(RunId run, const AttachmentRecord& a);
+  Result<std::vector<AttachmentRecord>> attachments(RunId run);
+  Result<void> add_log(RunId run, const LogRecord& l);
+  Result<std::vector<LogRecord>> logs(RunId run);
+  // The file's schema version (kSchemaVersion after open()).
+  Result<int> schema_version();
+
  private:
   struct Impl;
   explicit Journal(std::unique_ptr<Impl> impl);
+  Result<std::int64_t> last_pose_row(RunId run);
   std::unique_ptr<Impl> impl_;
 };
 
