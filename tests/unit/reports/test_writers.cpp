@@ -123,6 +123,11 @@ TEST_F(Writers, HtmlIsSelfContainedWithVerdictFirstAndPlots) {
   EXPECT_NE(html.find("@page{size:A4"), std::string::npos);
   EXPECT_NE(html.find("@media print"), std::string::npos);
   EXPECT_NE(html.find("Sensor model coefficients"), std::string::npos);
+  // The calibration in use beside the identity; the log; depth by distance.
+  EXPECT_LT(html.find("<h2>Calibration in use"), html.find("<h2>Measurements"));
+  EXPECT_NE(html.find(std::string(64, 'c')), std::string::npos) << "its SHA-256";
+  EXPECT_NE(html.find("retrying accuracy in 1 s"), std::string::npos) << "the log records";
+  EXPECT_NE(html.find("distance to the LEDs seen"), std::string::npos);
 }
 
 TEST_F(Writers, EveryFormatRendersTheSameBytesTwice) {
