@@ -301,7 +301,7 @@ TEST_F(JournalState, AVersion1FileIsUpgradedInPlaceAndANewerOneRefused) {
     const auto run = *j->begin_run({});
     ASSERT_TRUE(j->commit_pose(run, pose(0)));
   }
-  // What a version-1 ypsrig left: no tables of version 2.
+  // What a version-1 ypsrig left: none of the newer tables.
   sql(db(),
       "DROP TABLE pose_rig_state; DROP TABLE resumes; "
       "UPDATE meta SET value='1' WHERE key='schema_version';");
@@ -314,10 +314,11 @@ TEST_F(JournalState, AVersion1FileIsUpgradedInPlaceAndANewerOneRefused) {
     auto resumed = j->begin_resumed_run({}, 1);
     ASSERT_TRUE(resumed) << resumed.error().describe();
   }
-  sql(db(), "UPDATE meta SET value='3' WHERE key='schema_version';");
+  const std::string newer_version = std::to_string(rig::journal::kSchemaVersion + 1);
+  sql(db(), ("UPDATE meta SET value='" + newer_version + "' WHERE key='schema_version';").c_str());
   auto newer = rig::journal::Journal::open(db());
   ASSERT_FALSE(newer);
-  EXPECT_NE(newer.error().message.find("schema version 3"), std::string::npos)
+  EXPECT_NE(newer.error().message.find("schema version " + newer_version), std::string::npos)
       << newer.error().message;
 }
 
