@@ -179,6 +179,11 @@ struct SimWorld::Impl {
   std::vector<MirrorReflection> mirrors;
   std::optional<solver::Reflection> lens_ghost;
   int drops_pending = 0;
+  // Each unit's chip: its electronics (fixed_pattern_seed offset by the unit
+  // index) and fixed pattern, computed once (constant after construction).
+  std::vector<solver::Tcd1304Electronics> unit_electronics;
+  std::vector<solver::FixedPattern> fixed_patterns;
+  std::vector<double> expected;  // render_lines' buffer of expected electrons
   bool stage_timeout = false, led_timeout = false, ccd_timeout = false;
 
   AxisState* find(AxisKind a) {
@@ -237,6 +242,12 @@ SimWorld::SimWorld(SimWorldConfig config, Clock& clock)
   impl_->led_on.assign(config_.leds.size(), false);
   for (const auto& l : config_.leds) impl_->led_fault.push_back(l.fault);
   impl_->ambient = config_.optics.ambient_e_per_px_per_s;
+  for (std::size_t u = 0; u < config_.sensor_as_built.size(); ++u) {
+    solver::Tcd1304Electronics el = config_.optics.electronics;
+    el.fixed_pattern_seed = config_.optics.electronics.fixed_pattern_seed + u;  // its own chip
+    impl_->fixed_patterns.push_back(solver::fixed_pattern(config_.sensor_as_built.ccd, el));
+    impl_->unit_electronics.push_back(el);
+  }
 }
 
 SimWorld::~SimWorld() = default;
@@ -478,9 +489,11 @@ RenderedLines SimWorld::render_lines(Microseconds integration) {
   std::mt19937_64 rng(stream_seed(config_.seed, kCcdStream, n));
   const auto& ccd = sensor.ccd;
   for (std::size_t u = 0; u < sensor.size(); ++u) {
-    solver::Tcd1304Electronics el = o.electronics;
-    el.fixed_pattern_seed = o.electronics.fixed_pattern_seed + u;  // each unit its own chip
-    std::vector<double> e = solver::expected_electrons(sensor.units[u], ccd, emitters, rc, el);
+    const solver::Tcd1304Electronics& el = impl_->unit_electronics[u];
+    std::vector<double>& e = impl_->expected;  // reused: no allocation per line
+    e.resize(static_cast<std::size_t>(ccd.effective_pixels));
+    solver::expected_electrons(sensor.units[u], ccd, emitters, rc, el, impl_->fixed_patterns[u],
+                               e);
     for (const auto& s : impl_->stray) {
       if (s.unit != u || s.sigma_px <= 0) continue;
       for (int j = 0; j < ccd.effective_pixels; ++j) {

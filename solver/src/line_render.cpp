@@ -1,6 +1,10 @@
 #include "ypsrig/solver/line_render.hpp"
 
+#include <Eigen/Core>
 #include <algorithm>
+#include <array>
+#include <boost/random/normal_distribution.hpp>
+#include <boost/random/taus88.hpp>
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
@@ -11,9 +15,6 @@ namespace ypsrig::solver {
 namespace {
 
 constexpr double kMinIntegrationS = 10e-6;  // TCD1304 minimum (HARDWARE.md)
-// Above this mean a Poisson draw is replaced by its Gaussian approximation
-// (relative skew error < 3 %, far below anything a peak finder sees).
-constexpr double kPoissonGaussianAboveE = 1000.0;
 
 double phi_cdf(double t) {
   return 0.5 * std::erfc(-t / std::numbers::sqrt2);
@@ -127,7 +128,10 @@ void add_line_profile_e(const LineImage& img, std::span<double> out) {
   const int n = static_cast<int>(out.size());
   if (!(img.electrons > 0) || n == 0) return;
   const double sigma = img.psf_sigma_px, b = img.blur_px, re = 0.5 * img.emitter_width_px;
-  const double reach = re + 0.5 * b + 8.0 * sigma + 1.0;
+  // Phi(-6) = 1e-9: the kernel's mass left out, far below the ~1e-6 the
+  // quadrature is exact to.
+  const double kernel_reach = 0.5 * b + 6.0 * sigma + 1.0;
+  const double reach = re + kernel_reach;
   const int lo = std::max(0, static_cast<int>(std::floor(img.u_px - reach)));
   const int hi = std::min(n - 1, static_cast<int>(std::ceil(img.u_px + reach)));
   if (lo > hi) return;
@@ -151,8 +155,12 @@ void add_line_profile_e(const LineImage& img, std::span<double> out) {
       if (tiny_blur) return phi_cdf(x / sigma);
       return (psi(x + 0.5 * b, sigma) - psi(x - 0.5 * b, sigma)) / b;
     };
-    double prev = cumulative(lo - 0.5 - centre);
-    for (int j = lo; j <= hi; ++j) {
+    // Beyond kernel_reach on either side this node's kernel is 0 (1) to
+    // within 1e-9: only the pixels inside it change.
+    const int jlo = std::max(lo, static_cast<int>(std::floor(centre - kernel_reach)));
+    const int jhi = std::min(hi, static_cast<int>(std::ceil(centre + kernel_reach)));
+    double prev = cumulative(jlo - 0.5 - centre);
+    for (int j = jlo; j <= jhi; ++j) {
       const double next = cumulative(j + 0.5 - centre);
       out[static_cast<std::size_t>(j)] += w * (next - prev);
       prev = next;
@@ -162,22 +170,116 @@ void add_line_profile_e(const LineImage& img, std::span<double> out) {
 
 namespace {
 
-std::vector<double> fixed_pattern(std::uint64_t seed, std::size_t n, double rms) {
-  std::vector<double> g(n, 1.0);
-  if (rms <= 0) return g;
+std::vector<double> pattern(std::uint64_t seed, std::size_t n, double rms) {
+  if (rms <= 0) return {};
+  std::vector<double> g(n);
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> z(0.0, 1.0);
   for (auto& v : g) v = std::max(0.0, 1.0 + rms * z(rng));
   return g;
 }
 
+// splitmix64 (Steele, Lea and Flood's SplittableRandom output function): well
+// mixed words from a counter, to seed the noise engine from one draw.
+std::uint64_t splitmix64(std::uint64_t& state) {
+  std::uint64_t x = (state += 0x9E3779B97F4A7C15ull);
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+// The pixel noise engine: L'Ecuyer's taus88 (Boost.Random), a maximally
+// equidistributed combined Tausworthe generator, period 2^88. Under the
+// ziggurat it is twice as fast as std::mt19937_64 and as fast as libstdc++'s
+// SIMD Mersenne twister (bench/bench_lines.cpp), and its three-word state
+// seeds in nanoseconds (the SIMD twister's 624 words took a tenth of a line's
+// time). Its weakness, F2-linearity, is the Mersenne twister's too and is
+// invisible in pixel noise. Seeded from one draw of the caller's rng through
+// splitmix64, so each line has its own of 2^64 streams.
+boost::random::taus88 noise_engine(std::mt19937_64& rng) {
+  std::uint64_t state = rng();
+  const std::uint64_t a = splitmix64(state), b = splitmix64(state);
+  const std::array<std::uint32_t, 3> words{static_cast<std::uint32_t>(a),
+                                           static_cast<std::uint32_t>(a >> 32),
+                                           static_cast<std::uint32_t>(b)};
+  auto first = words.begin();
+  boost::random::taus88 eng;
+  eng.seed(first, words.end());
+  return eng;
+}
+
+// The means m for which one Gaussian N(m, m + r²) stands in for shot + read
+// noise: no clipping (m + kClipMarginSigmas·sqrt(m) < full well, no
+// non-linearity) and skewness m / (m + r²)^1.5 <= kMaxNoiseSkewness. The
+// skewness rises from 0 to its maximum 2 / (3^1.5 r) at m = 2r² and falls
+// after, so it exceeds the bound on one interval (above, below) at most.
+struct GaussianRange {
+  double clip = 0;               // m < clip
+  double above = 0, below = -1;  // not inside (above, below)
+  bool contains(double m) const { return m < clip && !(m > above && m < below); }
+};
+
+GaussianRange single_gaussian_range(const Tcd1304Electronics& e) {
+  GaussianRange g;
+  if (e.nonlinearity > 0) return g;  // clip = 0: the exact path everywhere
+  const double k = kClipMarginSigmas;
+  const double sqrt_clip = 0.5 * (-k + std::sqrt(k * k + 4.0 * e.full_well_e));
+  g.clip = sqrt_clip * sqrt_clip;
+  const double r2 = e.read_noise_e * e.read_noise_e;
+  auto skew = [&](double m) { return m > 0 ? m / std::pow(m + r2, 1.5) : 0.0; };
+  const double peak = 2.0 * r2;
+  if (r2 > 0 && skew(peak) <= kMaxNoiseSkewness) return g;
+  // Bisection on each side of the peak; the skewness < m^-1/2, so the bound
+  // holds from 1/k² on.
+  auto crossing = [&](double lo, double hi, bool rising) {
+    for (int it = 0; it < 100; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      ((skew(mid) > kMaxNoiseSkewness) == rising ? hi : lo) = mid;
+    }
+    return rising ? lo : hi;
+  };
+  const double far = std::max(peak, 1.0 / (kMaxNoiseSkewness * kMaxNoiseSkewness));
+  g.above = r2 > 0 ? crossing(0.0, peak, true) : 0.0;
+  g.below = crossing(peak, far, false);
+  return g;
+}
+
 }  // namespace
+
+FixedPattern fixed_pattern(const CcdGeometry& ccd, const Tcd1304Electronics& e) {
+  const auto n = static_cast<std::size_t>(std::max(0, ccd.effective_pixels));
+  // PRNU and DSNU come from distinct streams of the chip's seed.
+  return {pattern(e.fixed_pattern_seed, n, e.prnu_rms),
+          pattern(~e.fixed_pattern_seed, n, e.dsnu_rms)};
+}
 
 std::vector<double> expected_electrons(const UnitModel& unit, const CcdGeometry& ccd,
                                        std::span<const LineEmitter> emitters,
                                        const RenderConditions& c, const Tcd1304Electronics& e) {
+  return expected_electrons(unit, ccd, emitters, c, e, fixed_pattern(ccd, e));
+}
+
+std::vector<double> expected_electrons(const UnitModel& unit, const CcdGeometry& ccd,
+                                       std::span<const LineEmitter> emitters,
+                                       const RenderConditions& c, const Tcd1304Electronics& e,
+                                       const FixedPattern& fp) {
+  std::vector<double> light(static_cast<std::size_t>(std::max(0, ccd.effective_pixels)));
+  expected_electrons(unit, ccd, emitters, c, e, fp, light);
+  return light;
+}
+
+void expected_electrons(const UnitModel& unit, const CcdGeometry& ccd,
+                        std::span<const LineEmitter> emitters, const RenderConditions& c,
+                        const Tcd1304Electronics& e, const FixedPattern& fp,
+                        std::span<double> light) {
   const auto n = static_cast<std::size_t>(ccd.effective_pixels);
-  std::vector<double> light(n, c.ambient_e_per_px_per_s * c.integration_s);
+  if ((!fp.prnu.empty() && fp.prnu.size() != n) || (!fp.dsnu.empty() && fp.dsnu.size() != n) ||
+      light.size() != n) {
+    std::cerr << "expected_electrons: the fixed pattern or the output does not match the CCD "
+                 "layout\n";
+    std::abort();
+  }
+  std::fill(light.begin(), light.end(), c.ambient_e_per_px_per_s * c.integration_s);
   for (const auto& em : emitters) {
     const auto img = line_image(unit, ccd, em, c);
     if (!img) continue;
@@ -190,12 +292,13 @@ std::vector<double> expected_electrons(const UnitModel& unit, const CcdGeometry&
       add_line_profile_e(ghost, light);
     }
   }
-  // PRNU and DSNU come from distinct streams of the chip's seed.
-  const auto prnu = fixed_pattern(e.fixed_pattern_seed, n, e.prnu_rms);
-  const auto dsnu = fixed_pattern(~e.fixed_pattern_seed, n, e.dsnu_rms);
   const double dark = e.dark_current_e_per_s * c.integration_s;
-  for (std::size_t j = 0; j < n; ++j) light[j] = light[j] * prnu[j] + dark * dsnu[j];
-  return light;
+  if (!fp.prnu.empty())
+    for (std::size_t j = 0; j < n; ++j) light[j] *= fp.prnu[j];
+  if (fp.dsnu.empty())
+    for (std::size_t j = 0; j < n; ++j) light[j] += dark;
+  else
+    for (std::size_t j = 0; j < n; ++j) light[j] += dark * fp.dsnu[j];
 }
 
 double pixel_variance_e2(double mean_e, const Tcd1304Electronics& e) {
@@ -215,30 +318,63 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
     std::cerr << "render_raw_line: buffer sizes do not match the CCD layout\n";
     std::abort();
   }
-  std::normal_distribution<double> z(0.0, 1.0);
-  const double adc_max = e.adc_max();
-  auto charge = [&](double mean) {
-    if (mean <= 0) return 0.0;
-    if (mean > kPoissonGaussianAboveE) return std::max(0.0, mean + std::sqrt(mean) * z(rng));
-    std::poisson_distribution<long> p(mean);
-    return static_cast<double>(p(rng));
-  };
-  auto to_counts = [&](double electrons) {
-    electrons = std::min(electrons, e.full_well_e);
-    if (e.nonlinearity > 0) electrons *= 1.0 - e.nonlinearity * electrons / e.full_well_e;
-    const double read = e.read_noise_e * z(rng);
-    const double v = std::round(e.dark_level_adu - (electrons + read) / e.gain_e_per_adu);
-    return static_cast<std::uint16_t>(std::clamp(v, 0.0, adc_max));
-  };
+  const auto n = static_cast<std::size_t>(ccd.raw_elements);
   const double dark = e.dark_current_e_per_s * c.integration_s;
-  for (int i = 0; i < ccd.raw_elements; ++i) {
-    double mean = 0;
-    const int j = i - ccd.leading_elements;
-    if (j >= 0 && j < ccd.effective_pixels)
-      mean = expected_e[static_cast<std::size_t>(j)];
-    else if (i >= ccd.shielded_first && i <= ccd.shielded_last)
-      mean = dark;
-    raw[static_cast<std::size_t>(i)] = to_counts(charge(mean));
+  // Expected charge of raw element i: effective pixels their light and dark
+  // signal, shielded elements the dark signal, dummy elements none.
+  const auto lead = static_cast<std::size_t>(ccd.leading_elements);
+  auto mean_of = [&](std::size_t i) {
+    if (i >= lead && i - lead < expected_e.size()) return std::max(0.0, expected_e[i - lead]);
+    const auto k = static_cast<int>(i);
+    return k >= ccd.shielded_first && k <= ccd.shielded_last ? dark : 0.0;
+  };
+  auto noise = noise_engine(rng);
+  boost::random::normal_distribution<double> normal(0.0, 1.0);
+  const double r2 = e.read_noise_e * e.read_noise_e;
+  const double inv_gain = 1.0 / e.gain_e_per_adu;
+  const double adc_max = e.adc_max();
+  // Clamped first, so that v + 0.5 truncated is round-half-up (std::round for
+  // v >= 0) without a libm call.
+  auto counts = [&](double electrons) {
+    const double v = std::clamp(e.dark_level_adu - electrons * inv_gain, 0.0, adc_max);
+    return static_cast<std::uint16_t>(v + 0.5);
+  };
+  const GaussianRange ok = single_gaussian_range(e);
+  const double poisson_gaussian_from = 1.0 / (kMaxNoiseSkewness * kMaxNoiseSkewness);
+
+  // Blocks on the stack (no allocation per line): one standard normal per
+  // element first (the generator's loop), every element as one Gaussian
+  // N(m, m + r²) in a branch-free loop (Eigen: SIMD sqrt), then the elements
+  // where that is not good enough take the exact path.
+  constexpr std::size_t kBlock = 256;
+  using Block = Eigen::Array<double, kBlock, 1>;
+  Block m, z, adu;
+  for (std::size_t b0 = 0; b0 < n; b0 += kBlock) {
+    const std::size_t len = std::min(kBlock, n - b0);
+    for (std::size_t k = 0; k < len; ++k) {
+      m[static_cast<Eigen::Index>(k)] = mean_of(b0 + k);
+      z[static_cast<Eigen::Index>(k)] = normal(noise);
+    }
+    for (std::size_t k = len; k < kBlock; ++k)
+      m[static_cast<Eigen::Index>(k)] = z[static_cast<Eigen::Index>(k)] = 0;
+    adu = (e.dark_level_adu - (m + (m + r2).sqrt() * z) * inv_gain).max(0.0).min(adc_max) + 0.5;
+    for (std::size_t k = 0; k < len; ++k) {
+      const auto ki = static_cast<Eigen::Index>(k);
+      raw[b0 + k] = static_cast<std::uint16_t>(adu[ki]);
+      const double mk = m[ki];
+      if (ok.contains(mk)) continue;
+      // The signal alone: Poisson, or Gaussian where its skewness 1/sqrt(m)
+      // is within the bound; clipped at full well, compressed; then the read
+      // noise (this element's normal).
+      double sig = 0;
+      if (mk >= poisson_gaussian_from)
+        sig = std::max(0.0, mk + std::sqrt(mk) * normal(noise));
+      else if (mk > 0)
+        sig = static_cast<double>(std::poisson_distribution<long>(mk)(noise));
+      sig = std::min(sig, e.full_well_e);
+      if (e.nonlinearity > 0) sig *= 1.0 - e.nonlinearity * sig / e.full_well_e;
+      raw[b0 + k] = counts(sig + e.read_noise_e * z[ki]);
+    }
   }
 }
 

@@ -1,8 +1,11 @@
 // The optical renderer: determinism, photometry, line-image width, layout of
-// the raw line (inversion, shielded and dummy elements), saturation.
+// the raw line (inversion, shielded and dummy elements), saturation, and the
+// pixel noise statistics of both noise paths (one Gaussian; exact Poisson).
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <numbers>
 #include <numeric>
 #include <random>
 
@@ -126,11 +129,111 @@ TEST(LineRender, FixedPatternBelongsToTheChipNotTheFrame) {
       expected_electrons(s.sensor.units[0], s.sensor.ccd, s.leds, s.conditions, s.electronics);
   const auto again =
       expected_electrons(s.sensor.units[0], s.sensor.ccd, s.leds, s.conditions, s.electronics);
+  // The chip's pattern computed once gives the same expected electrons.
+  const FixedPattern chip = fixed_pattern(s.sensor.ccd, s.electronics);
+  EXPECT_EQ(one, expected_electrons(s.sensor.units[0], s.sensor.ccd, s.leds, s.conditions,
+                                    s.electronics, chip));
   s.electronics.fixed_pattern_seed += 1;
   const auto other_chip =
       expected_electrons(s.sensor.units[0], s.sensor.ccd, s.leds, s.conditions, s.electronics);
   EXPECT_EQ(one, again);
   EXPECT_NE(one, other_chip);
+}
+
+// ---- pixel noise: mean, variance (and skewness) of rendered pixels ----
+
+// Lines rendered per statistic; every effective pixel of a flat line is a
+// sample: 200 x 3648 = 729 600 samples.
+constexpr int kNoiseLines = 200;
+// Allowed deviation of a sample moment, in its standard errors (the
+// standard errors below come from the sample count): a false failure has
+// probability < 1e-6 per check, and the seeds are fixed.
+constexpr double kMomentSigmas = 5.0;
+
+struct Moments {
+  double n = 0, mean = 0, var = 0, m3 = 0;  // electrons, e², e³ (central)
+};
+
+// Renders kNoiseLines lines of constant expected charge mean_e on every
+// effective pixel and returns the moments of the pixels' charge read back
+// from the counts, (dark level - raw) * gain.
+Moments pixel_moments(double mean_e, const Tcd1304Electronics& e, std::uint64_t seed) {
+  const CcdGeometry ccd = CcdGeometry::tcd1304();
+  const std::vector<double> expected(static_cast<std::size_t>(ccd.effective_pixels), mean_e);
+  std::vector<std::uint16_t> raw(static_cast<std::size_t>(ccd.raw_elements));
+  std::mt19937_64 rng(seed);
+  std::vector<double> x;
+  for (int l = 0; l < kNoiseLines; ++l) {
+    render_raw_line_from_expected(expected, ccd, RenderConditions{}, e, rng, raw);
+    for (int j = 0; j < ccd.effective_pixels; ++j)
+      x.push_back((e.dark_level_adu - raw[static_cast<std::size_t>(ccd.leading_elements + j)]) *
+                  e.gain_e_per_adu);
+  }
+  Moments m;
+  m.n = static_cast<double>(x.size());
+  m.mean = std::accumulate(x.begin(), x.end(), 0.0) / m.n;
+  for (double v : x) {
+    const double d = v - m.mean;
+    m.var += d * d / m.n;
+    m.m3 += d * d * d / m.n;
+  }
+  return m;
+}
+
+// Standard errors of the sample mean, variance and third central moment of
+// n samples of a near-Gaussian variable of variance var (mu4 = 3 var², mu6 =
+// 15 var³; the excess kurtosis of shot noise, 1/m at most, is negligible).
+double se_mean(double var, double n) {
+  return std::sqrt(var / n);
+}
+double se_var(double var, double n) {
+  return var * std::sqrt(2.0 / n);
+}
+double se_m3(double var, double n) {
+  return std::sqrt(15.0 * var * var * var / n);
+}
+
+TEST(LineRenderNoise, GaussianPathHasShotPlusReadVariance) {
+  // sim.yaml's levels: read noise 60 e-, background ~100 e- and a bright
+  // pixel of 10 000 e-: skewness <= 0.0064, the single-Gaussian path.
+  Tcd1304Electronics e;
+  for (double m_e : {100.0, 10000.0}) {
+    SCOPED_TRACE(m_e);
+    const Moments m = pixel_moments(m_e, e, kSeed);
+    const double var = pixel_variance_e2(m_e, e);  // m + r² + gain²/12
+    EXPECT_NEAR(m.mean, m_e, kMomentSigmas * se_mean(var, m.n));
+    EXPECT_NEAR(m.var, var, kMomentSigmas * se_var(var, m.n));
+    // Its skewness m / var^1.5 is within the bound the path is chosen by.
+    EXPECT_LE(m_e / std::pow(var, 1.5), kMaxNoiseSkewness);
+  }
+}
+
+TEST(LineRenderNoise, ExactPathIsPoissonWhereTheGaussianWouldBeTooSymmetric) {
+  // Read noise 2 e- and 20 e-: skewness 0.17, far above the bound, so the
+  // exact path draws Poisson shot noise; its third central moment is the
+  // mean (a Gaussian's would be 0).
+  Tcd1304Electronics e;
+  e.read_noise_e = 2.0;
+  const double m_e = 20.0;
+  ASSERT_GT(m_e / std::pow(m_e + e.read_noise_e * e.read_noise_e, 1.5), kMaxNoiseSkewness);
+  const Moments m = pixel_moments(m_e, e, kSeed + 1);
+  const double var = pixel_variance_e2(m_e, e);
+  EXPECT_NEAR(m.mean, m_e, kMomentSigmas * se_mean(var, m.n));
+  EXPECT_NEAR(m.var, var, kMomentSigmas * se_var(var, m.n));
+  EXPECT_NEAR(m.m3, m_e, kMomentSigmas * se_m3(var, m.n));
+  EXPECT_GT(m.m3, kMomentSigmas * se_m3(var, m.n));  // distinguishable from a Gaussian
+}
+
+TEST(LineRenderNoise, ExactPathClipsTheSignalAtFullWellBeforeTheReadNoise) {
+  // Expected charge at full well: the signal is clipped, so the mean read
+  // back is E[min(S, fw)] = fw - sqrt(fw / 2 pi) (S ~ N(fw, fw)), not fw
+  // (what one unclipped Gaussian N(m, m + r²) would give).
+  Tcd1304Electronics e;
+  const double fw = e.full_well_e;
+  const Moments m = pixel_moments(fw, e, kSeed + 2);
+  const double clipped_mean = fw - std::sqrt(fw) / std::sqrt(2.0 * std::numbers::pi);
+  const double var = pixel_variance_e2(fw, e);  // an upper bound of the clipped variance
+  EXPECT_NEAR(m.mean, clipped_mean, kMomentSigmas * se_mean(var, m.n));
 }
 
 TEST(LineRender, RejectsIntegrationBelowTheSensorMinimum) {

@@ -34,15 +34,26 @@
 // and dark signal; the optically shielded elements (16..27) carry the dark
 // signal only; the other dummy elements carry read noise only.
 //
-// Noise: photon shot noise (Poisson; a Gaussian approximation above 1000 e⁻
-// mean), dark-signal shot noise, read noise (Gaussian, e⁻ rms), optional
-// fixed pattern (PRNU on light, DSNU on dark signal) drawn from its own seed
-// (it belongs to the chip, not to the frame), quantisation, saturation,
-// optional non-linearity.
+// Noise: photon and dark-signal shot noise (Poisson), read noise (Gaussian,
+// e⁻ rms), optional fixed pattern (PRNU on light, DSNU on dark signal) drawn
+// from its own seed (it belongs to the chip, not to the frame; fixed_pattern()
+// computes it once per chip), quantisation, saturation, optional
+// non-linearity. A pixel's shot + read noise is drawn as ONE Gaussian
+// N(m, m + r²) (m expected electrons, r read noise) where that sum is Gaussian
+// to within kMaxNoiseSkewness (its skewness m / (m + r²)^1.5; at r = 60 e⁻ it
+// never exceeds 0.0064, so every unclipped pixel takes this path) and where the
+// signal cannot reach full well (m + kClipMarginSigmas·√m < full well). Elsewhere
+// (near full well, non-linearity > 0, small read noise) the exact path draws
+// the signal alone (Poisson; a Gaussian where the Poisson's own skewness 1/√m
+// is within the same bound), clips it at full well, compresses it and adds the
+// read noise. Each line draws one value from the caller's rng to seed its own
+// noise engine (Boost.Random's taus88); Gaussians come from Boost.Random's
+// ziggurat (boost::random::normal_distribution): together ~5x faster per draw
+// than libstdc++'s polar method on std::mt19937_64 (bench/bench_lines.cpp).
 //
 // Determinism: for the same inputs and the same rng state the output is
-// bit-identical (libstdc++ distributions). Thread safety: pure functions; the
-// rng is the caller's.
+// bit-identical, and the caller's rng advances by exactly one draw per line.
+// Thread safety: pure functions; the rng is the caller's.
 #pragma once
 
 #include <cstdint>
@@ -130,6 +141,26 @@ std::optional<LineImage> line_image(const UnitModel& unit, const CcdGeometry& cc
 // pixel, size ccd.effective_pixels).
 void add_line_profile_e(const LineImage& image, std::span<double> e_per_px);
 
+// A Gaussian stands in for shot + read noise only where the sum's skewness is
+// at most this. The Edgeworth correction of the CDF, -phi(x)(x² - 1)·γ/6, is
+// then below 0.067·γ = 7e-4 anywhere: under the resolution of a Kolmogorov
+// test on 10⁶ samples (≈ 1.4e-3 at 5 %), and no peak finder sees third moments.
+inline constexpr double kMaxNoiseSkewness = 0.01;
+// The single-Gaussian path needs the signal to stay below full well (it is
+// clipped before the read noise is added): mean + 6 shot sigmas, so a clip is
+// missed with probability < 1e-9 per pixel.
+inline constexpr double kClipMarginSigmas = 6.0;
+
+// The chip's fixed pattern, per effective pixel: the light gain (PRNU) and the
+// dark-signal factor (DSNU), each >= 0; an empty vector means "all 1" (rms 0).
+// It depends on fixed_pattern_seed, prnu_rms and dsnu_rms only: compute it
+// once per chip and pass it to expected_electrons.
+struct FixedPattern {
+  std::vector<double> prnu;
+  std::vector<double> dsnu;
+};
+FixedPattern fixed_pattern(const CcdGeometry& ccd, const Tcd1304Electronics& electronics);
+
 // Noise-free expected electrons per effective pixel: every emitter's image
 // (and its stray ghost), ambient, dark signal, fixed pattern, without
 // saturation. For the Cramér–Rao bound and for tests.
@@ -137,6 +168,18 @@ std::vector<double> expected_electrons(const UnitModel& unit, const CcdGeometry&
                                        std::span<const LineEmitter> emitters,
                                        const RenderConditions& conditions,
                                        const Tcd1304Electronics& electronics);
+// The same with the chip's precomputed fixed pattern (fixed_pattern(ccd,
+// electronics); a vector of another size than ccd.effective_pixels aborts).
+std::vector<double> expected_electrons(const UnitModel& unit, const CcdGeometry& ccd,
+                                       std::span<const LineEmitter> emitters,
+                                       const RenderConditions& conditions,
+                                       const Tcd1304Electronics& electronics,
+                                       const FixedPattern& pattern);
+// The same into `out` (size ccd.effective_pixels, else abort): no allocation.
+void expected_electrons(const UnitModel& unit, const CcdGeometry& ccd,
+                        std::span<const LineEmitter> emitters, const RenderConditions& conditions,
+                        const Tcd1304Electronics& electronics, const FixedPattern& pattern,
+                        std::span<double> out);
 
 // Variance (e⁻²) of a pixel's reading whose expected charge is mean_e:
 // shot noise, read noise and ADC quantisation (gain²/12).
