@@ -1,15 +1,29 @@
 // Sequencer costs that do not depend on hardware: committing one pose to the
 // journal (9 LEDs x 3 units, as on sim.yaml) under both durability settings,
 // and expanding pose plans; and whole measure runs on the simulated rig
-// (fixtures/rigs/sim.yaml, simulated clock: no waiting, so the time is the
-// controller's plus the simulation's line rendering), with poses per second
-// and the peak RSS growth between run lengths. Run: build/bench/bench_sequencer
+// (fixtures/rigs/sim.yaml, simulated clock at scale 0: nothing waits, so the
+// time is the controller's plus the simulation's line rendering).
+//
+// BM_SimRun10000/<durability> is issue 7's target: a 10 000-pose measure run
+// in <= 10 s with memory that does not grow with the number of poses. The
+// Stage, LedBank and LinearCcdArray are wrapped in timing decorators (same
+// interfaces), so the controller's overhead per pose is the run's time minus
+// the time spent inside the simulated devices; the time inside the CCD's
+// capture is the simulator's line rendering. RSS (peak and current) is read at
+// pose 1 000 and at the end. It prints one summary line per durability.
+//
+// Run (both durabilities, ~1 min):
+//   build/bench/bench_sequencer --benchmark_filter=SimRun10000
+// Everything: build/bench/bench_sequencer
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
+#include <ctime>
 #include <filesystem>
+#include <fstream>
 
 #include "ypsrig/rig/config/rig_file.hpp"
 #include "ypsrig/rig/engine/measurement_path.hpp"
@@ -84,8 +98,8 @@ long max_rss_kb() {
 
 // One measure step of state.range(0) random poses on the simulated rig.
 void BM_SimMeasureRun(benchmark::State& state) {
-  const auto src = fs::path(__FILE__).parent_path().parent_path();
-  const auto desc = load_rig_file((src / "fixtures/rigs/sim.yaml").string());
+  const auto desc =
+      load_rig_file((fs::path(YPSRIG_SOURCE_DIR) / "fixtures/rigs/sim.yaml").string());
   const auto n = state.range(0);
   const auto proc = procedure::load_procedure_string(
       "procedure: b\nversion: 1\nsetup:\n  - home: all\nmain:\n  - measure: {name: m, poses: "
@@ -129,6 +143,249 @@ void BM_SimMeasureRun(benchmark::State& state) {
   for (const char* ext : {"", "-wal", "-shm"}) fs::remove(db.string() + ext);
 }
 BENCHMARK(BM_SimMeasureRun)->Arg(50)->Arg(400)->Iterations(1)->Unit(benchmark::kMillisecond);
+
+// ---- the 10 000-pose run -------------------------------------------------
+
+using Clock = std::chrono::steady_clock;
+
+// Adds the wall time of each call to `acc`.
+template <class F>
+auto timed(double& acc, F&& f) {
+  const auto t0 = Clock::now();
+  auto r = f();
+  acc += std::chrono::duration<double>(Clock::now() - t0).count();
+  return r;
+}
+
+class TimedStage final : public ypsrig::drivers::Stage {
+ public:
+  TimedStage(ypsrig::drivers::Stage& inner, double& seconds) : in_(inner), s_(seconds) {}
+  std::string name() const override { return in_.name(); }
+  ypsrig::drivers::LifecycleState state() const override { return in_.state(); }
+  ypsrig::Result<void> configure() override {
+    return timed(s_, [&] { return in_.configure(); });
+  }
+  ypsrig::Result<void> activate() override {
+    return timed(s_, [&] { return in_.activate(); });
+  }
+  ypsrig::Result<void> deactivate() override {
+    return timed(s_, [&] { return in_.deactivate(); });
+  }
+  ypsrig::Result<void> cleanup() override {
+    return timed(s_, [&] { return in_.cleanup(); });
+  }
+  const std::vector<ypsrig::drivers::AxisKind>& axes() const override { return in_.axes(); }
+  const ypsrig::drivers::SoftLimits& soft_limits() const override { return in_.soft_limits(); }
+  ypsrig::Result<ypsrig::drivers::StageStatus> poll() override {
+    return timed(s_, [&] { return in_.poll(); });
+  }
+  ypsrig::Result<void> home() override {
+    return timed(s_, [&] { return in_.home(); });
+  }
+  ypsrig::Result<void> move_to(const ypsrig::drivers::StagePose& t) override {
+    return timed(s_, [&] { return in_.move_to(t); });
+  }
+  ypsrig::Result<void> stop() override {
+    return timed(s_, [&] { return in_.stop(); });
+  }
+  ypsrig::Result<void> quick_stop() override {
+    return timed(s_, [&] { return in_.quick_stop(); });
+  }
+  ypsrig::Result<void> reset_alarm() override {
+    return timed(s_, [&] { return in_.reset_alarm(); });
+  }
+
+ private:
+  ypsrig::drivers::Stage& in_;
+  double& s_;
+};
+
+class TimedLeds final : public ypsrig::drivers::LedBank {
+ public:
+  TimedLeds(ypsrig::drivers::LedBank& inner, double& seconds) : in_(inner), s_(seconds) {}
+  std::string name() const override { return in_.name(); }
+  ypsrig::drivers::LifecycleState state() const override { return in_.state(); }
+  ypsrig::Result<void> configure() override {
+    return timed(s_, [&] { return in_.configure(); });
+  }
+  ypsrig::Result<void> activate() override {
+    return timed(s_, [&] { return in_.activate(); });
+  }
+  ypsrig::Result<void> deactivate() override {
+    return timed(s_, [&] { return in_.deactivate(); });
+  }
+  ypsrig::Result<void> cleanup() override {
+    return timed(s_, [&] { return in_.cleanup(); });
+  }
+  std::size_t size() const override { return in_.size(); }
+  const std::vector<std::string>& led_names() const override { return in_.led_names(); }
+  ypsrig::Result<void> set_only(std::size_t i) override {
+    return timed(s_, [&] { return in_.set_only(i); });
+  }
+  ypsrig::Result<void> all_off() override {
+    return timed(s_, [&] { return in_.all_off(); });
+  }
+  ypsrig::Result<std::vector<bool>> read_states() override {
+    return timed(s_, [&] { return in_.read_states(); });
+  }
+
+ private:
+  ypsrig::drivers::LedBank& in_;
+  double& s_;
+};
+
+class TimedCcd final : public ypsrig::drivers::LinearCcdArray {
+ public:
+  TimedCcd(ypsrig::drivers::LinearCcdArray& inner, double& seconds) : in_(inner), s_(seconds) {}
+  std::string name() const override { return in_.name(); }
+  ypsrig::drivers::LifecycleState state() const override { return in_.state(); }
+  ypsrig::Result<void> configure() override {
+    return timed(s_, [&] { return in_.configure(); });
+  }
+  ypsrig::Result<void> activate() override {
+    return timed(s_, [&] { return in_.activate(); });
+  }
+  ypsrig::Result<void> deactivate() override {
+    return timed(s_, [&] { return in_.deactivate(); });
+  }
+  ypsrig::Result<void> cleanup() override {
+    return timed(s_, [&] { return in_.cleanup(); });
+  }
+  std::size_t unit_count() const override { return in_.unit_count(); }
+  const ypsrig::solver::CcdGeometry& geometry() const override { return in_.geometry(); }
+  ypsrig::drivers::IntegrationLimits integration_limits() const override {
+    return in_.integration_limits();
+  }
+  std::uint16_t full_scale() const override { return in_.full_scale(); }
+  ypsrig::Result<void> set_integration_time(ypsrig::drivers::Microseconds t) override {
+    return timed(s_, [&] { return in_.set_integration_time(t); });
+  }
+  ypsrig::drivers::Microseconds integration_time() const override { return in_.integration_time(); }
+  ypsrig::Result<ypsrig::drivers::LineSet> capture(ypsrig::drivers::Nanoseconds timeout) override {
+    ++captures;
+    return timed(s_, [&] { return in_.capture(timeout); });
+  }
+  long captures = 0;
+
+ private:
+  ypsrig::drivers::LinearCcdArray& in_;
+  double& s_;
+};
+
+// Resident set now (kB), from /proc/self/statm.
+long current_rss_kb() {
+  std::ifstream statm("/proc/self/statm");
+  long pages_total = 0, pages_resident = 0;
+  statm >> pages_total >> pages_resident;
+  return pages_resident * (::sysconf(_SC_PAGESIZE) / 1024);
+}
+
+double process_cpu_seconds() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
+constexpr std::int64_t kRunPoses = 10000;
+constexpr std::int64_t kRssProbePose = 1000;
+constexpr std::int64_t kRssMidPose = 5000;  // shows whether the growth levels off
+constexpr double kTargetSeconds = 10.0;     // issue 7
+
+// One measure step of kRunPoses random poses inside the field of view.
+void BM_SimRun10000(benchmark::State& state, journal::Durability durability) {
+  const auto desc =
+      load_rig_file((fs::path(YPSRIG_SOURCE_DIR) / "fixtures/rigs/sim.yaml").string());
+  const auto proc = procedure::load_procedure_string(
+      "procedure: b\nversion: 1\nsetup:\n  - home: all\nmain:\n  - measure: {name: m, poses: "
+      "{random: {count: " +
+          std::to_string(kRunPoses) +
+          ", seed: 7, inside: field_of_view, x: [-200, 200], y: [-200, 200], z: [0, 180], "
+          "yaw_deg: [-170, 170]}}, limits: {point_error_mm: {stat: p95, max: 1000}}}\n",
+      "bench.yaml");
+  const auto db =
+      fs::temp_directory_path() / ("ypsrig-bench-10k-" + std::to_string(::getpid()) + ".db");
+  const char* dname = durability == journal::Durability::kPowerLoss ? "full" : "normal";
+  for (auto _ : state) {
+    for (const char* ext : {"", "-wal", "-shm"}) fs::remove(db.string() + ext);
+    auto devices = build_rig(desc);  // SimClock scale 0
+    double stage_s = 0, leds_s = 0, ccd_s = 0;
+    TimedStage stage(*devices.stage, stage_s);
+    TimedLeds leds(*devices.leds, leds_s);
+    TimedCcd ccd(*devices.ccd, ccd_s);
+    engine::RigModel model;
+    model.sensor = desc.world->sensor_as_built;
+    for (const auto& l : desc.leds.leds) model.leds_world_mm.push_back(l.position_world_mm);
+    model.T_flange_body = desc.world->T_flange_body;
+    model.T_world_base = desc.world->T_world_base;
+    engine::HardwareExecutor exec({stage, leds, ccd, *devices.clock}, model);
+    auto j = journal::Journal::open(db.string(), durability);
+    if (!j || !exec.bring_up()) {
+      state.SkipWithError("cannot set up the sim rig");
+      return;
+    }
+    const auto run = *j->begin_run({});
+    engine::RunControl control;
+    engine::Sequencer seq(proc, exec, *devices.clock, control, &*j, run);
+    long rss_probe_peak = 0, rss_probe_now = 0, rss_mid_now = 0;
+    double t_probe = 0, dev_probe = 0;
+    const auto t0 = Clock::now();
+    engine::SequencerOptions opt;
+    opt.on_pose = [&](const std::string&, std::int64_t done, std::int64_t) {
+      if (done == kRssMidPose) rss_mid_now = current_rss_kb();
+      if (done != kRssProbePose) return;
+      rss_probe_peak = max_rss_kb();
+      rss_probe_now = current_rss_kb();
+      t_probe = std::chrono::duration<double>(Clock::now() - t0).count();
+      dev_probe = stage_s + leds_s + ccd_s;
+    };
+    const double cpu0 = process_cpu_seconds();
+    const auto rep = seq.run(opt);
+    const double total = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double cpu = process_cpu_seconds() - cpu0;
+    const long rss_end_peak = max_rss_kb(), rss_end_now = current_rss_kb();
+    state.SetIterationTime(total);
+    if (rep.outcome != journal::Outcome::kPass) {
+      state.SkipWithError(rep.message.c_str());
+      return;
+    }
+    const double n = double(kRunPoses);
+    const double devices_s = stage_s + leds_s + ccd_s;
+    const double growth_b =
+        1024.0 * double(rss_end_now - rss_probe_now) / double(kRunPoses - kRssProbePose);
+    state.counters["total_s"] = total;
+    state.counters["target_ratio"] = total / kTargetSeconds;
+    state.counters["poses_per_s"] = n / total;
+    state.counters["overhead_ms_per_pose"] = 1e3 * (total - devices_s) / n;
+    state.counters["render_ms_per_pose"] = 1e3 * ccd_s / n;
+    state.counters["rss_growth_B_per_pose"] = growth_b;
+    std::printf(
+        "journal-sync %s: %lld poses in %.2f s (%.2fx the %.0f s target; CPU %.2f s), %.0f "
+        "poses/s\n"
+        "  per pose: %.3f ms total, %.3f ms controller overhead (outside the devices), "
+        "%.3f ms in the devices = %.3f ms capture/rendering (%.1f captures) + %.3f ms stage + "
+        "%.3f ms LEDs\n"
+        "  first %lld poses: %.2f s, %.3f ms overhead per pose\n"
+        "  RSS peak %ld kB at pose %lld, %ld kB at pose %lld; current %ld -> %ld (pose %lld) -> "
+        "%ld kB: %.1f B per pose\n",
+        dname, static_cast<long long>(kRunPoses), total, total / kTargetSeconds, kTargetSeconds,
+        cpu, n / total, 1e3 * total / n, 1e3 * (total - devices_s) / n, 1e3 * devices_s / n,
+        1e3 * ccd_s / n, double(ccd.captures) / n, 1e3 * stage_s / n, 1e3 * leds_s / n,
+        static_cast<long long>(kRssProbePose), t_probe,
+        1e3 * (t_probe - dev_probe) / double(kRssProbePose), rss_probe_peak,
+        static_cast<long long>(kRssProbePose), rss_end_peak, static_cast<long long>(kRunPoses),
+        rss_probe_now, rss_mid_now, static_cast<long long>(kRssMidPose), rss_end_now, growth_b);
+    std::fflush(stdout);
+  }
+  for (const char* ext : {"", "-wal", "-shm"}) fs::remove(db.string() + ext);
+}
+BENCHMARK_CAPTURE(BM_SimRun10000, journal_sync_normal, journal::Durability::kProcessCrash)
+    ->Iterations(1)
+    ->UseManualTime()
+    ->Unit(benchmark::kSecond);
+BENCHMARK_CAPTURE(BM_SimRun10000, journal_sync_full, journal::Durability::kPowerLoss)
+    ->Iterations(1)
+    ->UseManualTime()
+    ->Unit(benchmark::kSecond);
 
 }  // namespace
 
