@@ -45,6 +45,7 @@ struct RunArgs {
   std::vector<std::string> answers;
   bool batch = false;
   long long resume = 0;
+  std::string journal_sync = "full";  // full: power-loss durable; normal: process crash only
 };
 
 std::string sha_or_empty(const std::string& path) {
@@ -220,7 +221,9 @@ int run_command(const RunArgs& a) {
       throw rig::ConfigError({"--answer", 0, 0}, "--answer", kv, "KEY=VALUE");
     answers[kv.substr(0, eq)] = kv.substr(eq + 1);
   }
-  auto journal = rig::journal::Journal::open(db);
+  auto journal = rig::journal::Journal::open(db, a.journal_sync == "normal"
+                                                     ? rig::journal::Durability::kProcessCrash
+                                                     : rig::journal::Durability::kPowerLoss);
   if (!journal) throw std::runtime_error(journal.error().describe());
   rig::journal::RunIdentity id;
   id.procedure_name = proc.name;
@@ -367,6 +370,11 @@ void add_run_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--resume", a->resume,
                   "continue run RUN of the journal (same procedure and rig): its poses are taken "
                   "from the journal, the stage moves only for the rest; recorded as a new run");
+  cmd->add_option("--journal-sync", a->journal_sync,
+                  "journal durability of each committed pose: full (survives a power cut, "
+                  "fsync per pose) or normal (survives a crash of ypsrig only, faster)")
+      ->check(CLI::IsMember({"full", "normal"}))
+      ->capture_default_str();
   cmd->callback([a, &exit_code] { exit_code = guarded([&] { return run_command(*a); }); });
 }
 
