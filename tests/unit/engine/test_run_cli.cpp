@@ -113,6 +113,20 @@ TEST_F(RunCli, BadInputIsRefusedBeforeAnythingMoves) {
   EXPECT_FALSE(fs::exists(dir_ / "out" / "journal.db")) << "no run was started";
 }
 
+TEST_F(RunCli, JournalSyncTakesFullOrNormalAndRefusesOtherValues) {
+  std::ofstream(dir_ / "one.yaml") << "procedure: one\nversion: 1\nsetup:\n  - home: all\n"
+                                      "main:\n  - measure: {poses: {list: [[0, 0, 60, 0]]}}\n";
+  const std::string base = "run " + (dir_ / "one.yaml").string() + " --rig " + kSrc +
+                           "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string();
+  for (const char* mode : {"full", "normal"}) {
+    const auto r = ypsrig(base + " --journal-sync " + mode);
+    EXPECT_EQ(r.code, 0) << mode << "\n" << r.output;
+  }
+  const auto bad = ypsrig(base + " --journal-sync sometimes");
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("--journal-sync"), std::string::npos) << bad.output;
+}
+
 TEST_F(RunCli, BatchPromptWithoutAnswerIsAnError) {
   const auto r = ypsrig("run " + kAcceptance + " --rig " + kSrc +
                         "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string());
