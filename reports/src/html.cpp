@@ -463,9 +463,9 @@ std::string to_html(const Record& r) {
       sum += v, sq += v * v, mx = std::max(mx, std::abs(v));
     }
     const double n = static_cast<double>(s.size());
-    o << "<tr><th>" << names[a] << "</th><td class=\"n\">" << fmt(n ? sum / n : kNaN, "%.4f")
-      << "</td><td class=\"n\">" << fmt(n ? std::sqrt(sq / n) : kNaN, "%.4f")
-      << "</td><td class=\"n\">" << fmt(n ? mx : kNaN, "%.4f") << "</td><td>"
+    o << "<tr><th>" << names[a] << "</th><td class=\"n\">" << fmt(n > 0 ? sum / n : kNaN, "%.4f")
+      << "</td><td class=\"n\">" << fmt(n > 0 ? std::sqrt(sq / n) : kNaN, "%.4f")
+      << "</td><td class=\"n\">" << fmt(n > 0 ? mx : kNaN, "%.4f") << "</td><td>"
       << (a == 4 ? "deg" : "mm") << "</td><td class=\"n\">" << s.size() << "</td></tr>";
   }
   o << "</table>\n";
