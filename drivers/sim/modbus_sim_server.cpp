@@ -18,6 +18,20 @@ namespace ypsrig::drivers::sim {
 namespace mb = drivers::modbus;
 using std::chrono::milliseconds;
 
+const char* to_string(ServerEvent::Kind kind) {
+  switch (kind) {
+    case ServerEvent::Kind::kMove:
+      return "move";
+    case ServerEvent::Kind::kHome:
+      return "home";
+    case ServerEvent::Kind::kStop:
+      return "stop";
+    case ServerEvent::Kind::kLeds:
+      return "leds";
+  }
+  return "?";
+}
+
 // ---------------------------------------------------------------------------
 // KinematicDevices
 
@@ -611,9 +625,18 @@ void ModbusSimServer::react(Image& img, int unit, const std::uint8_t* req, int h
     for (int i = 0; i < count; ++i)
       m->tab_registers[addr + i] =
           static_cast<std::uint16_t>((data[1 + 2 * i] << 8) | data[2 + 2 * i]);
+  const auto received = std::chrono::steady_clock::now();
+  auto event = [&](ServerEvent::Kind kind, int axis) {
+    if (!options_.on_event) return;
+    ServerEvent e{kind, received, axis, 0};
+    if (kind == ServerEvent::Kind::kLeds)
+      for (int i = 0; i < devices_.led_count(); ++i) e.leds_on += devices_.led(i) ? 1 : 0;
+    options_.on_event(e);
+  };
   if (!regs) {
     for (int i = addr; i < addr + count && i < devices_.led_count(); ++i)
       devices_.set_led(i, m->tab_bits[i] != 0);
+    event(ServerEvent::Kind::kLeds, -1);
     return;
   }
   if (addr <= kFaultBase + 9 && addr + count > kFaultBase) apply_fault_registers(img);
@@ -639,13 +662,16 @@ void ModbusSimServer::react(Image& img, int unit, const std::uint8_t* req, int h
           const double target = target_f >= 0 ? get_field(m, map_, target_f, axis) : 0.0;
           const double speed = speed_f >= 0 ? get_field(m, map_, speed_f, axis) : map_.motion.speed;
           devices_.move(axis, target, speed);
+          event(ServerEvent::Kind::kMove, axis);
           break;
         }
         case Cmd::kHome:
           devices_.home(axis);
+          event(ServerEvent::Kind::kHome, axis);
           break;
         case Cmd::kStop:
           devices_.stop(axis);
+          event(ServerEvent::Kind::kStop, axis);
           break;
         case Cmd::kReset:
           devices_.reset_alarm(axis);

@@ -3,6 +3,7 @@
 // register map, until SIGINT or SIGTERM.
 #include <signal.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -25,6 +26,7 @@ struct ServeArgs {
   std::string map = "sim";
   std::string faults;
   std::string rtu;
+  std::string events;
   int baud = 19200;
   int unit = 1;
   double speedup = 1.0;
@@ -97,6 +99,25 @@ int serve(const ServeArgs& a) {
     options.baud = a.baud;
   }
   options.first_unit = a.unit;
+  // --events: one line per command received, flushed at once so that a test
+  // can follow it while the server runs.
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> events(nullptr, &std::fclose);
+  if (!a.events.empty()) {
+    events.reset(std::fopen(a.events.c_str(), "w"));
+    if (!events)
+      throw rig::ConfigError({"--events", 0, 0}, "--events", a.events,
+                             "a file that can be written");
+    std::fprintf(events.get(),
+                 "# t_ns kind value: t_ns on CLOCK_MONOTONIC when the request arrived; value = "
+                 "axis (move, home, stop) or LEDs lit after the write (leds)\n");
+    std::fflush(events.get());
+    options.on_event = [f = events.get()](const sim::ServerEvent& e) {
+      const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(e.at.time_since_epoch());
+      std::fprintf(f, "%lld %s %d\n", static_cast<long long>(ns.count()), sim::to_string(e.kind),
+                   e.kind == sim::ServerEvent::Kind::kLeds ? e.leds_on : e.axis);
+      std::fflush(f);
+    };
+  }
 
   sim::ScaledRealClock clock(a.speedup);
   sim::SimWorld world(rig::sim_world_config(rig), clock);
@@ -151,6 +172,9 @@ void add_sim_command(CLI::App& app, int& exit_code) {
       ->capture_default_str();
   s->add_option("--faults", args->faults, "YAML file of faults to inject at start");
   s->add_option("--rtu", args->rtu, "Serve Modbus RTU on this serial device or pty instead");
+  s->add_option("--events", args->events,
+                "Write every move/home/stop command and LED write received, with its "
+                "CLOCK_MONOTONIC time, to this file (for timing tests)");
   s->add_option("--baud", args->baud, "RTU baud rate (8N1)")->capture_default_str();
   s->add_option("--unit", args->unit, "Unit id of axis 0 (and the RTU server's id)")
       ->capture_default_str();

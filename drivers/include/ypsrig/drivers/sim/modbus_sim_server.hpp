@@ -41,6 +41,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -189,6 +190,19 @@ class ScaledRealClock final : public Clock {
   std::chrono::steady_clock::time_point epoch_;
 };
 
+// A command the server received, for timing the rig's reactions from the
+// hardware's side (`ypsrig sim serve --events FILE`, tests/signals).
+struct ServerEvent {
+  enum class Kind { kMove, kHome, kStop, kLeds };
+  Kind kind = Kind::kLeds;
+  // When the request was received (steady_clock = CLOCK_MONOTONIC on Linux,
+  // comparable between processes of one machine).
+  std::chrono::steady_clock::time_point at;
+  int axis = -1;    // kMove, kHome, kStop: the axis the command is for
+  int leds_on = 0;  // kLeds: LEDs lit after this coil write
+};
+const char* to_string(ServerEvent::Kind kind);
+
 struct ServerOptions {
   std::string host = "127.0.0.1";  // TCP: loopback only
   int port = 0;                    // 0: pick a free port (see port())
@@ -196,6 +210,10 @@ struct ServerOptions {
   int baud = 19200;
   char parity = 'N';
   int first_unit = 1;  // unit of axis 0 (kUnitPerAxis); the RTU server's own id
+  // Called for every move/home/stop command and every coil write, on the
+  // service thread with the register image locked, before the reply is sent:
+  // keep it short (no Modbus calls, no waiting). Empty: no events.
+  std::function<void(const ServerEvent&)> on_event;
 };
 
 struct FaultPlan {
