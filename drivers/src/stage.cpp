@@ -46,9 +46,12 @@ std::string hex(std::uint32_t v) {
 }  // namespace
 
 Result<StageStatus> wait_until_settled(Stage& stage, Clock& clock, Nanoseconds timeout,
-                                       Nanoseconds period) {
+                                       Nanoseconds period,
+                                       const std::function<std::optional<Error>()>& interrupted) {
   const Nanoseconds deadline = clock.now() + timeout;
   for (;;) {
+    if (interrupted)
+      if (auto e = interrupted()) return fail(std::move(*e));
     auto st = stage.poll();
     if (!st) return fail(st.error());
     if (auto alarm = st->alarm()) {

@@ -21,6 +21,8 @@ namespace ypsrig::rig::engine {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Stage polls while settling; a stop request is seen within one period.
+constexpr drivers::Nanoseconds kSettlePoll = std::chrono::milliseconds(10);
 
 journal::PoseValues pose_values(const solver::Rigid& T) {
   Eigen::Quaterniond q(T.R);
@@ -132,10 +134,9 @@ procedure::StageEnvelope HardwareExecutor::envelope() const {
 void HardwareExecutor::safe_state() noexcept {
   try {
     if (dev_.leds.state() == drivers::LifecycleState::kActive) (void)dev_.leds.all_off();
-    if (dev_.stage.state() != drivers::LifecycleState::kUnconfigured) {
-      auto st = dev_.stage.poll();
-      if (!st || st->motion != drivers::MotionState::kIdle) (void)dev_.stage.quick_stop();
-    }
+    // The stop command goes out whatever the stage reports: one write, no
+    // round trip to ask first, and a drive that lied about idling stops too.
+    if (dev_.stage.state() != drivers::LifecycleState::kUnconfigured) (void)dev_.stage.quick_stop();
   } catch (...) {
     // The safe state is best effort by nature; the devices' own deactivate()
     // (called by their owner) repeats it.
@@ -167,7 +168,8 @@ Result<void> HardwareExecutor::home(StepContext& ctx, const procedure::HomeStep&
   // procedure is accepted (and documented) as "home all".
   if (auto r = dev_.leds.all_off(); !r) return r;
   if (auto r = dev_.stage.home(); !r) return fail(with_step(r.error(), ctx.step.name));
-  auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.home_timeout);
+  auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.home_timeout, kSettlePoll,
+                                        [&ctx] { return ctx.interruption(); });
   if (!st) return fail(with_step(st.error(), ctx.step.name));
   return {};
 }
@@ -223,7 +225,8 @@ Result<HardwareExecutor::Acquired> HardwareExecutor::acquire(StepContext& ctx,
   const std::size_t units = model_.sensor.size();
   Acquired a;
   if (auto r = dev_.stage.move_to(target); !r) return fail(with_step(r.error(), ctx.step.name));
-  auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.settle_timeout);
+  auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.settle_timeout, kSettlePoll,
+                                        [&ctx] { return ctx.interruption(); });
   if (!st) return fail(with_step(st.error(), ctx.step.name));
   a.actual = st->actual;
   a.T_model = model_.T_world_body(st->actual);

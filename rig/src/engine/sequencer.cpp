@@ -130,7 +130,11 @@ struct Sequencer::Impl {
 
   Outcome from_error(const Error& e, StepReport& rep) {
     rep.message = e.describe();
-    return e.code == ErrorCode::kAborted ? Outcome::kAborted : Outcome::kError;
+    if (e.code != ErrorCode::kAborted) return Outcome::kError;
+    // A stop request: LEDs off and the stage stopped now, not after the
+    // journal and the rest of the run have been wound down (teardown follows).
+    s.executor_.safe_state();
+    return Outcome::kAborted;
   }
 
   Outcome prompt(const Step& step, const procedure::PromptStep& p, StepReport& rep) {

@@ -61,11 +61,15 @@ class FakeExecutor final : public StepExecutor {
     if (s.error) return fail(*s.error);
     return s.values;
   }
-  void safe_state() noexcept override { ++safe_states; }
+  void safe_state() noexcept override {
+    ++safe_states;
+    safe_after.push_back(calls.size());
+  }
 
   std::vector<std::string> calls;
   std::vector<int> attempts;
   int safe_states = 0;
+  std::vector<std::size_t> safe_after;  // calls.size() at each safe_state()
 
  private:
   drivers::SimClock& clock_;
@@ -273,7 +277,8 @@ TEST(Sequencer, TerminateStopsMainRunsTeardownAndIsAborted) {
   EXPECT_EQ(rep.outcome, Outcome::kAborted);
   EXPECT_EQ(r.exec.calls, (std::vector<std::string>{"home", "a", "off"}));
   EXPECT_TRUE(rep.teardown_ran);
-  EXPECT_EQ(r.exec.safe_states, 1);
+  // Safe at once when "a" stops (before teardown), and again at the end.
+  EXPECT_EQ(r.exec.safe_after, (std::vector<std::size_t>{2, 3}));
 }
 
 TEST(Sequencer, AbortGoesStraightToTheSafeState) {
@@ -284,7 +289,7 @@ TEST(Sequencer, AbortGoesStraightToTheSafeState) {
   EXPECT_EQ(rep.outcome, Outcome::kAborted);
   EXPECT_EQ(r.exec.calls, (std::vector<std::string>{"home", "a"}));
   EXPECT_FALSE(rep.teardown_ran);
-  EXPECT_EQ(r.exec.safe_states, 1);
+  EXPECT_EQ(r.exec.safe_after, (std::vector<std::size_t>{2, 2}));
 }
 
 TEST(Sequencer, PromptInBatchModeTakesTheAnswerFromOptions) {

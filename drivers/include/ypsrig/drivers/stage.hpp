@@ -22,6 +22,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -92,9 +93,13 @@ class Stage : public Device {
 
 // Polls every `period` of `clock` until the stage is settled. Returns the
 // settled status, or: the poll error; kDevice when an alarm appears (the alarm
-// in the message and Error::where); kTimeout (retryable) after `timeout`.
-Result<StageStatus> wait_until_settled(Stage& stage, Clock& clock, Nanoseconds timeout,
-                                       Nanoseconds period = std::chrono::milliseconds(10));
+// in the message and Error::where); kTimeout (retryable) after `timeout`; the
+// error `interrupted` returns (checked before every poll; e.g. a stop request:
+// the wait ends at once, the stage still moving — the caller stops it).
+Result<StageStatus> wait_until_settled(
+    Stage& stage, Clock& clock, Nanoseconds timeout,
+    Nanoseconds period = std::chrono::milliseconds(10),
+    const std::function<std::optional<Error>()>& interrupted = {});
 
 // The error move_to() returns for a target outside the soft limits.
 Error soft_limit_error(const std::string& device, AxisKind axis, double value,

@@ -24,6 +24,8 @@
 //   signal handler thread.
 // - EVERY exit path (normal end, FAIL, ERROR, abort, an exception from the
 //   executor) ends with StepExecutor::safe_state(): LEDs off, stage stopped.
+//   A step stopped by terminate() or abort() also calls it at once, when the
+//   executor returns (before the journal, before teardown).
 //
 // The journal (optional) gets each step attempt and measurement as it ends;
 // poses are committed by the executor. Thread-compatible (one run at a time).
