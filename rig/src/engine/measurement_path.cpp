@@ -22,6 +22,8 @@ namespace ypsrig::rig::engine {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Stage polls while settling; a stop request is seen within one period.
+constexpr drivers::Nanoseconds kSettlePoll = std::chrono::milliseconds(10);
 
 journal::PoseValues pose_values(const solver::Rigid& T) {
   Eigen::Quaterniond q(T.R);
@@ -179,7 +181,8 @@ Result<void> HardwareExecutor::home(StepContext& ctx, const procedure::HomeStep&
   // procedure is accepted (and documented) as "home all".
   if (auto r = dev_.leds.all_off(); !r) return r;
   if (auto r = dev_.stage.home(); !r) return fail(with_step(r.error(), ctx.step.name));
-  auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.home_timeout);
+  auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.home_timeout, kSettlePoll,
+                                        [&ctx] { return ctx.interruption(); });
   if (!st) return fail(with_step(st.error(), ctx.step.name));
   return {};
 }
@@ -235,7 +238,8 @@ Result<HardwareExecutor::Acquired> HardwareExecutor::acquire(StepContext& ctx,
   const std::size_t units = model_.sensor.size();
   Acquired a;
   if (auto r = dev_.stage.move_to(target); !r) return fail(with_step(r.error(), ctx.step.name));
-  auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.settle_timeout);
+  auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.settle_timeout, kSettlePoll,
+                                        [&ctx] { return ctx.interruption(); });
   if (!st) return fail(with_step(st.error(), ctx.step.name));
   a.actual = st->actual;
   a.T_model = model_.T_world_body(st->actual);

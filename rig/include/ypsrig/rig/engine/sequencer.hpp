@@ -24,6 +24,8 @@
 //   signal handler thread.
 // - EVERY exit path (normal end, FAIL, ERROR, abort, an exception from the
 //   executor) ends with StepExecutor::safe_state(): LEDs off, stage stopped.
+//   A step stopped by terminate() or abort() also calls it at once, when the
+//   executor returns (before the journal, before teardown).
 //
 // The journal (optional) gets each step attempt (with its section and group)
 // and measurement as it ends, and log records: a step that did not pass,
