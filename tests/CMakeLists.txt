@@ -1,5 +1,10 @@
 include(GoogleTest)
 
+# Unit test modules with threads of their own (the sim world shared by two
+# threads, the journal); label `threads` with tests/modbus, tests/usb and
+# tests/signals: the TSan build runs that label (scripts/test).
+set(YPSRIG_THREADED_UNIT_TESTS drivers journal)
+
 # One test executable per folder under tests/unit/ (mirrors the source tree),
 # so a new test file needs no edit here.
 file(GLOB YPSRIG_TEST_DIRS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/unit/*)
@@ -18,6 +23,15 @@ foreach(dir ${YPSRIG_TEST_DIRS})
       add_dependencies(test_${module} ypsrig)
       gtest_discover_tests(test_${module} PROPERTIES LABELS unit
                            DISCOVERY_TIMEOUT 60)
+      if(module IN_LIST YPSRIG_THREADED_UNIT_TESTS)
+        # Label `threads` too (run under TSan). gtest_discover_tests cannot
+        # pass two labels, so a script run after its list sets them.
+        set(_labels ${CMAKE_CURRENT_BINARY_DIR}/threads_${module}.cmake)
+        file(WRITE ${_labels} "if(test_${module}_TESTS)\n"
+                              "  set_tests_properties(\${test_${module}_TESTS} PROPERTIES LABELS \"unit;threads\")\n"
+                              "endif()\n")
+        set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${_labels})
+      endif()
     endif()
   endif()
 endforeach()

@@ -1,8 +1,10 @@
 # libFuzzer targets (clang only): configure with the `fuzz` preset, or run
 # scripts/fuzz. Each fuzz_<name>.cpp is one target; its seed corpus is
 # corpus/<name>/. A ctest per target runs it for YPSRIG_FUZZ_SECONDS on a copy
-# of its corpus, so the bounded run is part of the fuzz build's ctest.
+# of its corpus, so the bounded run is part of the fuzz build's ctest (label
+# fuzz). The clang-asan preset builds them next to the whole test suite.
 set(YPSRIG_FUZZ_SECONDS 20 CACHE STRING "Seconds per fuzz target in ctest")
+set(YPSRIG_FUZZ_SEED 1 CACHE STRING "libFuzzer -seed= of the ctest runs (0: a random seed)")
 file(GLOB YPSRIG_FUZZ_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp)
 foreach(src ${YPSRIG_FUZZ_SOURCES})
   get_filename_component(target ${src} NAME_WE)
@@ -15,6 +17,7 @@ foreach(src ${YPSRIG_FUZZ_SOURCES})
   add_test(NAME fuzz.${name}
            COMMAND ${CMAKE_COMMAND} -E env UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
                    ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzzer.sh $<TARGET_FILE:${target}>
-                   ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name} ${YPSRIG_FUZZ_SECONDS})
+                   ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name} ${YPSRIG_FUZZ_SECONDS}
+                   ${YPSRIG_FUZZ_SEED} ${CMAKE_CURRENT_BINARY_DIR}/artifacts/${name})
   set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT 600)
 endforeach()

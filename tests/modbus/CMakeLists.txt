@@ -19,4 +19,5 @@ endforeach()
 gtest_discover_tests(test_modbus_loopback PROPERTIES LABELS modbus TIMEOUT 30 DISCOVERY_TIMEOUT 60)
 gtest_discover_tests(test_modbus_protocol PROPERTIES LABELS modbus TIMEOUT 60
                      DISCOVERY_TIMEOUT 60)
-set_property(DIRECTORY PROPERTY LABELS nightly)
+# `threads`: the server thread and the clients, run under TSan (scripts/test).
+set_property(DIRECTORY PROPERTY LABELS nightly threads)

@@ -6,6 +6,9 @@ set(YPSRIG_USB_SKIP_CODE 77)
 find_program(UMOCKDEV_WRAPPER umockdev-wrapper)
 option(YPSRIG_USB_EMULATION "Build and run the emulated USB board tests (needs umockdev)" ON)
 
+# `threads`: umockdev's worker thread and the emulator, run under TSan (scripts/test).
+set_property(DIRECTORY APPEND PROPERTY LABELS threads)
+
 # One ctest entry per gtest suite, so a fault shows up by name in ctest.
 set(YPSRIG_USB_SUITES UsbLinkEmulated UsbCcdArrayCapture UsbCcdArrayFaults Usb/LinearCcdArrayContract)
 
