@@ -29,13 +29,16 @@ Sensor as_built_sensor(const Sensor& nominal, const AsBuiltErrors& e, unsigned l
 std::vector<CalibrationPoint> synthetic_points(const Sensor& truth, const std::vector<Vec3>& p_body,
                                                double sigma_px, unsigned long long seed) {
   std::mt19937_64 rng(seed);
-  std::normal_distribution<double> noise(0.0, sigma_px * truth.ccd.pitch_mm);
+  // Scaled by hand: std::normal_distribution requires a positive deviation,
+  // and noise-free points (sigma 0) are a common request.
+  std::normal_distribution<double> z(0.0, 1.0);
+  const double sigma_mm = sigma_px * truth.ccd.pitch_mm;
   std::vector<CalibrationPoint> out;
   for (const Vec3& p : p_body) {
     CalibrationPoint pt{p, {}};
     for (std::size_t i = 0; i < truth.size(); ++i) {
       auto y = truth.reading_mm(i, p);
-      const double n = noise(rng);  // drawn always, so visibility does not shift the stream
+      const double n = sigma_mm * z(rng);  // drawn always, so visibility does not shift the stream
       if (y && std::abs(*y + n) <= truth.ccd.usable_half_length_mm()) {
         pt.y_mm.push_back(*y + n);
       } else {

@@ -63,12 +63,15 @@ AttitudeStudy attitude_error_influence(const AttitudeStudyOptions& opt) {
   const Vec3& B = opt.led_body_mm;
   const double sigma = std::sqrt(opt.variance_rad2);
   std::mt19937_64 rng(opt.seed);
-  std::normal_distribution<double> draw(opt.mean_rad, sigma);
+  // A standard normal scaled by hand: std::normal_distribution requires a
+  // positive deviation and a study may have zero variance.
+  std::normal_distribution<double> z(0.0, 1.0);
+  auto draw = [&] { return opt.mean_rad + sigma * z(rng); };
   Vec3 sq = Vec3::Zero();
   double sum_norm = 0;
   for (int k = 0; k < opt.trials; ++k) {
     AttitudeStudyTrial t;
-    t.attitude_error = {draw(rng), draw(rng), draw(rng)};
+    t.attitude_error = {draw(), draw(), draw()};
     const EulerZyx e{e0.yaw_rad + t.attitude_error.yaw_rad,
                      e0.pitch_rad + t.attitude_error.pitch_rad,
                      e0.roll_rad + t.attitude_error.roll_rad};
