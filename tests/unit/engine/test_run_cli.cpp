@@ -137,9 +137,19 @@ TEST_F(RunCli, BatchPromptWithoutAnswerIsAnError) {
 TEST_F(RunCli, StopSignalTerminatesWithTeardownAndKeepsEveryPose) {
   // SIGTERM once the run is under way (SIGINT would do the same, but a shell
   // without job control starts background jobs with SIGINT ignored).
+  // A long measure step (the sim rig measures a pose in ~2 ms: acceptance.yaml
+  // would end before the signal), so the signal lands in main, never in the
+  // teardown whose outcome is checked.
+  const auto proc = dir_ / "long.yaml";
+  std::ofstream(proc) << "procedure: long\nversion: 1\nsetup:\n  - home: all\nmain:\n"
+                         "  - measure: {name: m, poses: {random: {count: 20000, seed: 3, inside: "
+                         "field_of_view, x: [-200, 200], y: [-200, 200], z: [0, 180], yaw_deg: "
+                         "[-170, 170]}}, limits: {point_error_mm: {stat: p95, max: 1000}}}\n"
+                         "teardown:\n  - name: lights-off\n    leds: off\n  - name: park\n"
+                         "    home: all\n";
   const std::string db = (dir_ / "out" / "journal.db").string();
   const auto r =
-      ypsrig_sh("( " + std::string(YPSRIG_EXE) + " run " + kAcceptance + " --rig " +
+      ypsrig_sh("( " + std::string(YPSRIG_EXE) + " run " + proc.string() + " --rig " +
                 calibrated_rig() + " --serial YPS-000004 --batch --out " + (dir_ / "out").string() +
                 " & p=$!; "
                 // Until a few poses are in the WAL (bounded: 200 x 50 ms).
