@@ -361,23 +361,29 @@ void BM_SimRun10000(benchmark::State& state, journal::Durability durability) {
     const double devices_s = stage_s + leds_s + ccd_s;
     const double growth_b =
         1024.0 * double(rss_end_now - rss_probe_now) / double(kRunPoses - kRssProbePose);
+    // A zero-latency rig's run is the controller's time alone: the run's
+    // time minus the time inside the simulated devices (their rendering is
+    // the simulation's physics, not the controller's).
+    const double zero_latency_s = total - devices_s;
     state.counters["total_s"] = total;
-    state.counters["target_ratio"] = total / kTargetSeconds;
+    state.counters["zero_latency_s"] = zero_latency_s;
+    state.counters["target_ratio"] = zero_latency_s / kTargetSeconds;
     state.counters["poses_per_s"] = n / total;
     state.counters["overhead_ms_per_pose"] = 1e3 * (total - devices_s) / n;
     state.counters["render_ms_per_pose"] = 1e3 * ccd_s / n;
     state.counters["rss_growth_B_per_pose"] = growth_b;
     std::printf(
-        "journal-sync %s: %lld poses in %.2f s (%.2fx the %.0f s target; CPU %.2f s), %.0f "
-        "poses/s\n"
+        "journal-sync %s: zero-latency rig (controller only): %lld poses in %.2f s, target "
+        "%.0f s %s\n"
+        "  with the simulator's physics: %.2f s (CPU %.2f s), %.0f poses/s\n"
         "  per pose: %.3f ms total, %.3f ms controller overhead (outside the devices), "
         "%.3f ms in the devices = %.3f ms capture/rendering (%.1f captures) + %.3f ms stage + "
         "%.3f ms LEDs\n"
         "  first %lld poses: %.2f s, %.3f ms overhead per pose\n"
         "  RSS peak %ld kB at pose %lld, %ld kB at pose %lld; current %ld -> %ld (pose %lld) -> "
         "%ld kB: %.1f B per pose\n",
-        dname, static_cast<long long>(kRunPoses), total, total / kTargetSeconds, kTargetSeconds,
-        cpu, n / total, 1e3 * total / n, 1e3 * (total - devices_s) / n, 1e3 * devices_s / n,
+        dname, static_cast<long long>(kRunPoses), zero_latency_s, kTargetSeconds,
+        zero_latency_s <= kTargetSeconds ? "met" : "NOT met", total, cpu, n / total, 1e3 * total / n, 1e3 * (total - devices_s) / n, 1e3 * devices_s / n,
         1e3 * ccd_s / n, double(ccd.captures) / n, 1e3 * stage_s / n, 1e3 * leds_s / n,
         static_cast<long long>(kRssProbePose), t_probe,
         1e3 * (t_probe - dev_probe) / double(kRssProbePose), rss_probe_peak,

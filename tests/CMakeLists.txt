@@ -4,6 +4,17 @@ include(GoogleTest)
 # threads, the journal); label `threads` with tests/modbus, tests/usb and
 # tests/signals: the TSan build runs that label (scripts/test).
 set(YPSRIG_THREADED_UNIT_TESTS drivers journal)
+# Everything label `threads` runs, and nothing else: the TSan phase of
+# scripts/test builds this target (and ypsrig) instead of the whole tree.
+add_custom_target(ypsrig_threaded_tests)
+
+# Sanitizer options of tests run under umockdev-wrapper (its LD_PRELOAD):
+# ASan must not reject libumockdev-preload for coming first in the link
+# order, and a log_path (ASan's or UBSan's) crashes the preload at start, so
+# their reports go to stderr here and fail the test by its exit code.
+set(YPSRIG_UMOCKDEV_SANITIZER_ENV
+    "ASAN_OPTIONS=set:verify_asan_link_order=0:detect_leaks=1"
+    "UBSAN_OPTIONS=set:print_stacktrace=1:halt_on_error=1")
 
 # One test executable per folder under tests/unit/ (mirrors the source tree),
 # so a new test file needs no edit here.
@@ -24,6 +35,7 @@ foreach(dir ${YPSRIG_TEST_DIRS})
       gtest_discover_tests(test_${module} PROPERTIES LABELS unit
                            DISCOVERY_TIMEOUT 60)
       if(module IN_LIST YPSRIG_THREADED_UNIT_TESTS)
+        add_dependencies(ypsrig_threaded_tests test_${module})
         # Label `threads` too (run under TSan). gtest_discover_tests cannot
         # pass two labels, so a script run after its list sets them.
         set(_labels ${CMAKE_CURRENT_BINARY_DIR}/threads_${module}.cmake)

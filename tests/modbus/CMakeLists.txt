@@ -21,3 +21,4 @@ gtest_discover_tests(test_modbus_protocol PROPERTIES LABELS modbus TIMEOUT 60
                      DISCOVERY_TIMEOUT 60)
 # `threads`: the server thread and the clients, run under TSan (scripts/test).
 set_property(DIRECTORY PROPERTY LABELS nightly threads)
+add_dependencies(ypsrig_threaded_tests test_modbus_loopback test_modbus_protocol)

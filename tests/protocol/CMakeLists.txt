@@ -42,7 +42,7 @@ if(YPSRIG_USB_EMULATION AND UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
       LABELS "protocol;nightly" SKIP_RETURN_CODE ${YPSRIG_PROTOCOL_SKIP_CODE} TIMEOUT 30
       # Real time on loopback: never two protocol tests at once (ctest -j).
       RESOURCE_LOCK ypsrig_protocol
-      ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0")
+      ENVIRONMENT_MODIFICATION "${YPSRIG_UMOCKDEV_SANITIZER_ENV}")
   endforeach()
   add_test(NAME protocol.nightly_regression
            COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:test_protocol>
@@ -50,7 +50,7 @@ if(YPSRIG_USB_EMULATION AND UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
   set_tests_properties(protocol.nightly_regression PROPERTIES
     LABELS "protocol;nightly" SKIP_RETURN_CODE ${YPSRIG_PROTOCOL_SKIP_CODE} TIMEOUT 120
     RESOURCE_LOCK ypsrig_protocol
-    ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0")
+    ENVIRONMENT_MODIFICATION "${YPSRIG_UMOCKDEV_SANITIZER_ENV}")
 else()
   foreach(name ${YPSRIG_FAULT_ROWS})
     list(APPEND YPSRIG_PROTOCOL_TESTS faults.${name})

@@ -13,3 +13,4 @@ target_compile_definitions(test_signals PRIVATE
 add_dependencies(test_signals ypsrig)
 gtest_discover_tests(test_signals PROPERTIES LABELS signals TIMEOUT 60 DISCOVERY_TIMEOUT 60)
 set_property(DIRECTORY APPEND PROPERTY LABELS threads)
+add_dependencies(ypsrig_threaded_tests test_signals)

@@ -24,6 +24,7 @@ if(YPSRIG_USB_EMULATION AND UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
                                                   GTest::gmock ypsrig::build_flags)
   target_compile_definitions(test_usb_emulated PRIVATE
     YPSRIG_USB_SKIP_CODE=${YPSRIG_USB_SKIP_CODE})
+  add_dependencies(ypsrig_threaded_tests test_usb_emulated)
   foreach(suite ${YPSRIG_USB_SUITES})
     string(REPLACE "/" "." name ${suite})
     # "Suite.*" for plain suites, "Prefix/Suite/*" for typed instantiations.
@@ -32,8 +33,7 @@ if(YPSRIG_USB_EMULATION AND UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
                      --gtest_filter=${suite}.*:${suite}/*)
     set_tests_properties(usb_emulated.${name} PROPERTIES
       LABELS usb SKIP_RETURN_CODE ${YPSRIG_USB_SKIP_CODE} TIMEOUT 60
-      # libumockdev-preload must not be rejected by ASan when sanitizers are on.
-      ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0")
+      ENVIRONMENT_MODIFICATION "${YPSRIG_UMOCKDEV_SANITIZER_ENV}")
   endforeach()
 
   # Transport benchmark (run by bench/usb_capture_rate.sh under the wrapper).
