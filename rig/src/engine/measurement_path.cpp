@@ -149,7 +149,10 @@ void HardwareExecutor::safe_state() noexcept {
     // The stop goes out whatever a status read says: after a fault the
     // status may be stale (a lost reply, a drive that stopped answering
     // mid-move), and an idle drive ignores a stop.
-    if (dev_.stage.state() != drivers::LifecycleState::kUnconfigured) (void)dev_.stage.quick_stop();
+    if (dev_.stage.state() != drivers::LifecycleState::kUnconfigured) {
+      stop_sent_ = true;
+      (void)dev_.stage.quick_stop();
+    }
   } catch (...) {
     // The safe state is best effort by nature; the devices' own deactivate()
     // (called by their owner) repeats it.
@@ -180,10 +183,30 @@ Result<void> HardwareExecutor::home(StepContext& ctx, const procedure::HomeStep&
   // The Stage interface homes every axis at once; a subset list in the
   // procedure is accepted (and documented) as "home all".
   if (auto r = dev_.leds.all_off(); !r) return r;
+  if (auto r = rest_after_stop(ctx); !r) return r;
   if (auto r = dev_.stage.home(); !r) return fail(with_step(r.error(), ctx.step.name));
   auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.home_timeout, kSettlePoll,
                                         [&ctx] { return ctx.interruption(); });
   if (!st) return fail(with_step(st.error(), ctx.step.name));
+  return {};
+}
+
+Result<void> HardwareExecutor::rest_after_stop(StepContext& ctx) {
+  if (!stop_sent_) return {};
+  const drivers::Nanoseconds deadline = dev_.clock.now() + opt_.settle_timeout;
+  for (;;) {
+    if (auto e = ctx.interruption()) return fail(std::move(*e));
+    auto st = dev_.stage.poll();
+    if (!st) return fail(with_step(st.error(), ctx.step.name));
+    if (st->motion == drivers::MotionState::kIdle) break;
+    if (dev_.clock.now() >= deadline)
+      return fail(Error{ErrorCode::kTimeout,
+                        std::string("the stage did not come to rest after the stop (") +
+                            drivers::to_string(st->motion) + ")",
+                        true, dev_.stage.name(), ctx.step.name});
+    dev_.clock.sleep_for(kSettlePoll);
+  }
+  stop_sent_ = false;
   return {};
 }
 
@@ -237,6 +260,7 @@ Result<HardwareExecutor::Acquired> HardwareExecutor::acquire(StepContext& ctx,
   const auto& ccd = dev_.ccd.geometry();
   const std::size_t units = model_.sensor.size();
   Acquired a;
+  if (auto r = rest_after_stop(ctx); !r) return fail(r.error());
   if (auto r = dev_.stage.move_to(target); !r) return fail(with_step(r.error(), ctx.step.name));
   auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.settle_timeout, kSettlePoll,
                                         [&ctx] { return ctx.interruption(); });

@@ -168,5 +168,73 @@ TEST_F(MeasurementPath, StageErrorIsAnErrorOutcome) {
   EXPECT_TRUE(all_leds_off(rig.leds));
 }
 
+// The sim stage, with a terminate request at the fifth status poll of its
+// second move (50 ms of simulated travel: under way at speed, not just
+// started), and a note of whether the quick stop that follows found the
+// stage moving.
+class TerminateOnSecondMove final : public drivers::Stage {
+ public:
+  TerminateOnSecondMove(drivers::Stage& in, RunControl& control) : in_(in), control_(control) {}
+  std::string name() const override { return in_.name(); }
+  drivers::LifecycleState state() const override { return in_.state(); }
+  Result<void> configure() override { return in_.configure(); }
+  Result<void> activate() override { return in_.activate(); }
+  Result<void> deactivate() override { return in_.deactivate(); }
+  Result<void> cleanup() override { return in_.cleanup(); }
+  const std::vector<drivers::AxisKind>& axes() const override { return in_.axes(); }
+  const drivers::SoftLimits& soft_limits() const override { return in_.soft_limits(); }
+  Result<drivers::StageStatus> poll() override {
+    if (moves_ == 2 && ++polls_after_second_move_ == 5) control_.request_terminate();
+    return in_.poll();
+  }
+  Result<void> home() override { return in_.home(); }
+  Result<void> move_to(const drivers::StagePose& t) override {
+    ++moves_;
+    return in_.move_to(t);
+  }
+  Result<void> stop() override { return in_.stop(); }
+  Result<void> quick_stop() override {
+    if (auto st = in_.poll(); st && st->motion != drivers::MotionState::kIdle)
+      moving_at_quick_stop = true;
+    return in_.quick_stop();
+  }
+  Result<void> reset_alarm() override { return in_.reset_alarm(); }
+  bool moving_at_quick_stop = false;
+
+ private:
+  drivers::Stage& in_;
+  RunControl& control_;
+  int moves_ = 0;
+  int polls_after_second_move_ = 0;
+};
+
+// A stop (terminate) that arrives while the stage moves: safe_state() sends
+// the quick stop with the axes still decelerating, and the teardown's home
+// must wait for them to rest instead of being refused as busy.
+TEST_F(MeasurementPath, TerminateMidMoveThenTeardownHomesOnceTheStageRests) {
+  const auto cfg = drivers::sim::testing::test_world_config();
+  SimRig rig(cfg);
+  RunControl control;
+  TerminateOnSecondMove stage(rig.stage, control);
+  HardwareExecutor exec({stage, rig.leds, rig.ccd, rig.clock}, true_model(cfg));
+  ASSERT_TRUE(exec.bring_up());
+  const auto proc = procedure::load_procedure_string(
+      "procedure: stop\nversion: 1\nsetup:\n  - {name: home, home: all}\nmain:\n"
+      "  - measure: {name: m, poses: {list: [{x: -50, z: 20}, {x: 50, z: 100}]}, limits: "
+      "{leds_seen: {min: 3}}}\n"
+      "teardown:\n  - {name: off, leds: off}\n  - {name: park, home: all}\n",
+      "stop.yaml");
+  Sequencer seq(proc, exec, rig.clock, control);
+  const auto rep = seq.run();
+  EXPECT_EQ(rep.outcome, Outcome::kAborted) << rep.message;
+  EXPECT_TRUE(stage.moving_at_quick_stop) << "the stop found the stage moving (the case under test)";
+  ASSERT_TRUE(rep.teardown_ran);
+  const auto& park = rep.steps.back();
+  EXPECT_EQ(park.step, "park");
+  EXPECT_EQ(park.outcome, Outcome::kPass) << park.message;
+  EXPECT_TRUE(all_leds_off(rig.leds));
+  EXPECT_EQ(rig.stage.poll()->motion, drivers::MotionState::kIdle);
+}
+
 }  // namespace
 }  // namespace ypsrig::rig::engine

@@ -181,8 +181,12 @@ class HardwareExecutor final : public StepExecutor {
   Result<std::vector<double>> calibrate(StepContext& ctx, const procedure::CalibrateStep& c);
   Result<std::vector<double>> check(StepContext& ctx, const procedure::CheckStep& c);
   Result<void> home(StepContext& ctx, const procedure::HomeStep& h);
+  // After safe_state()'s stop the axes may still be decelerating, and a drive
+  // refuses a new command until they rest: the next home or move waits.
+  Result<void> rest_after_stop(StepContext& ctx);
 
   Devices dev_;
+  bool stop_sent_ = false;  // by safe_state(), since the last home or move
   RigModel model_;
   PathOptions opt_;
   std::vector<procedure::StageTarget> registered_;  // the registration set
