@@ -236,7 +236,7 @@ int run_command(const RunArgs& a) {
   // back after the last replayed pose of each step.
   std::optional<rig::engine::ResumePlan> resume;
   if (!a.resume.empty()) {
-    auto plan = rig::engine::plan_resume(*journal, a.resume, id);
+    auto plan = rig::engine::plan_resume(*journal, a.resume, id, sha_or_empty(calibration_path));
     if (!plan) {
       if (plan.error().code != ErrorCode::kInvalidArgument)
         throw std::runtime_error(plan.error().describe());

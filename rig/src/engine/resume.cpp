@@ -15,7 +15,8 @@ Error refused(std::string message) {
 }  // namespace
 
 Result<ResumePlan> plan_resume(journal::Journal& journal, const std::string& which,
-                               const journal::RunIdentity& id) {
+                               const journal::RunIdentity& id,
+                               const std::string& calibration_sha256) {
   ResumePlan plan;
   if (which == "last") {
     auto runs = journal.runs();
@@ -53,6 +54,25 @@ Result<ResumePlan> plan_resume(journal::Journal& journal, const std::string& whi
       old->identity.rig_sha256 != id.rig_sha256)
     return fail(refused(what + ": the procedure or the rig file differs from the run's (sha256); "
                                "resume needs the same files"));
+  if (old->identity.sensor_sha256 != id.sensor_sha256)
+    return fail(refused(what + ": the sensor file differs from the run's (sha256); resume needs "
+                               "the same files"));
+  // The sensor model the run measured with from its start: a calibration
+  // file's hash, or none (the rig's nominal sensor). A run journaled without
+  // its models (an older ypsrig) has nothing to compare.
+  auto models = journal.sensor_models(plan.from);
+  if (!models) return fail(models.error());
+  if (!models->empty()) {
+    const auto& first = models->front();
+    const std::string was = first.source == "calibration" ? first.sha256 : "";
+    if (was != calibration_sha256)
+      return fail(refused(
+          what + ": the calibration differs from the run's (" +
+          (was.empty() ? "it measured with the rig's nominal sensor" : "sha256 " + was) +
+          ", now " +
+          (calibration_sha256.empty() ? "none" : "sha256 " + calibration_sha256) +
+          "); resume needs the same calibration file"));
+  }
 
   std::vector<journal::RunId> chain{plan.from};
   for (;;) {

@@ -17,6 +17,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <fstream>
 #include <filesystem>
 #include <random>
 #include <thread>
@@ -282,6 +283,40 @@ TEST_F(ResumeCli, AKilledWritersWalIsReadByTheResume) {
   auto j = open_journal(out);
   EXPECT_GT(*j.pose_count(1), 0);
   EXPECT_EQ(*j.pose_count(2), 12) << "all of crash-trial.yaml's poses";
+}
+
+// The calibration is part of what a resume must keep: another calibration
+// file (or none) for the rest of the run is refused, naming both.
+TEST_F(ResumeCli, AnotherCalibrationFileIsRefused) {
+  const fs::path out = dir_ / "out";
+  const pid_t pid = spawn_run(out, false, dir_ / "log");
+  ASSERT_GT(pid, 0);
+  const auto deadline = Clock::now() + std::chrono::seconds(20);
+  bool posed = false, exited = false;
+  while (!posed && !exited && Clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    std::error_code ec;
+    posed = fs::file_size(out / "journal.db-wal", ec) > 200000 && !ec;
+    int st = 0;
+    exited = ::waitpid(pid, &st, WNOHANG) == pid;
+  }
+  if (!exited) {
+    ::kill(pid, SIGKILL);
+    wait_for(pid);
+  }
+  ASSERT_TRUE(posed) << "the run ended before it was killed: " << read(dir_ / "log");
+  const fs::path other = dir_ / "other-calibration.yaml";
+  fs::copy_file(kCrashCalibration, other);
+  std::ofstream(other, std::ios::app) << "# recalibrated\n";
+  const auto r = ypsrig::testing::run_ypsrig(
+      "run " + kCrashProcedure + " --rig " + kSimRig + " --calibration " + other.string() +
+      " --batch --out " + out.string() + " --resume 1");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--resume 1: the calibration differs from the run's (sha256 "),
+            std::string::npos)
+      << r.output;
+  auto j = open_journal(out);
+  EXPECT_EQ(j.runs()->size(), 1u) << "a refused resume records no run";
 }
 
 }  // namespace

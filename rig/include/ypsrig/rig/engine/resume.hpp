@@ -2,8 +2,9 @@
 // poses a HardwareExecutor replays (HardwareExecutor::set_replay).
 //
 // Rules (`ypsrig run --resume RUN|last`):
-// - RUN must be in the journal, with the same procedure and rig files
-//   (SHA-256); "last" is the journal's newest run.
+// - RUN must be in the journal, with the same procedure, rig and sensor
+//   files and the same calibration file, or none as before (SHA-256);
+//   "last" is the journal's newest run.
 // - A run that finished PASS or FAIL is complete: refused. A run still
 //   RUNNING (the process died: kill -9, power cut), ABORTED (stopped, with
 //   or without teardown) or ERROR (a device fault) is resumed.
@@ -34,8 +35,11 @@ struct ResumePlan {
 };
 
 // `which` is a run number or "last"; `id` the new run's identity (its file
-// hashes are compared with the run's).
+// hashes are compared with the run's); `calibration_sha256` the calibration
+// file's hash ("" = the rig's nominal sensor), compared with the sensor model
+// the run journaled first.
 Result<ResumePlan> plan_resume(journal::Journal& journal, const std::string& which,
-                               const journal::RunIdentity& id);
+                               const journal::RunIdentity& id,
+                               const std::string& calibration_sha256 = "");
 
 }  // namespace ypsrig::rig::engine
