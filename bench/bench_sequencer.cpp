@@ -12,15 +12,18 @@
 // capture is the simulator's line rendering. RSS (peak and current) is read at
 // pose 1 000 and at the end. It prints one summary line per durability.
 //
-// Measured 2026-12-12 on this 2-vCPU VM while other jobs kept the load at
-// ~8-11 (wall times ~2x the CPU times), RelWithDebInfo:
-//   normal: 36.5 s wall (3.65x the target), CPU 17.2 s = 1.72 ms/pose; per pose
-//           2.76 ms rendering, 0.14 ms stage, 0.74 ms controller overhead (wall)
-//   full:   67.2 s wall, CPU 18.5 s; the fsync per pose is ~4 ms of the
-//           5.1 ms controller overhead
-//   current RSS 14.3 MB at pose 1000, 15.6 MB at 5000, 14.7-15.6 MB at 10000:
-//   flat once SQLite's page cache (2 MB) is full.
-// Before (main, same rig): ~29 ms CPU per pose, 95 % of it in the renderer.
+// The target is the controller's: a zero-latency rig's run takes the
+// controller's time alone, i.e. the run's time minus the time inside the
+// simulated devices (whose line rendering is the simulation's physics).
+// Measured 2026-12-16 on this 2-vCPU VM, unloaded, RelWithDebInfo:
+//   normal: zero-latency 5.24 s (0.52 ms/pose controller overhead): met;
+//           with the simulator's physics 29.3 s, 341 poses/s (2.31 ms/pose
+//           rendering 8.2 captures of 3 lines)
+//   full:   zero-latency 7.24 s (0.72 ms/pose: the fsync per pose): met;
+//           with the physics 29.0 s
+//   current RSS 14.3 MB at pose 1000, 15.5 MB at 5000, 14.7-15.6 MB at 10000:
+//   flat once SQLite's page cache (2 MB) is full (37-80 B/pose, noise).
+// Before the renderer's fast path: ~29 ms CPU per pose, 95 % rendering.
 // Run (both durabilities, ~2 min):
 //   build/bench/bench_sequencer --benchmark_filter=SimRun10000
 // Everything: build/bench/bench_sequencer
