@@ -7,10 +7,13 @@
 // up; run; record the outcome; write the run record (the canonical record
 // from the journal, as `ypsrig report RUN --format json`); devices back to safe.
 // Exit codes: 0 PASS, 1 FAIL, 2 bad input, 3 ERROR or ABORTED.
+#include <fcntl.h>
 #include <pthread.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -94,6 +97,50 @@ class StopSignals {
  private:
   sigset_t set_{}, old_{};
   std::thread thread_;
+};
+
+// The lock a live run holds on DB.run-N.lock (flock: the kernel releases it
+// when the process ends, kill -9 and power cut included), so that a resume of
+// a run whose process still runs, which would drive the rig twice, is
+// refused. The file is removed when the run ends normally; a killed run's is
+// left unlocked, and removed by the resume.
+class RunLock {
+ public:
+  static std::string path(const std::string& db, rig::journal::RunId run) {
+    return db + ".run-" + std::to_string(run) + ".lock";
+  }
+  // Takes the lock of a new run. Not being able to create the file (a
+  // read-only folder) does not stop the run: there is then nothing to guard.
+  void hold(const std::string& file) {
+    fd_ = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ >= 0 && ::flock(fd_, LOCK_EX | LOCK_NB) == 0) {
+      path_ = file;
+      return;
+    }
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+  }
+  // True when a live process holds `file`; a stale (unlocked) file is removed.
+  static bool held_by_another(const std::string& file) {
+    const int fd = ::open(file.c_str(), O_RDWR | O_CLOEXEC);
+    if (fd < 0) return false;  // none: the run ended, or an older ypsrig ran it
+    const bool held = ::flock(fd, LOCK_EX | LOCK_NB) != 0 && errno == EWOULDBLOCK;
+    if (!held) ::unlink(file.c_str());
+    ::close(fd);
+    return held;
+  }
+  RunLock() = default;
+  RunLock(const RunLock&) = delete;
+  RunLock& operator=(const RunLock&) = delete;
+  ~RunLock() {
+    if (fd_ < 0) return;
+    ::unlink(path_.c_str());
+    ::close(fd_);
+  }
+
+ private:
+  int fd_ = -1;
+  std::string path_;
 };
 
 // What the run measures with, into the journal before the first pose: the
@@ -243,12 +290,20 @@ int run_command(const RunArgs& a) {
       std::cerr << "ypsrig: " << plan.error().message << "\n";
       return kExitBadInput;
     }
+    if (RunLock::held_by_another(RunLock::path(db, plan->from))) {
+      std::cerr << "ypsrig: --resume " << plan->from << ": run " << plan->from
+                << " is still running (its process holds " << RunLock::path(db, plan->from)
+                << "); stop it first\n";
+      return kExitBadInput;
+    }
     resume = std::move(*plan);
     exec.set_replay(std::move(resume->replay));
     id.command_line += " --resume " + std::to_string(resume->from);
   }
   auto run_id = resume ? journal->begin_resumed_run(id, resume->from) : journal->begin_run(id);
   if (!run_id) throw std::runtime_error(run_id.error().describe());
+  RunLock lock;
+  lock.hold(RunLock::path(db, *run_id));
   if (auto r = journal_what_the_run_uses(*journal, *run_id, a, desc, calibration, calibration_path);
       !r)
     throw std::runtime_error(r.error().describe());

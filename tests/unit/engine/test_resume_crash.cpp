@@ -319,5 +319,35 @@ TEST_F(ResumeCli, AnotherCalibrationFileIsRefused) {
   EXPECT_EQ(j.runs()->size(), 1u) << "a refused resume records no run";
 }
 
+// A run whose process still runs (here: stopped with SIGSTOP, holding its
+// lock) is not resumed: two processes would drive the rig. Once the process
+// is gone (kill -9), the same resume goes ahead.
+TEST_F(ResumeCli, ARunWhoseProcessStillRunsIsNotResumed) {
+  const fs::path out = dir_ / "out";
+  const pid_t pid = spawn_run(out, false, dir_ / "log");
+  ASSERT_GT(pid, 0);
+  const auto deadline = Clock::now() + std::chrono::seconds(20);
+  bool posed = false, exited = false;
+  while (!posed && !exited && Clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    std::error_code ec;
+    posed = fs::file_size(out / "journal.db-wal", ec) > 200000 && !ec;
+    int st = 0;
+    exited = ::waitpid(pid, &st, WNOHANG) == pid;
+  }
+  if (!exited) ::kill(pid, SIGSTOP);
+  ASSERT_TRUE(posed && !exited) << "the run ended before it was stopped: " << read(dir_ / "log");
+  const auto live = ypsrig("--resume 1");
+  ::kill(pid, SIGKILL);
+  wait_for(pid);
+  EXPECT_EQ(live.code, 2) << live.output;
+  EXPECT_NE(live.output.find("--resume 1: run 1 is still running"), std::string::npos)
+      << live.output;
+  const auto resumed = ypsrig("--resume 1");
+  ASSERT_EQ(resumed.code, 0) << resumed.output;
+  EXPECT_FALSE(fs::exists(out / "journal.db.run-1.lock")) << "the killed run's lock is cleared";
+  EXPECT_FALSE(fs::exists(out / "journal.db.run-2.lock")) << "a finished run leaves none";
+}
+
 }  // namespace
 }  // namespace ypsrig::rig::testing
