@@ -386,8 +386,9 @@ void BM_SimRun10000(benchmark::State& state, journal::Durability durability) {
         "  RSS peak %ld kB at pose %lld, %ld kB at pose %lld; current %ld -> %ld (pose %lld) -> "
         "%ld kB: %.1f B per pose\n",
         dname, static_cast<long long>(kRunPoses), zero_latency_s, kTargetSeconds,
-        zero_latency_s <= kTargetSeconds ? "met" : "NOT met", total, cpu, n / total, 1e3 * total / n, 1e3 * (total - devices_s) / n, 1e3 * devices_s / n,
-        1e3 * ccd_s / n, double(ccd.captures) / n, 1e3 * stage_s / n, 1e3 * leds_s / n,
+        zero_latency_s <= kTargetSeconds ? "met" : "NOT met", total, cpu, n / total,
+        1e3 * total / n, 1e3 * (total - devices_s) / n, 1e3 * devices_s / n, 1e3 * ccd_s / n,
+        double(ccd.captures) / n, 1e3 * stage_s / n, 1e3 * leds_s / n,
         static_cast<long long>(kRssProbePose), t_probe,
         1e3 * (t_probe - dev_probe) / double(kRssProbePose), rss_probe_peak,
         static_cast<long long>(kRssProbePose), rss_end_peak, static_cast<long long>(kRunPoses),

@@ -52,7 +52,7 @@ struct RunArgs {
   std::string calibration;  // calibration file: the sensor model instead of the rig's nominal
   std::vector<std::string> answers;
   bool batch = false;
-  std::string resume;  // RUN or "last"; "" = a new run
+  std::string resume;                 // RUN or "last"; "" = a new run
   std::string journal_sync = "full";  // full: power-loss durable; normal: process crash only
 };
 

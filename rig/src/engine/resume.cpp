@@ -68,8 +68,7 @@ Result<ResumePlan> plan_resume(journal::Journal& journal, const std::string& whi
     if (was != calibration_sha256)
       return fail(refused(
           what + ": the calibration differs from the run's (" +
-          (was.empty() ? "it measured with the rig's nominal sensor" : "sha256 " + was) +
-          ", now " +
+          (was.empty() ? "it measured with the rig's nominal sensor" : "sha256 " + was) + ", now " +
           (calibration_sha256.empty() ? "none" : "sha256 " + calibration_sha256) +
           "); resume needs the same calibration file"));
   }

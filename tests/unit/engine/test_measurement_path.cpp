@@ -227,7 +227,8 @@ TEST_F(MeasurementPath, TerminateMidMoveThenTeardownHomesOnceTheStageRests) {
   Sequencer seq(proc, exec, rig.clock, control);
   const auto rep = seq.run();
   EXPECT_EQ(rep.outcome, Outcome::kAborted) << rep.message;
-  EXPECT_TRUE(stage.moving_at_quick_stop) << "the stop found the stage moving (the case under test)";
+  EXPECT_TRUE(stage.moving_at_quick_stop)
+      << "the stop found the stage moving (the case under test)";
   ASSERT_TRUE(rep.teardown_ran);
   const auto& park = rep.steps.back();
   EXPECT_EQ(park.step, "park");

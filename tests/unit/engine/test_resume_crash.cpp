@@ -17,8 +17,8 @@
 
 #include <cerrno>
 #include <chrono>
-#include <fstream>
 #include <filesystem>
+#include <fstream>
 #include <random>
 #include <thread>
 
@@ -235,6 +235,22 @@ class ResumeCli : public ::testing::Test {
                                        " --calibration " + kCrashCalibration + " --batch --out " +
                                        (dir_ / "out").string() + " " + args);
   }
+  // Waits (bounded: 20 s) until the run spawned as `pid` into `out` has
+  // committed a few poses (each pose's transaction appends ~50 kB to the
+  // WAL) or has exited; true for the first. `exited` tells the second.
+  static bool run_until_posed(pid_t pid, const fs::path& out, bool& exited) {
+    const auto deadline = Clock::now() + std::chrono::seconds(20);
+    bool posed = false;
+    exited = false;
+    while (!posed && !exited && Clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      std::error_code ec;
+      posed = fs::file_size(out / "journal.db-wal", ec) > 200000 && !ec;
+      int st = 0;
+      exited = ::waitpid(pid, &st, WNOHANG) == pid;
+    }
+    return posed;
+  }
   fs::path dir_;
 };
 
@@ -260,17 +276,8 @@ TEST_F(ResumeCli, AKilledWritersWalIsReadByTheResume) {
   const fs::path out = dir_ / "out", wal = out / "journal.db-wal";
   const pid_t pid = spawn_run(out, false, dir_ / "log");
   ASSERT_GT(pid, 0);
-  // Until the run has committed a few poses (bounded).
-  const auto deadline = Clock::now() + std::chrono::seconds(20);
-  bool posed = false, exited = false;
-  while (!posed && !exited && Clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    std::error_code ec;
-    // Each pose's transaction appends its pages (~50 kB): a few poses.
-    posed = fs::file_size(wal, ec) > 200000 && !ec;
-    int st = 0;
-    exited = ::waitpid(pid, &st, WNOHANG) == pid;
-  }
+  bool exited = false;
+  const bool posed = run_until_posed(pid, out, exited);
   if (!exited) {
     ::kill(pid, SIGKILL);
     wait_for(pid);
@@ -291,15 +298,8 @@ TEST_F(ResumeCli, AnotherCalibrationFileIsRefused) {
   const fs::path out = dir_ / "out";
   const pid_t pid = spawn_run(out, false, dir_ / "log");
   ASSERT_GT(pid, 0);
-  const auto deadline = Clock::now() + std::chrono::seconds(20);
-  bool posed = false, exited = false;
-  while (!posed && !exited && Clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    std::error_code ec;
-    posed = fs::file_size(out / "journal.db-wal", ec) > 200000 && !ec;
-    int st = 0;
-    exited = ::waitpid(pid, &st, WNOHANG) == pid;
-  }
+  bool exited = false;
+  const bool posed = run_until_posed(pid, out, exited);
   if (!exited) {
     ::kill(pid, SIGKILL);
     wait_for(pid);
@@ -308,9 +308,9 @@ TEST_F(ResumeCli, AnotherCalibrationFileIsRefused) {
   const fs::path other = dir_ / "other-calibration.yaml";
   fs::copy_file(kCrashCalibration, other);
   std::ofstream(other, std::ios::app) << "# recalibrated\n";
-  const auto r = ypsrig::testing::run_ypsrig(
-      "run " + kCrashProcedure + " --rig " + kSimRig + " --calibration " + other.string() +
-      " --batch --out " + out.string() + " --resume 1");
+  const auto r = ypsrig::testing::run_ypsrig("run " + kCrashProcedure + " --rig " + kSimRig +
+                                             " --calibration " + other.string() +
+                                             " --batch --out " + out.string() + " --resume 1");
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("--resume 1: the calibration differs from the run's (sha256 "),
             std::string::npos)
@@ -326,15 +326,8 @@ TEST_F(ResumeCli, ARunWhoseProcessStillRunsIsNotResumed) {
   const fs::path out = dir_ / "out";
   const pid_t pid = spawn_run(out, false, dir_ / "log");
   ASSERT_GT(pid, 0);
-  const auto deadline = Clock::now() + std::chrono::seconds(20);
-  bool posed = false, exited = false;
-  while (!posed && !exited && Clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    std::error_code ec;
-    posed = fs::file_size(out / "journal.db-wal", ec) > 200000 && !ec;
-    int st = 0;
-    exited = ::waitpid(pid, &st, WNOHANG) == pid;
-  }
+  bool exited = false;
+  const bool posed = run_until_posed(pid, out, exited);
   if (!exited) ::kill(pid, SIGSTOP);
   ASSERT_TRUE(posed && !exited) << "the run ended before it was stopped: " << read(dir_ / "log");
   const auto live = ypsrig("--resume 1");

@@ -167,7 +167,8 @@ TEST_F(RunCli, StopSignalTerminatesWithTeardownAndKeepsEveryPose) {
   ASSERT_FALSE(steps->empty());
   EXPECT_EQ(steps->back().step, "park") << "teardown ran";
   EXPECT_EQ(steps->back().outcome, ypsrig::rig::journal::Outcome::kPass)
-      << steps->back().message << "\n" << r.output;
+      << steps->back().message << "\n"
+      << r.output;
   EXPECT_GT(*j->pose_count(1), 0) << "what was measured before the stop is kept";
 }
 
