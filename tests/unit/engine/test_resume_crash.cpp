@@ -251,6 +251,19 @@ class ResumeCli : public ::testing::Test {
     }
     return posed;
   }
+  // A new run into `out`, killed -9 once it has committed a few poses; false
+  // when it ended (or did not start) before.
+  bool killed_after_a_few_poses(const fs::path& out) const {
+    const pid_t pid = spawn_run(out, false, dir_ / "log");
+    if (pid <= 0) return false;
+    bool exited = false;
+    const bool posed = run_until_posed(pid, out, exited);
+    if (!exited) {
+      ::kill(pid, SIGKILL);
+      wait_for(pid);
+    }
+    return posed;
+  }
   fs::path dir_;
 };
 
@@ -274,15 +287,8 @@ TEST_F(ResumeCli, AFinishedRunOrAnEmptyJournalIsRefusedWithTheReason) {
 // the database file); the resume reads them there and measures only the rest.
 TEST_F(ResumeCli, AKilledWritersWalIsReadByTheResume) {
   const fs::path out = dir_ / "out", wal = out / "journal.db-wal";
-  const pid_t pid = spawn_run(out, false, dir_ / "log");
-  ASSERT_GT(pid, 0);
-  bool exited = false;
-  const bool posed = run_until_posed(pid, out, exited);
-  if (!exited) {
-    ::kill(pid, SIGKILL);
-    wait_for(pid);
-  }
-  ASSERT_TRUE(posed) << "the run ended before it was killed: " << read(dir_ / "log");
+  ASSERT_TRUE(killed_after_a_few_poses(out))
+      << "the run ended before it was killed: " << read(dir_ / "log");
   ASSERT_GT(fs::file_size(wal), 0u) << "the poses are in the WAL";
   const auto resumed = ypsrig("--resume 1");
   ASSERT_EQ(resumed.code, 0) << resumed.output;
@@ -296,15 +302,8 @@ TEST_F(ResumeCli, AKilledWritersWalIsReadByTheResume) {
 // file (or none) for the rest of the run is refused, naming both.
 TEST_F(ResumeCli, AnotherCalibrationFileIsRefused) {
   const fs::path out = dir_ / "out";
-  const pid_t pid = spawn_run(out, false, dir_ / "log");
-  ASSERT_GT(pid, 0);
-  bool exited = false;
-  const bool posed = run_until_posed(pid, out, exited);
-  if (!exited) {
-    ::kill(pid, SIGKILL);
-    wait_for(pid);
-  }
-  ASSERT_TRUE(posed) << "the run ended before it was killed: " << read(dir_ / "log");
+  ASSERT_TRUE(killed_after_a_few_poses(out))
+      << "the run ended before it was killed: " << read(dir_ / "log");
   const fs::path other = dir_ / "other-calibration.yaml";
   fs::copy_file(kCrashCalibration, other);
   std::ofstream(other, std::ios::app) << "# recalibrated\n";

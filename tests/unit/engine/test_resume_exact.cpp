@@ -182,12 +182,7 @@ TEST_F(ExactResume, PosesWithoutAStateTokenAreReplayedWithoutRestore) {
     for (auto& p : poses) p.rig_state.clear();
   const RigDescription desc = load_rig_file(kSimRig);
   RigDevices dev = build_rig(desc);
-  engine::RigModel model;
-  model.nominal_sensor = desc.sensor;
-  model.sensor = load_calibration_file(kCrashCalibration).sensor;
-  for (const auto& l : desc.leds.leds) model.leds_world_mm.push_back(l.position_world_mm);
-  model.T_flange_body = desc.mount.value_or(solver::Rigid{});
-  model.T_world_base = desc.base.value_or(solver::Rigid{});
+  const engine::RigModel model = calibrated_model(desc);
   engine::HardwareExecutor exec({*dev.stage, *dev.leds, *dev.ccd, *dev.clock}, model);
   exec.set_rig_state(dev.state.get());
   exec.set_replay(std::move(plan->replay));

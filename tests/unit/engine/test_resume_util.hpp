@@ -65,6 +65,17 @@ inline journal::RunIdentity identity(const std::string& procedure, const std::st
   return id;
 }
 
+// What `--calibration kCrashCalibration` measures with on the rig `desc`.
+inline engine::RigModel calibrated_model(const RigDescription& desc) {
+  engine::RigModel model;
+  model.nominal_sensor = desc.sensor;
+  model.sensor = load_calibration_file(kCrashCalibration).sensor;
+  for (const auto& l : desc.leds.leds) model.leds_world_mm.push_back(l.position_world_mm);
+  model.T_flange_body = desc.mount.value_or(solver::Rigid{});
+  model.T_world_base = desc.base.value_or(solver::Rigid{});
+  return model;
+}
+
 // `on_pose` / `on_step` may request a stop through the RunControl given.
 struct Cut {
   std::function<void(engine::RunControl&, const std::string& step, std::int64_t k)> on_pose;
@@ -79,12 +90,7 @@ inline InProcessRun run_in_process(journal::Journal& j, const std::string& proce
   EXPECT_TRUE(parsed.errors.empty());
   const RigDescription desc = load_rig_file(kSimRig);
   RigDevices dev = build_rig(desc);
-  engine::RigModel model;
-  model.nominal_sensor = desc.sensor;
-  model.sensor = load_calibration_file(kCrashCalibration).sensor;
-  for (const auto& l : desc.leds.leds) model.leds_world_mm.push_back(l.position_world_mm);
-  model.T_flange_body = desc.mount.value_or(solver::Rigid{});
-  model.T_world_base = desc.base.value_or(solver::Rigid{});
+  const engine::RigModel model = calibrated_model(desc);
   engine::HardwareExecutor exec({*dev.stage, *dev.leds, *dev.ccd, *dev.clock}, model);
   exec.set_rig_state(dev.state.get());
   const auto id = identity(procedure, kSimRig);
