@@ -25,6 +25,11 @@ std::string fmt(double v, const char* f = "%.4g") {
   std::snprintf(buf, sizeof buf, f, v);
   return buf;
 }
+// Every measured number in the report: 4 significant digits.
+constexpr const char* kDigits = "%.4g";
+std::string num(double v) {
+  return fmt(v, kDigits);
+}
 std::string px(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.1f", v);
@@ -39,6 +44,7 @@ const char* outcome_class(Outcome o) {
       return "fail";
     case Outcome::kError:
     case Outcome::kAborted:
+    case Outcome::kTimeout:
       return "error";
     default:
       return "other";
@@ -72,6 +78,9 @@ class Plot {
   void add(const std::string& svg) { body_ += svg; }
   // Categories along x (bar charts): labels instead of numeric ticks.
   void x_categories(const std::vector<std::string>& labels) { categories_ = labels; }
+  // A legend entry, top right inside the frame: a swatch of `cls`
+  // ("bar", "bar2": squares; "led", "pt", "bad": dots; "limit", "vec": lines).
+  void legend(const std::string& cls, const std::string& label) { legend_.push_back({cls, label}); }
 
   std::string render() const {
     std::ostringstream o;
@@ -98,6 +107,24 @@ class Plot {
     o << "<rect x=\"" << kL << "\" y=\"" << kT << "\" width=\"" << kW - kL - kR << "\" height=\""
       << kH - kT - kB << "\" class=\"frame\"/>";
     o << body_;
+    for (std::size_t i = 0; i < legend_.size(); ++i) {
+      const double y = kT + 10 + 11 * static_cast<double>(i), x = kW - kR - 8;
+      const auto& [cls, label] = legend_[i];
+      o << "<rect x=\"" << px(x - 6 - 6.2 * static_cast<double>(label.size()) - 14) << "\" y=\""
+        << px(y - 8) << "\" width=\"" << px(6.2 * static_cast<double>(label.size()) + 22)
+        << "\" height=\"11\" class=\"lgbg\"/>";
+      if (cls == "bar" || cls == "bar2")
+        o << "<rect x=\"" << px(x - 7) << "\" y=\"" << px(y - 6)
+          << "\" width=\"7\" height=\"7\" class=\"" << cls << "\"/>";
+      else if (cls == "limit" || cls == "vec")
+        o << "<line x1=\"" << px(x - 10) << "\" x2=\"" << px(x) << "\" y1=\"" << px(y - 3)
+          << "\" y2=\"" << px(y - 3) << "\" class=\"" << cls << "\"/>";
+      else
+        o << "<circle cx=\"" << px(x - 4) << "\" cy=\"" << px(y - 3) << "\" r=\"2.6\" class=\""
+          << cls << "\"/>";
+      o << "<text x=\"" << px(x - 13) << "\" y=\"" << px(y)
+        << "\" text-anchor=\"end\" class=\"lg\">" << esc(label) << "</text>";
+    }
     o << "<text x=\"" << (kL + kW - kR) / 2 << "\" y=\"" << kH - 6
       << "\" text-anchor=\"middle\" class=\"al\">" << esc(xl_) << "</text>";
     o << "<text transform=\"translate(12," << (kT + kH - kB) / 2
@@ -133,6 +160,7 @@ class Plot {
   }
   std::string title_, xl_, yl_, body_;
   std::vector<std::string> categories_;
+  std::vector<std::pair<std::string, std::string>> legend_;
   double x0_ = 0, x1_ = 1, y0_ = 0, y1_ = 1;
 };
 
@@ -179,8 +207,14 @@ std::string plot_error_per_pose(const std::vector<Sample>& s, double limit) {
   for (const auto& x : s) ymax = std::max(ymax, x.pose->position_error_norm_mm());
   Plot p("Position error per pose", "pose (run order)", "|error| (mm)", 0,
          static_cast<double>(s.size() - 1), 0, ymax);
-  if (limit > 0)
+  if (limit > 0) {
     p.add(line(p.X(0), p.Y(limit), p.X(static_cast<double>(s.size() - 1)), p.Y(limit), "limit"));
+    p.add("<text x=\"" + px(p.X(0) + 2) + "\" y=\"" + px(p.Y(limit) - 3) +
+          "\" class=\"lim\">limit " + num(limit) + " mm</text>");
+    p.legend("limit", "limit");
+  }
+  p.legend("pt", "within limit");
+  if (limit > 0) p.legend("bad", "over limit");
   std::string path = "<polyline class=\"series\" points=\"";
   for (std::size_t i = 0; i < s.size(); ++i)
     path +=
@@ -205,14 +239,16 @@ std::string plot_xy_vectors(const std::vector<Sample>& s) {
   // Arrows scaled so the longest is a tenth of the field's span.
   const double span = std::max({x1 - x0, y1 - y0, 1.0});
   const double k = emax > 0 ? 0.1 * span / emax : 1.0;
-  Plot p("XY error vectors (x" + fmt(k, "%.3g") + ")", "x (mm)", "y (mm)", x0 - 0.1 * span,
-         x1 + 0.1 * span, y0 - 0.1 * span, y1 + 0.1 * span, true);
+  Plot p("XY error vectors, drawn " + fmt(k, "%.3g") + "\u00d7 their length", "x (mm)", "y (mm)",
+         x0 - 0.1 * span, x1 + 0.1 * span, y0 - 0.1 * span, y1 + 0.1 * span, true);
   for (const auto& x : s) {
     const auto e = x.pose->position_error_mm();
     const double ax = p.X(x.pose->truth[0]), ay = p.Y(x.pose->truth[1]);
     p.add(line(ax, ay, p.X(x.pose->truth[0] + k * e[0]), p.Y(x.pose->truth[1] + k * e[1]), "vec"));
     p.add(circle(ax, ay, 1.6, "pt"));
   }
+  p.legend("pt", "true position");
+  p.legend("vec", "error \u00d7 " + fmt(k, "%.3g"));
   return p.render();
 }
 
@@ -287,6 +323,8 @@ std::string plot_depth_bands(const Record& r, const std::vector<Sample>& s) {
     p.add(rect(p.X(xi + 0.15), p.Y(0), p.X(xi + 0.5), p.Y(bands[i].mean), "bar"));
     p.add(rect(p.X(xi + 0.5), p.Y(0), p.X(xi + 0.85), p.Y(bands[i].max), "bar2"));
   }
+  p.legend("bar", "mean |error|");
+  p.legend("bar2", "max |error|");
   return p.render();
 }
 
@@ -300,7 +338,8 @@ std::string plot_histogram(const std::vector<Sample>& s) {
   for (const auto& x : s)
     ++c[std::clamp(static_cast<int>(x.pose->position_error_norm_mm() / w), 0, bins - 1)];
   const int cmax = *std::max_element(c.begin(), c.end());
-  Plot p("Histogram of |error|", "|error| (mm)", "poses", 0, w * bins, 0, cmax);
+  Plot p("Histogram of the 3D position error", "|solved \u2212 true position| (mm)", "poses", 0,
+         w * bins, 0, cmax);
   for (int i = 0; i < bins; ++i)
     p.add(rect(p.X(w * i), p.Y(0), p.X(w * (i + 1)), p.Y(c[i]), "bar"));
   return p.render();
@@ -321,6 +360,9 @@ std::string plot_fov(const Record& r, const std::vector<Sample>& s) {
     }
   if (x0 > x1) return no_data("Field of view");
   Plot p("Field of view: LEDs and poses (world XY)", "x (mm)", "y (mm)", x0, x1, y0, y1, true);
+  p.legend("led", "LED");
+  p.legend("pt", "pose, solved");
+  p.legend("bad", "pose, not solved");
   for (const auto& l : r.leds_world_mm) p.add(circle(p.X(l[0]), p.Y(l[1]), 3, "led"));
   for (const auto* ps : all)
     p.add(
@@ -375,7 +417,21 @@ std::string plot_residuals(const Record& r) {
     p.add(rect(p.X(xi + 0.15), p.Y(0), p.X(xi + 0.5), p.Y(bars[i].second.first), "bar"));
     p.add(rect(p.X(xi + 0.5), p.Y(0), p.X(xi + 0.85), p.Y(bars[i].second.second), "bar2"));
   }
+  p.legend("bar", "RMS");
+  if (!res.empty()) p.legend("bar2", "max |residual|");
   return p.render();
+}
+
+// The limits with the marginal band: "[0, 3]; marginal above 2.8".
+std::string limits_text(const Limits& l) {
+  std::string s = l.describe();
+  if (l.marginal > 0 && (l.min || l.max)) {
+    s += "; marginal";
+    if (l.min) s += " below " + num(*l.min + l.marginal);
+    if (l.min && l.max) s += " or";
+    if (l.max) s += " above " + num(*l.max - l.marginal);
+  }
+  return s;
 }
 
 const char* level_class(const std::string& level) {
@@ -405,7 +461,7 @@ void calibration_block(std::ostringstream& o, const Record& r) {
   for (const auto& u : m.units)
     if (std::isfinite(u.rms_px))
       worst = std::isfinite(worst) ? std::max(worst, u.rms_px) : u.rms_px;
-  o << "<tr><th>Worst unit RMS (px)</th><td>" << fmt(worst, "%.4f") << "</td></tr></table>\n";
+  o << "<tr><th>Worst unit RMS (px)</th><td>" << num(worst) << "</td></tr></table>\n";
 }
 
 std::string pose_text(const Pose& p) {
@@ -424,7 +480,7 @@ void models_section(std::ostringstream& o, const Record& r) {
     for (std::size_t i = 0; i < r.sensor_models.size(); ++i) {
       const auto& m = r.sensor_models[i];
       std::string rms;
-      for (const auto& u : m.units) rms += (rms.empty() ? "" : ", ") + fmt(u.rms_px, "%.4f");
+      for (const auto& u : m.units) rms += (rms.empty() ? "" : ", ") + num(u.rms_px);
       o << "<tr><td class=\"n\">" << i + 1 << "</td><td>" << esc(source_text(m)) << "</td><td>"
         << esc(m.model) << "</td><td class=\"n\">" << m.points << "</td><td>"
         << esc(m.design_verdict) << "</td><td>" << (m.joint_mount_base ? "yes" : "no")
@@ -440,7 +496,7 @@ void models_section(std::ostringstream& o, const Record& r) {
       const auto& p = r.placements[i];
       o << "<tr><td class=\"n\">" << i + 1 << "</td><td>" << esc(p.source) << "</td><td>"
         << esc(p.step) << "</td><td>" << pose_text(p.mount) << "</td><td>" << pose_text(p.base)
-        << "</td><td class=\"n\">" << fmt(p.rms_mm, "%.4f") << "</td></tr>";
+        << "</td><td class=\"n\">" << num(p.rms_mm) << "</td></tr>";
     }
     o << "</table>\n";
   }
@@ -462,8 +518,10 @@ td.pass{color:#1a7f37;font-weight:bold}td.fail{color:#c62828;font-weight:bold}td
 .plot circle.bad{fill:#c62828}.plot circle.led{fill:#f2b705;stroke:#6b5000;stroke-width:0.6}
 .plot .limit{stroke:#c62828;stroke-dasharray:4 3;stroke-width:1}.plot .vec{stroke:#c62828;stroke-width:1}
 .plot .bar{fill:#1f5fa8}.plot .bar2{fill:#9db9de}
-@page{size:A4;margin:12mm}
-@media print{body{margin:0;max-width:none}h2{break-after:avoid}table,svg{break-inside:avoid}.plots{gap:3mm}.plot{width:88mm;height:auto}}
+.plot .lg{font-size:8px}.plot .lgbg{fill:#fff;opacity:0.85}.plot .lim{font-size:8px;fill:#c62828}
+.note{font-size:8.5pt;color:#444;margin:2px 0}
+@page{size:A4;margin:0}
+@media print{body{margin:12mm;max-width:none}h2{break-after:avoid}table,svg{break-inside:avoid}.plots{gap:3mm}.plot{width:88mm;height:auto}}
 )";
 
 }  // namespace
@@ -483,19 +541,49 @@ std::string to_html(const Record& r) {
   o << "<h1>" << esc(meta("procedure")) << " &mdash; " << esc(r.dut_id) << "</h1>\n";
   o << "<div class=\"verdict " << outcome_class(r.outcome) << "\">" << to_string(r.outcome)
     << (r.marginal() ? " (marginal)" : "") << "</div>\n";
+  std::int64_t station_ns = 0;
+  for (const auto& p : r.phases)
+    if (p.kind != "group") station_ns += p.duration_ns();
   o << "<table><tr><th>DUT</th><td>" << esc(r.dut_id) << "</td><th>Station</th><td>"
-    << esc(r.station_id) << "</td></tr><tr><th>Start</th><td>" << iso_utc(r.start_time_millis)
-    << "</td><th>End</th><td>" << iso_utc(r.end_time_millis) << "</td></tr></table>\n";
-  if (!r.outcome_details.empty()) {
+    << esc(r.station_id) << "</td></tr><tr><th>Start (wall time)</th><td>"
+    << iso_utc(r.start_time_millis) << "</td><th>End (wall time)</th><td>"
+    << iso_utc(r.end_time_millis) << "</td></tr><tr><th>Duration, wall time</th><td>"
+    << detail::seconds((r.end_time_millis - r.start_time_millis) * 1000000)
+    << " s</td><th>Steps, station time</th><td>" << detail::seconds(station_ns)
+    << " s</td></tr></table>\n<p class=\"note\">Wall time: the computer's clock. Station time: "
+       "the rig's clock, which times the steps (on the simulated rig a simulated clock that runs "
+       "faster than the wall clock).</p>\n";
+  // Why: the record's outcome details, then every step that did not pass.
+  std::vector<std::pair<std::string, std::string>> why;
+  for (const auto& d : r.outcome_details) why.push_back({d.code, d.description});
+  for (const auto& p : r.phases) {
+    if (p.outcome != Outcome::kFail && p.outcome != Outcome::kError &&
+        p.outcome != Outcome::kAborted && p.outcome != Outcome::kTimeout)
+      continue;
+    std::string text = "step '" + p.name + "' attempt " + std::to_string(p.attempt);
+    std::string failed;
+    for (const auto& m : p.measurements)
+      if (m.outcome == Outcome::kFail)
+        failed += (failed.empty() ? "" : "; ") + m.name + " = " + format_double(m.measured_value) +
+                  (m.units.suffix.empty() ? "" : " " + m.units.suffix) + ", limit " +
+                  m.limits.describe();
+    if (!failed.empty()) text += ": " + failed;
+    if (!p.message.empty())
+      text += (failed.empty() ? ": " : " (") + p.message + (failed.empty() ? "" : ")");
+    why.push_back({to_string(p.outcome), text});
+  }
+  if (!why.empty()) {
     o << "<table><tr><th>Code</th><th>Detail</th></tr>";
-    for (const auto& d : r.outcome_details)
-      o << "<tr><td>" << esc(d.code) << "</td><td>" << esc(d.description) << "</td></tr>";
+    for (const auto& [code, text] : why)
+      o << "<tr><td>" << esc(code) << "</td><td>" << esc(text) << "</td></tr>";
     o << "</table>\n";
   }
   calibration_block(o, r);
   o << "<h2>Identity and traceability</h2><table>";
   for (const auto& [k, v] : r.metadata)
-    o << "<tr><th>" << esc(k) << "</th><td>" << esc(v) << "</td></tr>";
+    // The calibration's keys are in the block above.
+    if (r.sensor_models.empty() || !k.starts_with("calibration_"))
+      o << "<tr><th>" << esc(k) << "</th><td>" << esc(v) << "</td></tr>";
   o << "</table>\n";
 
   // Measurements.
@@ -512,21 +600,22 @@ std::string to_html(const Record& r) {
   for (const auto& p : r.phases)
     for (const auto& m : p.measurements) {
       o << "<tr><td>" << esc(p.name) << "</td><td class=\"n\">" << p.attempt << "</td><td>"
-        << esc(m.name) << "</td><td class=\"n\">" << fmt(m.measured_value, "%.5g") << "</td><td>"
-        << esc(m.units.suffix) << "</td><td>" << esc(m.limits.describe()) << "</td><td>"
+        << esc(m.name) << "</td><td class=\"n\">" << num(m.measured_value) << "</td><td>"
+        << esc(m.units.suffix) << "</td><td>" << esc(limits_text(m.limits)) << "</td><td>"
         << esc(m.statistic) << "</td><td class=\"" << outcome_class(m.outcome) << "\">"
         << to_string(m.outcome) << (m.marginal ? " <span class=\"marg\">marginal</span>" : "")
         << "</td></tr>";
     }
   o << "</table>\n";
   o << "<h2>Steps</h2><table><tr><th>Step</th><th>Kind</th><th>Group</th><th>Attempt</th>"
-       "<th>Duration (s)</th><th>Poses</th><th>Outcome</th><th>Message</th></tr>";
+       "<th>Station time (s)</th><th>Poses</th><th>Outcome</th><th>Message</th></tr>";
   for (const auto& p : r.phases)
     o << "<tr><td>" << esc(p.name) << "</td><td>" << esc(p.kind) << "</td><td>" << esc(p.group)
       << "</td><td class=\"n\">" << p.attempt << "</td><td class=\"n\">"
-      << detail::seconds(p.end_ns - p.start_ns) << "</td><td class=\"n\">" << p.poses.size()
-      << "</td><td class=\"" << outcome_class(p.outcome) << "\">" << to_string(p.outcome)
-      << "</td><td>" << esc(p.message) << "</td></tr>";
+      << (p.never_ran() ? std::string("&ndash;") : detail::seconds(p.duration_ns()))
+      << "</td><td class=\"n\">" << p.poses.size() << "</td><td class=\""
+      << outcome_class(p.outcome) << "\">" << to_string(p.outcome) << "</td><td>" << esc(p.message)
+      << "</td></tr>";
   o << "</table>\n";
 
   // Plots.
@@ -550,10 +639,10 @@ std::string to_html(const Record& r) {
       sum += v, sq += v * v, mx = std::max(mx, std::abs(v));
     }
     const double n = static_cast<double>(s.size());
-    o << "<tr><th>" << names[a] << "</th><td class=\"n\">" << fmt(n > 0 ? sum / n : kNaN, "%.4f")
-      << "</td><td class=\"n\">" << fmt(n > 0 ? std::sqrt(sq / n) : kNaN, "%.4f")
-      << "</td><td class=\"n\">" << fmt(n > 0 ? mx : kNaN, "%.4f") << "</td><td>"
-      << (a == 4 ? "deg" : "mm") << "</td><td class=\"n\">" << s.size() << "</td></tr>";
+    o << "<tr><th>" << names[a] << "</th><td class=\"n\">" << num(n > 0 ? sum / n : kNaN)
+      << "</td><td class=\"n\">" << num(n > 0 ? std::sqrt(sq / n) : kNaN) << "</td><td class=\"n\">"
+      << num(n > 0 ? mx : kNaN) << "</td><td>" << (a == 4 ? "deg" : "mm") << "</td><td class=\"n\">"
+      << s.size() << "</td></tr>";
   }
   o << "</table>\n";
   if (const auto bands = depth_bands(r, s); !bands.empty()) {
@@ -563,8 +652,8 @@ std::string to_html(const Record& r) {
     for (const auto& b : bands)
       o << "<tr><td class=\"n\">" << fmt(b.lo, "%.0f") << "</td><td class=\"n\">"
         << fmt(b.hi, "%.0f") << "</td><td class=\"n\">" << b.n << "</td><td class=\"n\">"
-        << fmt(b.n ? b.mean : kNaN, "%.4f") << "</td><td class=\"n\">"
-        << fmt(b.n ? b.max : kNaN, "%.4f") << "</td></tr>";
+        << num(b.n ? b.mean : kNaN) << "</td><td class=\"n\">" << num(b.n ? b.max : kNaN)
+        << "</td></tr>";
     o << "</table>\n";
   }
   if (!r.sensor_units.empty()) {
@@ -582,7 +671,7 @@ std::string to_html(const Record& r) {
         o << "<td class=\"n\">" << (it == u.parameters.end() ? "" : fmt(it->second, "%.6g"))
           << "</td>";
       }
-      o << "<td class=\"n\">" << fmt(u.rms_px, "%.4f") << "</td></tr>";
+      o << "<td class=\"n\">" << num(u.rms_px) << "</td></tr>";
     }
     o << "</table>\n";
   }

@@ -3,6 +3,8 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <filesystem>
+#include <map>
 #include <stdexcept>
 
 #include "ypsrig/reports/writers.hpp"
@@ -12,6 +14,9 @@ namespace ypsrig::reports {
 namespace {
 
 using J = nlohmann::ordered_json;
+
+// The version of ypsrig's own part of the record ($.ypsrig.format).
+constexpr const char* kFormat = "ypsrig-record-2";
 
 J num(double v) {
   return std::isfinite(v) ? J(v) : J(nullptr);
@@ -64,19 +69,82 @@ J limits_json(const Limits& l) {
            {"marginal", l.marginal}};
 }
 
+// OpenHTF keys measurements and attachments by name; a repeated name gets
+// "#2", "#3" so that nothing is overwritten.
+void put_unique(J& object, const std::string& name, J value) {
+  std::string key = name;
+  for (int n = 2; object.contains(key); ++n) key = name + "#" + std::to_string(n);
+  object[key] = std::move(value);
+}
+
+// OpenHTF's measurement outcomes: PASS, FAIL, UNSET, SKIPPED.
+const char* openhtf_measurement_outcome(Outcome o) {
+  switch (o) {
+    case Outcome::kPass:
+      return "PASS";
+    case Outcome::kFail:
+      return "FAIL";
+    case Outcome::kSkip:
+      return "SKIPPED";
+    default:
+      return "UNSET";
+  }
+}
+
+// OpenHTF's phase outcomes: PASS, FAIL, SKIP, ERROR (null while running).
+J openhtf_phase_outcome(Outcome o) {
+  switch (o) {
+    case Outcome::kPass:
+    case Outcome::kFail:
+    case Outcome::kSkip:
+      return to_string(o);
+    case Outcome::kError:
+    case Outcome::kAborted:
+    case Outcome::kTimeout:
+      return "ERROR";
+    default:
+      return nullptr;
+  }
+}
+
+// OpenHTF's test outcomes: PASS, FAIL, ERROR, TIMEOUT, ABORTED (null while running).
+J openhtf_test_outcome(Outcome o) {
+  if (o == Outcome::kRunning || o == Outcome::kUnset || o == Outcome::kSkip) return nullptr;
+  return to_string(o);
+}
+
+// The phase executor's result: CONTINUE or SKIP, an exception for an error,
+// null for a timeout (OpenHTF's PhaseExecutionOutcome).
+J phase_result(const Phase& p) {
+  switch (p.outcome) {
+    case Outcome::kPass:
+    case Outcome::kFail:
+      return J{{"phase_result", "CONTINUE"}};
+    case Outcome::kSkip:
+      return J{{"phase_result", "SKIP"}};
+    case Outcome::kError:
+    case Outcome::kAborted:
+      return J{{"phase_result", J{{"exc_type", p.outcome == Outcome::kError ? "ypsrig.StepError"
+                                                                            : "ypsrig.Aborted"},
+                                  {"exc_val", p.message},
+                                  {"exc_tb", ""}}}};
+    default:
+      return J{{"phase_result", nullptr}};
+  }
+}
+
 J measurement_json(const Measurement& m) {
-  J v = J::array();
-  for (const auto& s : m.limits.validators()) v.push_back(s);
-  return J{{"name", m.name},
-           {"outcome", to_string(m.outcome)},
-           {"measured_value", num(m.measured_value)},
-           {"units", unit_json(m.units)},
-           {"validators", v},
-           {"docstring", m.docstring},
-           {"limits", limits_json(m.limits)},
-           {"statistic", m.statistic},
-           {"marginal", m.marginal},
-           {"retry_count", m.retry_count}};
+  J j{{"name", m.name}, {"outcome", openhtf_measurement_outcome(m.outcome)}};
+  if (const auto v = m.limits.validators(); !v.empty()) j["validators"] = v;
+  if (!m.units.suffix.empty() || !m.units.code.empty()) j["units"] = unit_json(m.units);
+  if (!m.docstring.empty()) j["docstring"] = m.docstring;
+  if (std::isfinite(m.measured_value)) j["measured_value"] = m.measured_value;
+  j["ypsrig"] = J{{"outcome", to_string(m.outcome)},
+                  {"limits", limits_json(m.limits)},
+                  {"statistic", m.statistic},
+                  {"marginal", m.marginal},
+                  {"retry_count", m.retry_count}};
+  return j;
 }
 
 J pose_json(const PoseSample& p) {
@@ -115,26 +183,56 @@ J units_json(const std::vector<UnitModelInfo>& us) {
   return units;
 }
 
-J phase_json(const Phase& p) {
-  J ms = J::array();
-  for (const auto& m : p.measurements) ms.push_back(measurement_json(m));
+// An attachment by reference: OpenHTF's {mimetype, sha1} without the inline
+// data, the file's path, SHA-256 and size under "ypsrig".
+J attachment_json(const Attachment& a) {
+  return J{{"mimetype", a.mimetype},
+           {"sha1", a.sha1.empty() ? J(nullptr) : J(a.sha1)},
+           {"ypsrig", J{{"path", a.path}, {"sha256", a.sha256}, {"size", a.size}}}};
+}
+
+J code_info(const std::string& name, const J& docstring) {
+  return J{{"name", name}, {"docstring", docstring}, {"sourcecode", ""}};
+}
+
+J phase_json(const Phase& p, int descriptor_id, const std::vector<Attachment>& attachments) {
+  J ms = J::object();
+  for (const auto& m : p.measurements) put_unique(ms, m.name, measurement_json(m));
+  J atts = J::object();
+  for (const auto& a : attachments) put_unique(atts, a.name, attachment_json(a));
   J poses = J::array();
   for (const auto& s : p.poses) poses.push_back(pose_json(s));
-  return J{{"name", p.name},
-           {"kind", p.kind},
-           {"group", p.group},
-           {"attempt", p.attempt},
-           {"outcome", to_string(p.outcome)},
-           {"result_message", p.message},
-           {"start_time_ns", p.start_ns},
-           {"end_time_ns", p.end_ns},
+  bool marginal = false;
+  for (const auto& m : p.measurements) marginal |= m.marginal;
+  return J{{"descriptor_id", descriptor_id},
+           {"name", p.name},
+           {"codeinfo", code_info(p.name, nullptr)},
            {"measurements", ms},
-           {"poses", poses}};
+           {"options", nullptr},
+           {"diagnosers", J::array()},
+           {"subtest_name", nullptr},
+           {"start_time_millis", p.start_time_millis},
+           {"end_time_millis", p.end_time_millis},
+           {"attachments", atts},
+           {"diagnosis_results", J::array()},
+           {"failure_diagnosis_results", J::array()},
+           {"result", phase_result(p)},
+           {"outcome", openhtf_phase_outcome(p.outcome)},
+           {"marginal", marginal},
+           {"ypsrig", J{{"kind", p.kind},
+                        {"group", p.group},
+                        {"attempt", p.attempt},
+                        {"outcome", to_string(p.outcome)},
+                        {"message", p.message},
+                        {"station_start_ns", p.start_ns},
+                        {"station_end_ns", p.end_ns},
+                        {"wall_time_estimated", p.wall_time_estimated},
+                        {"poses", poses}}}};
 }
 
 // Reading, with the JSON path of every field in errors.
 struct Reader {
-  const nlohmann::json& j;
+  const J& j;
   std::string path;
 
   [[noreturn]] void bad(const std::string& expected) const {
@@ -149,6 +247,14 @@ struct Reader {
     return {*it, path + "." + key};
   }
   Reader at(std::size_t i) const { return {j[i], path + "[" + std::to_string(i) + "]"}; }
+  bool has(const std::string& key) const { return j.is_object() && j.contains(key); }
+  // The members of an object, in the order written.
+  std::vector<std::pair<std::string, const J&>> object_items() const {
+    if (!j.is_object()) bad("an object");
+    std::vector<std::pair<std::string, const J&>> v;
+    for (const auto& [k, x] : j.items()) v.emplace_back(k, x);
+    return v;
+  }
   std::size_t size() const {
     if (!j.is_array()) bad("an array");
     return j.size();
@@ -178,7 +284,7 @@ struct Reader {
     try {
       return outcome_from_string(str());
     } catch (const std::invalid_argument&) {
-      bad("PASS, FAIL, ERROR, ABORTED, RUNNING, SKIP or UNSET");
+      bad("PASS, FAIL, ERROR, ABORTED, TIMEOUT, RUNNING, SKIP or UNSET");
     }
   }
   template <std::size_t N>
@@ -193,20 +299,23 @@ struct Reader {
 Measurement read_measurement(const Reader& r) {
   Measurement m;
   m.name = r.at("name").str();
-  m.outcome = r.at("outcome").outcome();
-  m.measured_value = r.at("measured_value").number();
-  const auto u = r.at("units");
-  m.units = {u.at("name").str(), u.at("code").str(), u.at("suffix").str()};
-  m.docstring = r.at("docstring").str();
-  const auto l = r.at("limits");
+  m.measured_value = r.has("measured_value") ? r.at("measured_value").number() : kNaN;
+  if (r.has("units")) {
+    const auto u = r.at("units");
+    m.units = {u.at("name").str(), u.at("code").str(), u.at("suffix").str()};
+  }
+  m.docstring = r.has("docstring") ? r.at("docstring").str() : "";
+  const auto x = r.at("ypsrig");
+  m.outcome = x.at("outcome").outcome();
+  const auto l = x.at("limits");
   m.limits.min = l.at("min").optional();
   m.limits.max = l.at("max").optional();
   m.limits.equals = l.at("equals").optional();
   m.limits.tolerance = l.at("tolerance").number();
   m.limits.marginal = l.at("marginal").number();
-  m.statistic = r.at("statistic").str();
-  m.marginal = r.at("marginal").boolean();
-  m.retry_count = static_cast<int>(r.at("retry_count").integer());
+  m.statistic = x.at("statistic").str();
+  m.marginal = x.at("marginal").boolean();
+  m.retry_count = static_cast<int>(x.at("retry_count").integer());
   return m;
 }
 
@@ -230,20 +339,45 @@ PoseSample read_pose(const Reader& r) {
   return p;
 }
 
-Phase read_phase(const Reader& r) {
+Attachment read_attachment(const std::string& name, const Reader& a) {
+  const auto x = a.at("ypsrig");
+  const auto sha1 = a.at("sha1");
+  return {name,
+          x.at("path").str(),
+          a.at("mimetype").str(),
+          x.at("sha256").str(),
+          x.at("size").integer(),
+          sha1.j.is_null() ? "" : sha1.str(),
+          "",
+          0};
+}
+
+Phase read_phase(const Reader& r, std::vector<Attachment>& attachments) {
   Phase p;
   p.name = r.at("name").str();
-  p.kind = r.at("kind").str();
-  p.group = r.at("group").str();
-  p.attempt = static_cast<int>(r.at("attempt").integer());
-  p.outcome = r.at("outcome").outcome();
-  p.message = r.at("result_message").str();
-  p.start_ns = r.at("start_time_ns").integer();
-  p.end_ns = r.at("end_time_ns").integer();
+  p.start_time_millis = r.at("start_time_millis").integer();
+  p.end_time_millis = r.at("end_time_millis").integer();
+  const auto x = r.at("ypsrig");
+  p.kind = x.at("kind").str();
+  p.group = x.at("group").str();
+  p.attempt = static_cast<int>(x.at("attempt").integer());
+  p.outcome = x.at("outcome").outcome();
+  p.message = x.at("message").str();
+  p.start_ns = x.at("station_start_ns").integer();
+  p.end_ns = x.at("station_end_ns").integer();
+  p.wall_time_estimated = x.at("wall_time_estimated").boolean();
   const auto ms = r.at("measurements");
-  for (std::size_t i = 0; i < ms.size(); ++i) p.measurements.push_back(read_measurement(ms.at(i)));
-  const auto ps = r.at("poses");
+  for (const auto& [key, m] : ms.object_items())
+    p.measurements.push_back(read_measurement({m, ms.path + "." + key}));
+  const auto ps = x.at("poses");
   for (std::size_t i = 0; i < ps.size(); ++i) p.poses.push_back(read_pose(ps.at(i)));
+  const auto as = r.at("attachments");
+  for (const auto& [key, a] : as.object_items()) {
+    auto att = read_attachment(key, {a, as.path + "." + key});
+    att.step = p.name;
+    att.attempt = p.attempt;
+    attachments.push_back(std::move(att));
+  }
   return p;
 }
 
@@ -274,15 +408,30 @@ std::string to_json(const Record& r) {
     details.push_back(J{{"code", d.code}, {"description", d.description}});
   J meta = J::object();
   for (const auto& [k, v] : r.metadata) meta[k] = v;
+  // Each attachment in its phase; the run's inputs (and any whose phase the
+  // record lacks) under ypsrig.attachments.
+  std::vector<std::vector<Attachment>> phase_atts(r.phases.size());
+  J run_atts = J::object();
+  for (const auto& a : r.attachments) {
+    std::size_t i = 0;
+    while (i < r.phases.size() &&
+           (a.step.empty() || r.phases[i].name != a.step || r.phases[i].attempt != a.attempt))
+      ++i;
+    if (i < r.phases.size())
+      phase_atts[i].push_back(a);
+    else
+      put_unique(run_atts, a.name, attachment_json(a));
+  }
+  // OpenHTF's descriptor_id identifies the phase definition: the same for
+  // every attempt of a step.
+  std::map<std::string, int> descriptor;
   J phases = J::array();
-  for (const auto& p : r.phases) phases.push_back(phase_json(p));
-  J atts = J::array();
-  for (const auto& a : r.attachments)
-    atts.push_back(J{{"name", a.name},
-                     {"path", a.path},
-                     {"mimetype", a.mimetype},
-                     {"sha256", a.sha256},
-                     {"size", a.size}});
+  for (std::size_t i = 0; i < r.phases.size(); ++i) {
+    const auto& p = r.phases[i];
+    const int id =
+        descriptor.emplace(p.name, static_cast<int>(descriptor.size()) + 1).first->second;
+    phases.push_back(phase_json(p, id, phase_atts[i]));
+  }
   J logs = J::array();
   for (const auto& l : r.log_records)
     logs.push_back(J{{"level", log_level_number(l.level)},
@@ -315,54 +464,75 @@ std::string to_json(const Record& r) {
                        {"mount", arr(p.mount)},
                        {"base", arr(p.base)},
                        {"rms_mm", num(p.rms_mm)}});
-  const J j{{"format", "ypsrig-record-1"},
-            {"dut_id", r.dut_id},
-            {"station_id", r.station_id},
-            {"start_time_millis", r.start_time_millis},
-            {"end_time_millis", r.end_time_millis},
-            {"outcome", to_string(r.outcome)},
-            {"outcome_details", details},
-            {"marginal", r.marginal()},
-            {"metadata", meta},
-            {"phases", phases},
-            {"attachments", atts},
-            {"log_records", logs},
-            {"leds_world_mm", leds},
-            {"sensor_units", units_json(r.sensor_units)},
-            {"sensor_models", models},
-            {"placements", places}};
+  const auto meta_or = [&](const char* key, const std::string& fallback) {
+    const auto it = r.metadata.find(key);
+    return it == r.metadata.end() || it->second.empty() ? fallback : it->second;
+  };
+  const std::string procedure = meta_or("procedure", "");
+  const std::string version = meta_or("procedure_version", "");
+  const J j{
+      {"dut_id", r.dut_id},
+      {"station_id", r.station_id},
+      {"start_time_millis", r.start_time_millis},
+      {"end_time_millis", r.end_time_millis},
+      {"outcome", openhtf_test_outcome(r.outcome)},
+      {"outcome_details", details},
+      {"code_info",
+       code_info(std::filesystem::path(meta_or("procedure_path", procedure)).filename().string(),
+                 procedure.empty() ? J(nullptr)
+                                   : J("ypsrig procedure " + procedure +
+                                       (version.empty() ? "" : " version " + version)))},
+      {"marginal", r.marginal()},
+      {"metadata", meta},
+      {"phases", phases},
+      {"subtests", J::array()},
+      {"branches", J::array()},
+      {"checkpoints", J::array()},
+      {"diagnosers", J::array()},
+      {"diagnoses", J::array()},
+      {"log_records", logs},
+      {"ypsrig", J{{"format", kFormat},
+                   {"outcome", to_string(r.outcome)},
+                   {"attachments", run_atts},
+                   {"leds_world_mm", leds},
+                   {"sensor_units", units_json(r.sensor_units)},
+                   {"sensor_models", models},
+                   {"placements", places}}}};
   return j.dump(2) + "\n";
 }
 
 Record from_json(const std::string& text) {
-  nlohmann::json j;
+  J j;
   try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+    j = J::parse(text);
+  } catch (const J::parse_error& e) {
     throw std::invalid_argument(std::string("record: not JSON: ") + e.what());
   }
   const Reader r{j, "$"};
-  if (r.at("format").str() != "ypsrig-record-1") r.at("format").bad("\"ypsrig-record-1\"");
+  if (!r.has("ypsrig"))
+    throw std::invalid_argument(
+        "record $: no \"ypsrig\" object: not a ypsrig record (records written before "
+        "ypsrig-record-2 are re-rendered from the journal: ypsrig report RUN --format json)");
+  const auto x = r.at("ypsrig");
+  if (x.at("format").str() != kFormat) x.at("format").bad(std::string("\"") + kFormat + "\"");
   Record rec;
   rec.dut_id = r.at("dut_id").str();
   rec.station_id = r.at("station_id").str();
   rec.start_time_millis = r.at("start_time_millis").integer();
   rec.end_time_millis = r.at("end_time_millis").integer();
-  rec.outcome = r.at("outcome").outcome();
+  rec.outcome = x.at("outcome").outcome();
   const auto det = r.at("outcome_details");
   for (std::size_t i = 0; i < det.size(); ++i)
     rec.outcome_details.push_back({det.at(i).at("code").str(), det.at(i).at("description").str()});
   const auto meta = r.at("metadata");
-  if (!meta.j.is_object()) meta.bad("an object");
-  for (const auto& [k, v] : meta.j.items()) rec.metadata[k] = Reader{v, meta.path + "." + k}.str();
+  for (const auto& [k, v] : meta.object_items())
+    rec.metadata[k] = Reader{v, meta.path + "." + k}.str();
+  const auto as = x.at("attachments");
+  for (const auto& [key, a] : as.object_items())
+    rec.attachments.push_back(read_attachment(key, {a, as.path + "." + key}));
   const auto ph = r.at("phases");
-  for (std::size_t i = 0; i < ph.size(); ++i) rec.phases.push_back(read_phase(ph.at(i)));
-  const auto at = r.at("attachments");
-  for (std::size_t i = 0; i < at.size(); ++i) {
-    const auto a = at.at(i);
-    rec.attachments.push_back({a.at("name").str(), a.at("path").str(), a.at("mimetype").str(),
-                               a.at("sha256").str(), a.at("size").integer()});
-  }
+  for (std::size_t i = 0; i < ph.size(); ++i)
+    rec.phases.push_back(read_phase(ph.at(i), rec.attachments));
   const auto lg = r.at("log_records");
   for (std::size_t i = 0; i < lg.size(); ++i) {
     const auto l = lg.at(i);
@@ -371,13 +541,12 @@ Record from_json(const std::string& text) {
         {level.j.is_string() ? level.str() : log_level_name(static_cast<int>(level.integer())),
          l.at("logger_name").str(), l.at("message").str(), l.at("timestamp_millis").integer()});
   }
-  const auto leds = r.at("leds_world_mm");
+  const auto leds = x.at("leds_world_mm");
   for (std::size_t i = 0; i < leds.size(); ++i)
     rec.leds_world_mm.push_back(leds.at(i).numbers<3>());
-  rec.sensor_units = read_units(r.at("sensor_units"));
-  // Since ypsrig 0.2 (absent from older records).
-  if (r.j.contains("sensor_models")) {
-    const auto ms = r.at("sensor_models");
+  rec.sensor_units = read_units(x.at("sensor_units"));
+  {
+    const auto ms = x.at("sensor_models");
     for (std::size_t i = 0; i < ms.size(); ++i) {
       const auto m = ms.at(i);
       SensorModelInfo info;
@@ -396,8 +565,8 @@ Record from_json(const std::string& text) {
       rec.sensor_models.push_back(std::move(info));
     }
   }
-  if (r.j.contains("placements")) {
-    const auto ps = r.at("placements");
+  {
+    const auto ps = x.at("placements");
     for (std::size_t i = 0; i < ps.size(); ++i) {
       const auto p = ps.at(i);
       rec.placements.push_back(

@@ -14,121 +14,159 @@ std::string attr(const std::string& s) {
   return detail::xml_escape(s, true);
 }
 
-struct Case {
-  std::string classname, name;
-  std::int64_t ns = 0;
-  std::string kind;  // "", "failure", "error", "skipped"
-  std::string message, body;
-};
-
 std::string with_unit(double v, const Unit& u) {
   return format_double(v) + (u.suffix.empty() ? "" : " " + u.suffix);
 }
+
+std::string limit_text(const Measurement& m) {
+  return m.limits.describe() + (m.units.suffix.empty() ? "" : " " + m.units.suffix);
+}
+
+// One <failure>, <error> or <skipped> of a test case.
+struct Verdict {
+  std::string element, type, message, body;
+};
+
+struct Case {
+  std::string classname, name;
+  std::int64_t ns = 0;  // station time
+  std::vector<Verdict> verdicts;
+  std::string out;  // <system-out>: every measurement, passing ones too
+};
+
+Case phase_case(const std::string& proc, const Phase& p) {
+  const std::string group = p.group.empty() ? p.name : p.group;
+  Case c{proc + "." + group,
+         p.name + (p.attempt > 1 ? "#" + std::to_string(p.attempt) : ""),
+         p.duration_ns(),
+         {},
+         ""};
+  std::ostringstream out;
+  if (!p.never_ran())
+    out << "station time " << seconds(p.duration_ns()) << " s, attempt " << p.attempt << "\n";
+  for (const auto& m : p.measurements) {
+    out << m.name << " = " << with_unit(m.measured_value, m.units) << ", limit " << limit_text(m)
+        << (m.statistic.empty() ? "" : ", statistic " + m.statistic) << ": " << to_string(m.outcome)
+        << (m.marginal ? " (marginal)" : "") << "\n";
+    if (m.outcome == Outcome::kFail) {
+      const std::string msg =
+          m.name + " = " + with_unit(m.measured_value, m.units) + ", limit " + limit_text(m);
+      c.verdicts.push_back({"failure", "FAIL", msg,
+                            msg + (m.statistic.empty() ? "" : " (statistic " + m.statistic + ")")});
+    }
+  }
+  if (!p.message.empty()) out << p.message << "\n";
+  c.out = out.str();
+  const std::string why = p.message.empty() ? "" : ": " + p.message;
+  switch (p.outcome) {
+    case Outcome::kError:
+    case Outcome::kAborted:
+    case Outcome::kTimeout:
+      c.verdicts.push_back({"error", to_string(p.outcome), to_string(p.outcome) + why, ""});
+      break;
+    case Outcome::kFail:
+      if (c.verdicts.empty())
+        c.verdicts.push_back({"failure", "FAIL", p.message.empty() ? "FAIL" : p.message, ""});
+      break;
+    case Outcome::kSkip:
+      c.verdicts.push_back({"skipped", "SKIP", p.message, ""});
+      break;
+    default:
+      break;
+  }
+  return c;
+}
+
+struct Suite {
+  std::string group;
+  std::int64_t start_millis = 0;
+  std::vector<Case> cases;
+};
 
 }  // namespace
 
 std::string to_junit(const Record& r) {
   const std::string proc =
       r.metadata.contains("procedure") ? r.metadata.at("procedure") : std::string("procedure");
-  // Suites in order of first appearance of their group.
-  std::vector<std::string> order;
-  std::map<std::string, std::vector<Case>> suites;
+  // Suites in order of first appearance of their group. A group step is not
+  // a test case: its steps are, and its time is theirs (not counted twice).
+  std::vector<Suite> suites;
+  std::map<std::string, std::size_t> index;
+  std::int64_t station0 = -1, station1 = 0;
   for (const auto& p : r.phases) {
+    if (p.kind == "group") continue;
     const std::string group = p.group.empty() ? p.name : p.group;
-    if (!suites.contains(group)) order.push_back(group);
-    auto& cases = suites[group];
-    const std::string cls = proc + "." + group + "." + p.name;
-    const std::string suffix = p.attempt > 1 ? "#" + std::to_string(p.attempt) : "";
-    const std::int64_t dur = p.end_ns - p.start_ns;
-    bool failed_measurement = false;
-    for (const auto& m : p.measurements) {
-      Case c{cls, m.name + suffix, 0, "", "", ""};
-      if (m.outcome == Outcome::kFail) {
-        failed_measurement = true;
-        c.kind = "failure";
-        c.message = m.name + " = " + with_unit(m.measured_value, m.units) + ", limit " +
-                    m.limits.describe() + (m.units.suffix.empty() ? "" : " " + m.units.suffix);
-        c.body = c.message + (m.statistic.empty() ? "" : " (statistic " + m.statistic + ")");
-      } else if (m.outcome == Outcome::kError || m.outcome == Outcome::kAborted) {
-        c.kind = "error";
-        c.message = m.name + ": " + to_string(m.outcome);
-      } else if (m.outcome == Outcome::kSkip || m.outcome == Outcome::kUnset) {
-        c.kind = "skipped";
-        c.message = m.name + ": not measured";
-      }
-      cases.push_back(c);
+    if (!index.contains(group)) {
+      index[group] = suites.size();
+      suites.push_back({group, p.start_time_millis, {}});
     }
-    const bool errored = p.outcome == Outcome::kError || p.outcome == Outcome::kAborted;
-    if (p.measurements.empty() || (errored && !failed_measurement)) {
-      // The phase itself is a test case: it carries the time and the error.
-      Case c{cls, p.name + suffix, dur, "", "", ""};
-      if (errored) {
-        c.kind = "error";
-        c.message = std::string(to_string(p.outcome)) + (p.message.empty() ? "" : ": " + p.message);
-      } else if (p.outcome == Outcome::kFail) {
-        c.kind = "failure";
-        c.message = p.message.empty() ? "FAIL" : p.message;
-      } else if (p.outcome == Outcome::kSkip) {
-        c.kind = "skipped";
-        c.message = p.message;
-      }
-      cases.push_back(c);
-    } else if (!cases.empty()) {
-      cases[cases.size() - p.measurements.size()].ns = dur;  // phase time on its first case
+    suites[index[group]].cases.push_back(phase_case(proc, p));
+    if (!p.never_ran()) {
+      if (station0 < 0) station0 = p.start_ns;
+      station1 = std::max(station1, p.end_ns);
     }
   }
 
-  std::ostringstream o;
-  int tests = 0, failures = 0, errors = 0;
+  const auto count = [](const Suite& s, const char* element) {
+    int n = 0;
+    for (const auto& c : s.cases)
+      for (const auto& v : c.verdicts)
+        if (v.element == element) {
+          ++n;
+          break;
+        }
+    return n;
+  };
+  const auto suite_ns = [](const Suite& s) {
+    std::int64_t ns = 0;
+    for (const auto& c : s.cases) ns += c.ns;
+    return ns;
+  };
+  std::size_t tests = 0;
+  int failures = 0, errors = 0;
   std::int64_t total_ns = 0;
-  for (const auto& [g, cases] : suites)
-    for (const auto& c : cases) {
-      ++tests;
-      failures += c.kind == "failure";
-      errors += c.kind == "error";
-      total_ns += c.ns;
-    }
+  for (const auto& s : suites) {
+    tests += s.cases.size();
+    failures += count(s, "failure");
+    errors += count(s, "error");
+    total_ns += suite_ns(s);
+  }
+
+  std::ostringstream o;
   o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
   o << "<testsuites name=\"" << attr(proc) << "\" tests=\"" << tests << "\" failures=\"" << failures
     << "\" errors=\"" << errors << "\" time=\"" << seconds(total_ns) << "\">\n";
-  int id = 0;
-  for (const auto& g : order) {
-    const auto& cases = suites[g];
-    int f = 0, e = 0, s = 0;
-    std::int64_t ns = 0;
-    for (const auto& c : cases) {
-      f += c.kind == "failure";
-      e += c.kind == "error";
-      s += c.kind == "skipped";
-      ns += c.ns;
+  for (std::size_t id = 0; id < suites.size(); ++id) {
+    const auto& s = suites[id];
+    o << "  <testsuite name=\"" << attr(proc + "." + s.group) << "\" tests=\"" << s.cases.size()
+      << "\" failures=\"" << count(s, "failure") << "\" errors=\"" << count(s, "error")
+      << "\" skipped=\"" << count(s, "skipped") << "\" time=\"" << seconds(suite_ns(s))
+      << "\" timestamp=\"" << attr(iso_utc(s.start_millis)) << "\" hostname=\""
+      << attr(r.station_id) << "\" id=\"" << id << "\" package=\"" << attr(proc) << "\">\n";
+    if (id == 0) {
+      // The run's identity, once (testsuites has no properties in junit-10.xsd).
+      o << "    <properties>\n";
+      const auto prop = [&](const std::string& k, const std::string& v) {
+        o << "      <property name=\"" << attr(k) << "\" value=\"" << attr(v) << "\"/>\n";
+      };
+      prop("dut_id", r.dut_id);
+      prop("station_id", r.station_id);
+      prop("outcome", to_string(r.outcome));
+      prop("marginal", r.marginal() ? "true" : "false");
+      prop("wall_time_s", seconds((r.end_time_millis - r.start_time_millis) * 1000000));
+      prop("station_time_s", seconds(station0 < 0 ? 0 : station1 - station0));
+      for (const auto& [k, v] : r.metadata) prop(k, v);
+      o << "    </properties>\n";
     }
-    o << "  <testsuite name=\"" << attr(proc + "." + g) << "\" tests=\"" << cases.size()
-      << "\" failures=\"" << f << "\" errors=\"" << e << "\" skipped=\"" << s << "\" time=\""
-      << seconds(ns) << "\" timestamp=\"" << attr(iso_utc(r.start_time_millis)) << "\" id=\""
-      << id++ << "\" package=\"" << attr(proc) << "\">\n";
-    o << "    <properties>\n";
-    const auto prop = [&](const std::string& k, const std::string& v) {
-      o << "      <property name=\"" << attr(k) << "\" value=\"" << attr(v) << "\"/>\n";
-    };
-    prop("dut_id", r.dut_id);
-    prop("station_id", r.station_id);
-    prop("outcome", to_string(r.outcome));
-    prop("marginal", r.marginal() ? "true" : "false");
-    for (const auto& [k, v] : r.metadata) prop(k, v);
-    o << "    </properties>\n";
-    for (const auto& c : cases) {
+    for (const auto& c : s.cases) {
       o << "    <testcase classname=\"" << attr(c.classname) << "\" name=\"" << attr(c.name)
-        << "\" time=\"" << seconds(c.ns) << "\"";
-      if (c.kind.empty()) {
-        o << "/>\n";
-        continue;
-      }
-      o << ">\n      <" << c.kind << " type=\""
-        << (c.kind == "failure" ? "FAIL"
-            : c.kind == "error" ? "ERROR"
-                                : "SKIP")
-        << "\" message=\"" << attr(c.message) << "\">" << detail::xml_escape(c.body, false) << "</"
-        << c.kind << ">\n    </testcase>\n";
+        << "\" time=\"" << seconds(c.ns) << "\">\n";
+      for (const auto& v : c.verdicts)
+        o << "      <" << v.element << " type=\"" << v.type << "\" message=\"" << attr(v.message)
+          << "\">" << detail::xml_escape(v.body, false) << "</" << v.element << ">\n";
+      if (!c.out.empty())
+        o << "      <system-out>" << detail::xml_escape(c.out, false) << "</system-out>\n";
+      o << "    </testcase>\n";
     }
     o << "  </testsuite>\n";
   }

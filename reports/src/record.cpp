@@ -20,6 +20,8 @@ const char* to_string(Outcome o) {
       return "ERROR";
     case Outcome::kAborted:
       return "ABORTED";
+    case Outcome::kTimeout:
+      return "TIMEOUT";
     case Outcome::kRunning:
       return "RUNNING";
     case Outcome::kSkip:
@@ -32,10 +34,10 @@ const char* to_string(Outcome o) {
 
 Outcome outcome_from_string(const std::string& s) {
   for (Outcome o : {Outcome::kPass, Outcome::kFail, Outcome::kError, Outcome::kAborted,
-                    Outcome::kRunning, Outcome::kSkip, Outcome::kUnset})
+                    Outcome::kTimeout, Outcome::kRunning, Outcome::kSkip, Outcome::kUnset})
     if (s == to_string(o)) return o;
-  throw std::invalid_argument("outcome '" + s +
-                              "': expected PASS, FAIL, ERROR, ABORTED, RUNNING, SKIP or UNSET");
+  throw std::invalid_argument(
+      "outcome '" + s + "': expected PASS, FAIL, ERROR, ABORTED, TIMEOUT, RUNNING, SKIP or UNSET");
 }
 
 Unit unit_for(const std::string& suffix) {
@@ -63,15 +65,34 @@ Unit unit_for(const std::string& suffix) {
   return {it->second.first, it->second.second, suffix};
 }
 
+namespace {
+// A derived bound (equals +/- tolerance, bound -/+ marginal band) to 12
+// significant digits, so that 3 - 0.2 reads "2.8", not "2.8000000000000003".
+std::string bound_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.12g", v);
+  return buf;
+}
+}  // namespace
+
 std::vector<std::string> Limits::validators() const {
   std::vector<std::string> v;
-  if (equals) v.push_back("x == " + format_double(*equals) + " +/- " + format_double(tolerance));
-  if (min && max)
-    v.push_back(format_double(*min) + " <= x <= " + format_double(*max));
-  else if (min)
-    v.push_back("x >= " + format_double(*min));
-  else if (max)
-    v.push_back("x <= " + format_double(*max));
+  if (equals) {
+    if (tolerance == 0)
+      v.push_back("x == " + format_double(*equals));
+    else
+      v.push_back(bound_text(*equals - tolerance) + " <= x <= " + bound_text(*equals + tolerance));
+  }
+  if (min || max) {
+    // OpenHTF's InRange: "min <= Marginal:mmin <= x <= Marginal:mmax <= max".
+    std::string s;
+    if (min) s += format_double(*min) + " <= ";
+    if (min && marginal > 0) s += "Marginal:" + bound_text(*min + marginal) + " <= ";
+    s += "x";
+    if (max && marginal > 0) s += " <= Marginal:" + bound_text(*max - marginal);
+    if (max) s += " <= " + format_double(*max);
+    v.push_back(s);
+  }
   return v;
 }
 

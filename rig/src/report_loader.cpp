@@ -2,7 +2,10 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
+#include <set>
 
 #include "ypsrig/rig/config/rig_file.hpp"
 #include "ypsrig/rig/journal/run_models.hpp"
@@ -16,30 +19,57 @@ namespace {
 namespace fs = std::filesystem;
 using reports::kNaN;
 
-// ---- version-1 journals: groups and the rig from the files ------------------
+// ---- the procedure file: step groups (version-1 journals), steps never run
 
-void collect_groups(const std::vector<procedure::Step>& steps, const std::string& group,
-                    std::map<std::string, std::string>& out) {
+struct ProcedureStep {
+  std::string name, kind, group;
+};
+
+void collect_steps(const std::vector<procedure::Step>& steps, const std::string& group,
+                   std::vector<ProcedureStep>& out) {
   for (const auto& s : steps) {
-    out[s.name] = group;
+    out.push_back({s.name, s.kind(), group});
     if (const auto* g = std::get_if<procedure::GroupStep>(&s.body))
-      collect_groups(g->steps, group + "." + s.name, out);
+      collect_steps(g->steps, group + "." + s.name, out);
   }
 }
 
-std::map<std::string, std::string> step_groups(const std::string& path) {
-  std::map<std::string, std::string> out;
+// Every step of the procedure file in order, with its section/group; empty
+// when the file is missing, does not parse, or is no longer the file the run
+// used (sha256 differs).
+std::vector<ProcedureStep> procedure_steps(const std::string& path, const std::string& sha256) {
+  std::vector<ProcedureStep> out;
   if (path.empty() || !fs::exists(path)) return out;
   try {
+    const auto h = journal::sha256_file(path);
+    if (!sha256.empty() && (!h || *h != sha256)) return out;
     const auto parsed = procedure::parse_procedure_file(path);
     if (!parsed.errors.empty()) return out;
-    collect_groups(parsed.procedure.setup, "setup", out);
-    collect_groups(parsed.procedure.main, "main", out);
-    collect_groups(parsed.procedure.teardown, "teardown", out);
+    collect_steps(parsed.procedure.setup, "setup", out);
+    collect_steps(parsed.procedure.main, "main", out);
+    collect_steps(parsed.procedure.teardown, "teardown", out);
   } catch (const std::exception&) {
-    out.clear();  // best effort: the report still renders without groups
+    out.clear();  // best effort: the report still renders without them
   }
   return out;
+}
+
+// The SHA-1 OpenHTF wants, of the file as it is now, when it is still the
+// file that was recorded (same SHA-256); "" otherwise.
+std::string sha1_if_unchanged(const std::string& path, const std::string& sha256) {
+  if (path.empty()) return "";
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return "";
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!sha256.empty() && journal::sha256_hex(bytes) != sha256) return "";
+  return journal::sha1_hex(bytes);
+}
+
+// The sequencer's message for a step that overran its timeout.
+bool timed_out(const journal::StepRecord& s) {
+  return s.outcome == journal::Outcome::kError &&
+         (s.message.starts_with("timeout:") ||
+          s.message.find("ran past its timeout") != std::string::npos);
 }
 
 // ---- sensor models ----------------------------------------------------------
@@ -155,7 +185,8 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
     r.log_records.push_back({l.level, logger_of(l.step), l.message,
                              reports::parse_iso_utc(l.utc).value_or(r.start_time_millis)});
   for (const auto& a : *attachments)
-    r.attachments.push_back({a.name, a.path, a.mimetype, a.sha256, a.size});
+    r.attachments.push_back(
+        {a.name, a.path, a.mimetype, a.sha256, a.size, sha1_if_unchanged(a.path, a.sha256), "", 0});
 
   // The sensor models, each from the pose after `after_pose` on.
   std::vector<ModelInUse> in_use;
@@ -172,6 +203,14 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
     r.sensor_models.push_back({m.source, m.step, m.attempt, m.path, m.sha256, m.created_utc,
                                m.model, m.points, m.design_verdict, m.design_message,
                                m.joint_mount_base, unit_infos(f, m.source != "rig")});
+    // The calibration file a calibrate step wrote belongs to that step.
+    if (m.source == "calibrate" && !m.path.empty()) {
+      std::error_code ec;
+      const auto size = fs::file_size(m.path, ec);
+      r.attachments.push_back({fs::path(m.path).filename().string(), m.path, "application/yaml",
+                               m.sha256, ec ? -1 : static_cast<std::int64_t>(size),
+                               sha1_if_unchanged(m.path, m.sha256), m.step, m.attempt});
+    }
     in_use.push_back({m.after_pose, f.sensor});
   }
   for (const auto& p : *placements)
@@ -193,9 +232,11 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
 
   // A version-1 journal: groups, LEDs and the nominal sensor from the files.
   std::map<std::string, std::string> groups;
+  const auto listed = options.with_files ? procedure_steps(id.procedure_path, id.procedure_sha256)
+                                         : std::vector<ProcedureStep>{};
   const bool v1 = models->empty();
   if (v1 && options.with_files) {
-    groups = step_groups(id.procedure_path);
+    for (const auto& st : listed) groups[st.name] = st.group;
     for (const auto& [name, path, sha] :
          {std::tuple{"procedure", id.procedure_path, id.procedure_sha256},
           std::tuple{"rig", id.rig_path, id.rig_sha256},
@@ -203,8 +244,9 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
       if (path.empty() || !attachments->empty()) continue;
       std::error_code ec;
       const auto size = fs::file_size(path, ec);
-      r.attachments.push_back(
-          {name, path, "application/yaml", sha, ec ? -1 : static_cast<std::int64_t>(size)});
+      r.attachments.push_back({name, path, "application/yaml", sha,
+                               ec ? -1 : static_cast<std::int64_t>(size),
+                               sha1_if_unchanged(path, sha), "", 0});
     }
     if (!id.rig_path.empty() && fs::exists(id.rig_path)) {
       try {
@@ -236,16 +278,29 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
     }
   }
 
+  // Wall time of a step: estimated from the station clock's offset since the
+  // first step (the journal records station time only).
+  const std::int64_t station0 = steps->empty() ? 0 : steps->front().started_ns;
+  const auto wall = [&](std::int64_t ns) {
+    return r.start_time_millis + (ns - station0) / 1000000;
+  };
+  std::set<std::string> ran;
   for (const auto& s : *steps) {
+    ran.insert(s.step);
     reports::Phase p;
     p.name = s.step;
     p.kind = s.kind;
     p.group = !s.group.empty() ? s.group : groups.contains(s.step) ? groups[s.step] : "";
     p.attempt = s.attempt;
-    p.outcome = to_report_outcome(s.outcome);
+    p.outcome = timed_out(s) ? reports::Outcome::kTimeout : to_report_outcome(s.outcome);
+    if (p.outcome == reports::Outcome::kTimeout && r.outcome == reports::Outcome::kError)
+      r.outcome = reports::Outcome::kTimeout;  // OpenHTF: the test timed out
     p.message = s.message;
     p.start_ns = s.started_ns;
     p.end_ns = s.finished_ns;
+    p.start_time_millis = wall(s.started_ns);
+    p.end_time_millis = wall(std::max(s.finished_ns, s.started_ns));
+    p.wall_time_estimated = true;
     for (const auto& m : *measurements) {
       if (m.step != s.step || m.attempt != s.attempt) continue;
       reports::Measurement out;
@@ -282,6 +337,20 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
     }
     r.phases.push_back(std::move(p));
   }
+  // Steps of the procedure the finished run never reached: skipped.
+  if (r.outcome != reports::Outcome::kRunning)
+    for (const auto& st : listed) {
+      if (ran.contains(st.name)) continue;
+      reports::Phase p;
+      p.name = st.name;
+      p.kind = st.kind;
+      p.group = st.group;
+      p.attempt = 0;
+      p.outcome = reports::Outcome::kSkip;
+      p.message = "not run: the run ended before this step";
+      p.start_time_millis = p.end_time_millis = r.end_time_millis;
+      r.phases.push_back(std::move(p));
+    }
   return r;
 }
 

@@ -8,8 +8,10 @@
 // data (commanded/actual stage position, ground truth, solved pose, every
 // unit's raw reading of every LED).
 //
-// Units: positions mm, angles rad, image coordinates px, times: *_millis are
-// Unix epoch milliseconds (UTC), *_ns the run clock's monotonic nanoseconds.
+// Units: positions mm, angles rad, image coordinates px. Two clocks: *_millis
+// are wall time, Unix epoch milliseconds (UTC); *_ns are station time, the
+// rig clock's monotonic nanoseconds (on the simulated rig a simulated clock
+// that runs much faster than the wall clock).
 // A value that does not exist (not measured, not solved, unknown) is NaN and
 // is written as JSON null.
 //
@@ -29,8 +31,9 @@ namespace ypsrig::reports {
 
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// The union of OpenHTF's test, phase and measurement outcomes.
-enum class Outcome { kPass, kFail, kError, kAborted, kRunning, kSkip, kUnset };
+// The union of OpenHTF's test, phase and measurement outcomes. kTimeout: a
+// step ran past its timeout (OpenHTF's test outcome TIMEOUT).
+enum class Outcome { kPass, kFail, kError, kAborted, kTimeout, kRunning, kSkip, kUnset };
 const char* to_string(Outcome o);
 // Throws std::invalid_argument naming the text and what was expected.
 Outcome outcome_from_string(const std::string& s);
@@ -51,7 +54,9 @@ struct Limits {
   double tolerance = 0;  // for equals
   double marginal = 0;   // band inside each bound flagged as marginal
   bool empty() const { return !min && !max && !equals; }
-  // OpenHTF-style validator strings, e.g. "0 <= x <= 3", "x == 4 +/- 0.1".
+  // The validator strings OpenHTF's InRange writes: "0 <= x <= 3",
+  // "x <= Marginal:2.5 <= 3" (marginal band), "x == 4" (equals, no
+  // tolerance), "3.9 <= x <= 4.1" (equals with a tolerance).
   std::vector<std::string> validators() const;
   // "[0, 3]", "<= 3", "== 4 ± 0.1", "none".
   std::string describe() const;
@@ -101,23 +106,37 @@ struct PoseSample {
 };
 
 // One execution of one procedure step (a retry is a second Phase with
-// attempt 2, as OpenHTF repeats phase records).
+// attempt 2, as OpenHTF repeats phase records). A step of the procedure that
+// never ran (the run ended before it) is a Phase with outcome kSkip,
+// attempt 0 and no times.
 struct Phase {
   std::string name;
-  std::string kind;   // "measure", "home", "prompt", ...
+  std::string kind;   // "measure", "home", "prompt", "group", ...
   std::string group;  // the procedure section or step group; JUnit testsuite
   int attempt = 1;
   Outcome outcome = Outcome::kUnset;
   std::string message;
-  std::int64_t start_ns = 0, end_ns = 0;
+  std::int64_t start_ns = 0, end_ns = 0;  // station time
+  // Wall time (epoch ms). While the journal records only station time, the
+  // loader estimates it as the run's start plus the station-clock offset and
+  // sets wall_time_estimated.
+  std::int64_t start_time_millis = 0, end_time_millis = 0;
+  bool wall_time_estimated = false;
+  bool never_ran() const { return attempt == 0; }
+  std::int64_t duration_ns() const { return end_ns > start_ns ? end_ns - start_ns : 0; }
   std::vector<Measurement> measurements;
   std::vector<PoseSample> poses;
 };
 
+// A file the run used or wrote, by reference (path and hashes; the bytes
+// are not copied into the record).
 struct Attachment {
   std::string name, path, mimetype;
   std::string sha256;  // of the file's bytes, hex
   std::int64_t size = -1;
+  std::string sha1;  // OpenHTF's hash; "" when the file no longer has the recorded sha256
+  std::string step;  // the phase it belongs to; "" = an input of the whole run
+  int attempt = 0;
 };
 
 struct LogRecord {

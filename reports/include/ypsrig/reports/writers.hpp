@@ -12,18 +12,24 @@
 
 namespace ypsrig::reports {
 
-// OpenHTF-shaped JSON (2-space indent, fixed key order, shortest round-trip
-// numbers, NaN as null). record -> to_json -> from_json -> to_json is
-// byte-identical.
+// OpenHTF's JSON test record (openhtf/core/test_record.py as json_factory
+// writes it, attachments by reference instead of inline data) with ypsrig's
+// own fields under "ypsrig" keys: 2-space indent, fixed key order, shortest
+// round-trip numbers, NaN as null (or the key left out, as OpenHTF does for
+// an unset measured_value). record -> to_json -> from_json -> to_json is
+// byte-identical. docs/records.md describes every field.
 std::string to_json(const Record& r);
 Record from_json(const std::string& text);
 
 // JUnit XML, Ant/Surefire flavour (Jenkins xunit junit-10.xsd): one
-// <testsuite> per phase group, one <testcase> per measurement (classname
-// "<procedure>.<group>.<phase>", name = measurement name, "#<attempt>" for a
-// retry), <failure> with value, limit and unit; <error> for a phase that
-// errored or aborted without a failing measurement; record identity as
-// suite-level <properties>.
+// <testsuite> per step group (hostname = station id, timestamp = the
+// group's first step), one <testcase> per step execution (classname
+// "<procedure>.<group>", name = step, "#<attempt>" for a retry, time = the
+// step's station time; group steps are not test cases, so no time counts
+// twice); a <failure> per failing measurement with value, limit and unit;
+// <error> for an errored, aborted or timed-out step; <skipped> for a step
+// that never ran; every measurement, passing ones too, in <system-out>; the
+// run's identity as <properties> of the first suite only.
 std::string to_junit(const Record& r);
 
 // One self-contained HTML file (inline CSS and SVG, no script, no network):
