@@ -54,7 +54,7 @@ const char* outcome_class(Outcome o) {
 // A rectangular SVG plot with linear axes and "nice" ticks.
 class Plot {
  public:
-  static constexpr double kW = 340, kH = 230, kL = 52, kR = 12, kT = 26, kB = 38;
+  static constexpr double kW = 340, kH = 236, kL = 52, kR = 12, kT = 36, kB = 38;
 
   Plot(std::string title, std::string xlabel, std::string ylabel, double x0, double x1, double y0,
        double y1, bool equal_aspect = false)
@@ -107,23 +107,25 @@ class Plot {
     o << "<rect x=\"" << kL << "\" y=\"" << kT << "\" width=\"" << kW - kL - kR << "\" height=\""
       << kH - kT - kB << "\" class=\"frame\"/>";
     o << body_;
-    for (std::size_t i = 0; i < legend_.size(); ++i) {
-      const double y = kT + 10 + 11 * static_cast<double>(i), x = kW - kR - 8;
-      const auto& [cls, label] = legend_[i];
-      o << "<rect x=\"" << px(x - 6 - 6.2 * static_cast<double>(label.size()) - 14) << "\" y=\""
-        << px(y - 8) << "\" width=\"" << px(6.2 * static_cast<double>(label.size()) + 22)
-        << "\" height=\"11\" class=\"lgbg\"/>";
+    // The legend: one row between the title and the frame, right-aligned,
+    // so that it never hides data.
+    double x = kW - kR;
+    constexpr double kCharPx = 4.4, kRowY = 29;  // 8 px text
+    for (auto it = legend_.rbegin(); it != legend_.rend(); ++it) {
+      const auto& [cls, label] = *it;
+      o << "<text x=\"" << px(x) << "\" y=\"" << px(kRowY) << "\" text-anchor=\"end\" class=\"lg\">"
+        << esc(label) << "</text>";
+      x -= kCharPx * static_cast<double>(label.size()) + 4;
       if (cls == "bar" || cls == "bar2")
-        o << "<rect x=\"" << px(x - 7) << "\" y=\"" << px(y - 6)
+        o << "<rect x=\"" << px(x - 7) << "\" y=\"" << px(kRowY - 7)
           << "\" width=\"7\" height=\"7\" class=\"" << cls << "\"/>";
       else if (cls == "limit" || cls == "vec")
-        o << "<line x1=\"" << px(x - 10) << "\" x2=\"" << px(x) << "\" y1=\"" << px(y - 3)
-          << "\" y2=\"" << px(y - 3) << "\" class=\"" << cls << "\"/>";
+        o << "<line x1=\"" << px(x - 12) << "\" x2=\"" << px(x) << "\" y1=\"" << px(kRowY - 3)
+          << "\" y2=\"" << px(kRowY - 3) << "\" class=\"" << cls << "\"/>";
       else
-        o << "<circle cx=\"" << px(x - 4) << "\" cy=\"" << px(y - 3) << "\" r=\"2.6\" class=\""
+        o << "<circle cx=\"" << px(x - 4) << "\" cy=\"" << px(kRowY - 3) << "\" r=\"2.6\" class=\""
           << cls << "\"/>";
-      o << "<text x=\"" << px(x - 13) << "\" y=\"" << px(y)
-        << "\" text-anchor=\"end\" class=\"lg\">" << esc(label) << "</text>";
+      x -= 18;
     }
     o << "<text x=\"" << (kL + kW - kR) / 2 << "\" y=\"" << kH - 6
       << "\" text-anchor=\"middle\" class=\"al\">" << esc(xl_) << "</text>";
@@ -209,9 +211,7 @@ std::string plot_error_per_pose(const std::vector<Sample>& s, double limit) {
          static_cast<double>(s.size() - 1), 0, ymax);
   if (limit > 0) {
     p.add(line(p.X(0), p.Y(limit), p.X(static_cast<double>(s.size() - 1)), p.Y(limit), "limit"));
-    p.add("<text x=\"" + px(p.X(0) + 2) + "\" y=\"" + px(p.Y(limit) - 3) +
-          "\" class=\"lim\">limit " + num(limit) + " mm</text>");
-    p.legend("limit", "limit");
+    p.legend("limit", "limit " + num(limit) + " mm");
   }
   p.legend("pt", "within limit");
   if (limit > 0) p.legend("bad", "over limit");
@@ -425,6 +425,8 @@ std::string plot_residuals(const Record& r) {
 // The limits with the marginal band: "[0, 3]; marginal above 2.8".
 std::string limits_text(const Limits& l) {
   std::string s = l.describe();
+  if (l.marginal > 0 && l.equals && !l.min && !l.max)
+    s += "; marginal beyond \u00b1" + num(l.tolerance - l.marginal);
   if (l.marginal > 0 && (l.min || l.max)) {
     s += "; marginal";
     if (l.min) s += " below " + num(*l.min + l.marginal);
@@ -518,7 +520,7 @@ td.pass{color:#1a7f37;font-weight:bold}td.fail{color:#c62828;font-weight:bold}td
 .plot circle.bad{fill:#c62828}.plot circle.led{fill:#f2b705;stroke:#6b5000;stroke-width:0.6}
 .plot .limit{stroke:#c62828;stroke-dasharray:4 3;stroke-width:1}.plot .vec{stroke:#c62828;stroke-width:1}
 .plot .bar{fill:#1f5fa8}.plot .bar2{fill:#9db9de}
-.plot .lg{font-size:8px}.plot .lgbg{fill:#fff;opacity:0.85}.plot .lim{font-size:8px;fill:#c62828}
+.plot .lg{font-size:8px}
 .note{font-size:8.5pt;color:#444;margin:2px 0}
 @page{size:A4;margin:0}
 @media print{body{margin:12mm;max-width:none}h2{break-after:avoid}table,svg{break-inside:avoid}.plots{gap:3mm}.plot{width:88mm;height:auto}}
@@ -564,7 +566,7 @@ std::string to_html(const Record& r) {
     std::string failed;
     for (const auto& m : p.measurements)
       if (m.outcome == Outcome::kFail)
-        failed += (failed.empty() ? "" : "; ") + m.name + " = " + format_double(m.measured_value) +
+        failed += (failed.empty() ? "" : "; ") + m.name + " = " + num(m.measured_value) +
                   (m.units.suffix.empty() ? "" : " " + m.units.suffix) + ", limit " +
                   m.limits.describe();
     if (!failed.empty()) text += ": " + failed;

@@ -138,7 +138,9 @@ J measurement_json(const Measurement& m) {
   if (const auto v = m.limits.validators(); !v.empty()) j["validators"] = v;
   if (!m.units.suffix.empty() || !m.units.code.empty()) j["units"] = unit_json(m.units);
   if (!m.docstring.empty()) j["docstring"] = m.docstring;
-  if (std::isfinite(m.measured_value)) j["measured_value"] = m.measured_value;
+  // null when not measured (OpenHTF leaves the key out; null keeps readers
+  // that index it simple).
+  j["measured_value"] = num(m.measured_value);
   j["ypsrig"] = J{{"outcome", to_string(m.outcome)},
                   {"limits", limits_json(m.limits)},
                   {"statistic", m.statistic},
@@ -487,7 +489,6 @@ std::string to_json(const Record& r) {
       {"phases", phases},
       {"subtests", J::array()},
       {"branches", J::array()},
-      {"checkpoints", J::array()},
       {"diagnosers", J::array()},
       {"diagnoses", J::array()},
       {"log_records", logs},

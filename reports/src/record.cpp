@@ -75,24 +75,38 @@ std::string bound_text(double v) {
 }
 }  // namespace
 
+namespace {
+// OpenHTF's InRange text: "lo <= Marginal:lo+band <= x <= Marginal:hi-band <= hi".
+std::string in_range(const std::optional<std::string>& lo, const std::optional<std::string>& mlo,
+                     const std::optional<std::string>& mhi, const std::optional<std::string>& hi) {
+  std::string s;
+  if (lo) s += *lo + " <= ";
+  if (mlo) s += "Marginal:" + *mlo + " <= ";
+  s += "x";
+  if (mhi) s += " <= Marginal:" + *mhi;
+  if (hi) s += " <= " + *hi;
+  return s;
+}
+}  // namespace
+
 std::vector<std::string> Limits::validators() const {
+  using S = std::optional<std::string>;
+  const bool m = marginal > 0;
   std::vector<std::string> v;
   if (equals) {
     if (tolerance == 0)
       v.push_back("x == " + format_double(*equals));
     else
-      v.push_back(bound_text(*equals - tolerance) + " <= x <= " + bound_text(*equals + tolerance));
+      v.push_back(in_range(bound_text(*equals - tolerance),
+                           m ? S(bound_text(*equals - tolerance + marginal)) : S(),
+                           m ? S(bound_text(*equals + tolerance - marginal)) : S(),
+                           bound_text(*equals + tolerance)));
   }
-  if (min || max) {
-    // OpenHTF's InRange: "min <= Marginal:mmin <= x <= Marginal:mmax <= max".
-    std::string s;
-    if (min) s += format_double(*min) + " <= ";
-    if (min && marginal > 0) s += "Marginal:" + bound_text(*min + marginal) + " <= ";
-    s += "x";
-    if (max && marginal > 0) s += " <= Marginal:" + bound_text(*max - marginal);
-    if (max) s += " <= " + format_double(*max);
-    v.push_back(s);
-  }
+  if (min || max)
+    v.push_back(in_range(min ? S(format_double(*min)) : S(),
+                         min && m ? S(bound_text(*min + marginal)) : S(),
+                         max && m ? S(bound_text(*max - marginal)) : S(),
+                         max ? S(format_double(*max)) : S()));
   return v;
 }
 

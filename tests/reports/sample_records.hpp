@@ -90,8 +90,8 @@ inline Record sample_record(Kind kind) {
                 {"procedure_sha256", std::string(64, 'a')},
                 {"rig_sha256", std::string(64, 'b')},
                 {"run_id", "7"}};
-  r.attachments = {
-      {"procedure", "procedures/acceptance.yaml", "application/yaml", std::string(64, 'a'), 1234}};
+  r.attachments = {{"procedure", "procedures/acceptance.yaml", "application/yaml",
+                    std::string(64, 'a'), 1234, std::string(40, 'f'), "", 0}};
   r.leds_world_mm = {{-300, -300, 2000}, {300, -300, 2000}, {300, 300, 2000}, {-300, 300, 2000}};
   for (int u = 0; u < 3; ++u)
     r.sensor_units.push_back({"unit " + std::to_string(u + 1),
@@ -150,6 +150,12 @@ inline Record sample_record(Kind kind) {
     }
   }
   r.end_time_millis = r.start_time_millis + r.phases.back().end_ns / 1000000;
+  // Wall time as the loader estimates it from the station clock.
+  for (auto& p : r.phases) {
+    p.start_time_millis = r.start_time_millis + p.start_ns / 1000000;
+    p.end_time_millis = r.start_time_millis + p.end_ns / 1000000;
+    p.wall_time_estimated = true;
+  }
   r.log_records = {
       {"INFO", "ypsrig.phase.serial", "prompt 'serial': answer 'YPS-0002'", r.start_time_millis},
       {"WARNING", "ypsrig.phase.accuracy", "retrying accuracy in 1 s (attempt 2 of 2)",

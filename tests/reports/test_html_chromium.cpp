@@ -153,11 +153,14 @@ TEST_F(HtmlInChromium, ScreenshotOfAFailingRunShowsVerdictAndPlots) {
   EXPECT_GT(blue, 500u) << "no plot series";
 }
 
-TEST_F(HtmlInChromium, PrintsToPdf) {
-  if (::access("/usr/bin/pdfinfo", X_OK) != 0) GTEST_SKIP() << "pdfinfo (poppler-utils) missing";
+TEST_F(HtmlInChromium, PrintsToA4PdfWithoutTheBrowsersHeaderAndFooter) {
+  if (::access("/usr/bin/pdfinfo", X_OK) != 0 || ::access("/usr/bin/pdftotext", X_OK) != 0)
+    GTEST_SKIP() << "pdfinfo/pdftotext (poppler-utils) missing";
   const fs::path pdf = dir_ / "report.pdf";
-  const auto r =
-      testing::run_command(chromium("--no-pdf-header-footer --print-to-pdf=" + pdf.string()));
+  // Printed as a user prints it: without --no-pdf-header-footer, Chromium puts
+  // the date, title, URL and page numbers in the page margin; the report's
+  // @page margin 0 leaves it no room.
+  const auto r = testing::run_command(chromium("--print-to-pdf=" + pdf.string()));
   ASSERT_TRUE(fs::exists(pdf)) << r.output;
   const auto info = testing::run_command("pdfinfo " + pdf.string());
   ASSERT_EQ(info.code, 0) << info.output;
@@ -166,6 +169,11 @@ TEST_F(HtmlInChromium, PrintsToPdf) {
   EXPECT_GE(std::stoi(info.output.substr(at + 6)), 1);
   // A4 is 595 x 842 pt.
   EXPECT_NE(info.output.find("(A4)"), std::string::npos) << info.output;
+  const auto text = testing::run_command("pdftotext " + pdf.string() + " -");
+  ASSERT_EQ(text.code, 0) << text.output;
+  EXPECT_NE(text.output.find("YPS-0002"), std::string::npos) << "the report itself is printed";
+  EXPECT_EQ(text.output.find("file://"), std::string::npos) << "the browser's footer (URL)";
+  EXPECT_EQ(text.output.find("report.html"), std::string::npos) << text.output.substr(0, 400);
 }
 
 }  // namespace

@@ -58,7 +58,7 @@ std::map<std::string, std::string> outcomes(const nlohmann::json& rec) {
 // The sensor models of a record that a calibrate step produced.
 std::vector<nlohmann::json> calibrate_results(const nlohmann::json& rec) {
   std::vector<nlohmann::json> out;
-  for (const auto& m : rec["sensor_models"])
+  for (const auto& m : rec["ypsrig"]["sensor_models"])
     if (m["source"] == "calibrate") out.push_back(m);
   return out;
 }
@@ -113,22 +113,22 @@ TEST_F(Procedures, CalibrationThenAcceptancePasses) {
   EXPECT_EQ(results[0]["path"], file.string());
   EXPECT_EQ(results[0]["units"].size(), 3u);
   EXPECT_TRUE(results[0]["joint_mount_base"].get<bool>()) << "the plan has yaw diversity";
-  EXPECT_EQ(crec["sensor_models"][0]["source"], "rig") << "it started from the nominal sensor";
+  EXPECT_EQ(crec["ypsrig"]["sensor_models"][0]["source"], "rig") << "it started from the nominal sensor";
 
   const auto acc = run("acceptance.yaml", kSim, "--calibration " + file.string());
   ASSERT_EQ(acc.code, 0) << acc.output;
   const auto rec = record(acc.output);
   EXPECT_EQ(rec["outcome"], "PASS");
   EXPECT_FALSE(rec["metadata"]["calibration_date"].get<std::string>().empty());
-  EXPECT_EQ(rec["sensor_models"][0]["source"], "calibration");
-  EXPECT_EQ(rec["sensor_models"][0]["path"], file.string());
+  EXPECT_EQ(rec["ypsrig"]["sensor_models"][0]["source"], "calibration");
+  EXPECT_EQ(rec["ypsrig"]["sensor_models"][0]["path"], file.string());
   // The image residuals are computed with the calibration the run measured
   // with (the nominal sensor would give 10-25 px on this as-built sensor).
   double sq = 0;
   std::size_t n = 0;
   for (const auto& p : rec["phases"])
-    if (p["kind"] == "measure")
-      for (const auto& pose : p["poses"])
+    if (p["ypsrig"]["kind"] == "measure")
+      for (const auto& pose : p["ypsrig"]["poses"])
         for (const auto& o : pose["observations"])
           if (!o["residual_px"].is_null()) {
             sq += o["residual_px"].get<double>() * o["residual_px"].get<double>();
@@ -147,8 +147,8 @@ TEST_F(Procedures, TheRigFilesCalibrationIsMeasuredWithAndValidated) {
   const auto r = run("acceptance.yaml", rig);
   ASSERT_EQ(r.code, 0) << r.output;
   const auto rec = record(r.output);
-  EXPECT_EQ(rec["sensor_models"][0]["source"], "calibration");
-  EXPECT_EQ(rec["sensor_models"][0]["path"], cal);
+  EXPECT_EQ(rec["ypsrig"]["sensor_models"][0]["source"], "calibration");
+  EXPECT_EQ(rec["ypsrig"]["sensor_models"][0]["path"], cal);
   EXPECT_EQ(rec["metadata"]["calibration_path"], cal);
 
   const auto bad = sim_variant("missing.yaml", "mount: {xyz: [0, 0, 85]",

@@ -35,29 +35,80 @@ TEST(RecordJson, RoundTripKeepsDoublesExactly) {
 TEST(RecordJson, NaNIsNullAndReadsBackAsNaN) {
   const Record r = sample_record(Kind::kFailing);
   const auto j = nlohmann::json::parse(to_json(r));
-  EXPECT_TRUE(j["phases"][2]["poses"][5]["solved"][0].is_null());
+  EXPECT_TRUE(j["phases"][2]["ypsrig"]["poses"][5]["solved"][0].is_null());
   const Record back = from_json(to_json(r));
   EXPECT_TRUE(std::isnan(back.phases[2].poses[5].solved[0]));
   EXPECT_FALSE(back.phases[2].poses[5].solved_ok());
 }
 
-TEST(RecordJson, HasOpenHtfTestRecordShape) {
+TEST(RecordJson, MeasurementsKeyedByNameWithOpenHtfValidatorsAndYpsrigExtras) {
   const auto j = nlohmann::json::parse(to_json(sample_record(Kind::kFailing)));
-  for (const char* key : {"dut_id", "station_id", "start_time_millis", "end_time_millis", "outcome",
-                          "outcome_details", "metadata", "phases", "attachments", "log_records"})
-    EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["outcome"], "FAIL");
-  const auto& m = j["phases"][1]["measurements"][0];
-  for (const char* key : {"name", "outcome", "validators", "units", "measured_value"})
-    EXPECT_TRUE(m.contains(key)) << key;
+  const auto& m = j["phases"][1]["measurements"]["point_error_max_mm"];
+  EXPECT_EQ(m["name"], "point_error_max_mm");
   EXPECT_EQ(m["units"]["code"], "MMT");
   EXPECT_EQ(m["units"]["suffix"], "mm");
-  EXPECT_EQ(m["validators"][0], "0 <= x <= 3");
-  // What OpenHTF leaves out: structured limits, marginal, retries, hashes.
-  EXPECT_EQ(m["limits"]["max"], 3.0);
-  EXPECT_TRUE(m.contains("marginal"));
-  EXPECT_EQ(j["phases"][2]["measurements"][0]["retry_count"], 1);
-  EXPECT_EQ(j["attachments"][0]["sha256"].get<std::string>().size(), 64u);
+  // The sample's limit: [0, 3] with a 0.3 marginal band inside each bound.
+  EXPECT_EQ(m["validators"][0], "0 <= Marginal:0.3 <= x <= Marginal:2.7 <= 3");
+  // What OpenHTF leaves out, under "ypsrig": structured limits, marginal, retries.
+  EXPECT_EQ(m["ypsrig"]["limits"]["max"], 3.0);
+  EXPECT_TRUE(m["ypsrig"].contains("marginal"));
+  EXPECT_EQ(j["phases"][2]["measurements"]["point_error_max_mm"]["ypsrig"]["retry_count"], 1);
+  EXPECT_EQ(j["ypsrig"]["attachments"]["procedure"]["ypsrig"]["sha256"].get<std::string>().size(),
+            64u);
+  // Both clocks of a phase: wall (epoch ms) and station (ns).
+  EXPECT_EQ(j["phases"][1]["ypsrig"]["station_start_ns"], 2000000000);
+  EXPECT_EQ(j["phases"][1]["descriptor_id"], j["phases"][2]["descriptor_id"])
+      << "one descriptor for every attempt of a step";
+  EXPECT_NE(j["phases"][0]["descriptor_id"], j["phases"][1]["descriptor_id"]);
+}
+
+TEST(RecordJson, ValidatorStringsAreOpenHtfs) {
+  Limits l;
+  l.max = 3;
+  EXPECT_EQ(l.validators(), std::vector<std::string>{"x <= 3"});
+  l.marginal = 0.2;
+  EXPECT_EQ(l.validators(), std::vector<std::string>{"x <= Marginal:2.8 <= 3"});
+  l.min = 1;
+  EXPECT_EQ(l.validators(),
+            std::vector<std::string>{"1 <= Marginal:1.2 <= x <= Marginal:2.8 <= 3"});
+  Limits e;
+  e.equals = 4;
+  EXPECT_EQ(e.validators(), std::vector<std::string>{"x == 4"});
+  e.tolerance = 0.1;
+  EXPECT_EQ(e.validators(), std::vector<std::string>{"3.9 <= x <= 4.1"});
+  e.marginal = 0.02;
+  EXPECT_EQ(e.validators(),
+            std::vector<std::string>{"3.9 <= Marginal:3.92 <= x <= Marginal:4.08 <= 4.1"});
+}
+
+TEST(RecordJson, ATimedOutStepIsTimeoutWithANullPhaseResult) {
+  Record r = sample_record(Kind::kErroring);
+  r.phases[1].outcome = Outcome::kTimeout;
+  r.outcome = Outcome::kTimeout;
+  const auto j = nlohmann::json::parse(to_json(r));
+  EXPECT_EQ(j["outcome"], "TIMEOUT");
+  EXPECT_EQ(j["phases"][1]["outcome"], "ERROR") << "OpenHTF's phase outcomes have no TIMEOUT";
+  EXPECT_TRUE(j["phases"][1]["result"]["phase_result"].is_null()) << "OpenHTF's timeout";
+  EXPECT_EQ(j["phases"][1]["ypsrig"]["outcome"], "TIMEOUT");
+  EXPECT_EQ(from_json(to_json(r)).phases[1].outcome, Outcome::kTimeout);
+}
+
+TEST(RecordJson, AttachmentsBelongToTheirPhase) {
+  Record r = sample_record(Kind::kFailing);
+  r.attachments.push_back({"calibration.yaml", "/runs/calibration.yaml", "application/yaml",
+                           std::string(64, 'd'), 99, std::string(40, 'e'), "accuracy", 2});
+  const auto j = nlohmann::json::parse(to_json(r));
+  const auto& a = j["phases"][2]["attachments"]["calibration.yaml"];
+  EXPECT_EQ(a["mimetype"], "application/yaml");
+  EXPECT_EQ(a["sha1"], std::string(40, 'e'));
+  EXPECT_EQ(a["ypsrig"]["path"], "/runs/calibration.yaml") << "by reference, not inline data";
+  EXPECT_TRUE(j["phases"][1]["attachments"].empty()) << "attempt 1 has none";
+  EXPECT_TRUE(j["ypsrig"]["attachments"].contains("procedure")) << "the run's inputs";
+  const Record back = from_json(to_json(r));
+  ASSERT_EQ(back.attachments.size(), 2u);
+  EXPECT_EQ(back.attachments[1].step, "accuracy");
+  EXPECT_EQ(back.attachments[1].attempt, 2);
 }
 
 TEST(RecordJson, ModelsPlacementsAndLogLevelsRoundTrip) {
@@ -72,15 +123,23 @@ TEST(RecordJson, ModelsPlacementsAndLogLevelsRoundTrip) {
   EXPECT_EQ(back.log_records[1].level, "WARNING") << "written as OpenHTF's 30, read back by name";
 }
 
-TEST(RecordJson, ARecordOfAnEarlierVersionStillReads) {
-  // Before sensor models, placements and numeric log levels.
+TEST(RecordJson, AFormat1RecordIsRefusedSayingHowToGetANewOne) {
+  // Format 1 (before the OpenHTF layout): top-level "format", no "ypsrig".
   auto j = nlohmann::json::parse(to_json(sample_record(Kind::kPassing)));
-  j.erase("sensor_models");
-  j.erase("placements");
+  j.erase("ypsrig");
+  j["format"] = "ypsrig-record-1";
+  try {
+    (void)from_json(j.dump());
+    FAIL() << "read a format-1 record as format 2";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("ypsrig report RUN"), std::string::npos) << e.what();
+  }
+}
+
+TEST(RecordJson, LogLevelsByNameStillRead) {
+  auto j = nlohmann::json::parse(to_json(sample_record(Kind::kPassing)));
   j["log_records"][0]["level"] = "INFO";
-  const Record back = from_json(j.dump());
-  EXPECT_TRUE(back.sensor_models.empty());
-  EXPECT_EQ(back.log_records[0].level, "INFO");
+  EXPECT_EQ(from_json(j.dump()).log_records[0].level, "INFO");
 }
 
 TEST(RecordJson, EveryMetricUnitHasAnUneceCode) {
@@ -98,13 +157,15 @@ TEST(RecordJson, RenderingTwiceGivesTheSameBytes) {
 
 TEST(RecordJson, MalformedRecordNamesThePathAndWhatWasExpected) {
   auto j = nlohmann::json::parse(to_json(sample_record(Kind::kPassing)));
-  j["phases"][1]["measurements"][0]["outcome"] = "MAYBE";
+  j["phases"][1]["measurements"]["point_error_max_mm"]["ypsrig"]["outcome"] = "MAYBE";
   try {
     (void)from_json(j.dump());
     FAIL() << "accepted an unknown outcome";
   } catch (const std::invalid_argument& e) {
     const std::string what = e.what();
-    EXPECT_NE(what.find("$.phases[1].measurements[0].outcome"), std::string::npos) << what;
+    EXPECT_NE(what.find("$.phases[1].measurements.point_error_max_mm.ypsrig.outcome"),
+              std::string::npos)
+        << what;
     EXPECT_NE(what.find("MAYBE"), std::string::npos) << what;
     EXPECT_NE(what.find("PASS"), std::string::npos) << what;
   }

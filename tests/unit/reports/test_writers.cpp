@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <nlohmann/json.hpp>
 
 #include "../../reports/sample_records.hpp"
 #include "report_test_util.hpp"
@@ -68,12 +69,11 @@ TEST_F(Writers, JunitFailureCarriesValueLimitAndUnit) {
   const std::string msg =
       "point_error_max_mm = " + format_double(m.measured_value) + " mm, limit [0, 3] mm";
   EXPECT_NE(xml.find("<failure type=\"FAIL\" message=\"" + msg + "\""), std::string::npos) << xml;
-  // A suite per group, a unique classname + name per case (the retry gets #2).
+  // A suite per group, a test case per step execution (the retry gets #2).
   EXPECT_NE(xml.find("<testsuite name=\"yps-acceptance.setup\""), std::string::npos);
   EXPECT_NE(xml.find("<testsuite name=\"yps-acceptance.main\""), std::string::npos);
-  EXPECT_NE(xml.find("classname=\"yps-acceptance.main.accuracy\" name=\"point_error_max_mm#2\""),
-            std::string::npos);
-  // Identity at suite level, escaped.
+  EXPECT_NE(xml.find("classname=\"yps-acceptance.main\" name=\"accuracy#2\""), std::string::npos);
+  // Identity once, escaped.
   EXPECT_NE(xml.find("<property name=\"operator\" value=\"A. Tester &lt;qa&amp;co&gt;\"/>"),
             std::string::npos);
 }
@@ -85,6 +85,71 @@ TEST_F(Writers, JunitErrorForAnErroredPhase) {
             std::string::npos)
       << xml;
   EXPECT_NE(xml.find("errors=\"1\""), std::string::npos);
+}
+
+// What a CI server reads, by an independent parser (python3's xml.etree):
+// counts and times that add up, passing values visible, properties once,
+// hostname and timestamps, a step that never ran as skipped.
+TEST_F(Writers, JunitAsAnIndependentReaderSeesIt) {
+  if (testing::run_command("python3 --version").code != 0) GTEST_SKIP() << "no python3";
+  Record rec = sample_record(Kind::kPassing);
+  // A group step around accuracy: its time must not count twice.
+  Phase group;
+  group.name = "accuracy-group";
+  group.kind = "group";
+  group.group = "main";
+  group.outcome = Outcome::kPass;
+  group.start_ns = rec.phases[1].start_ns;
+  group.end_ns = rec.phases[1].end_ns;
+  rec.phases.insert(rec.phases.begin() + 1, group);
+  Phase never;
+  never.name = "park";
+  never.kind = "move";
+  never.group = "teardown";
+  never.attempt = 0;
+  never.outcome = Outcome::kSkip;
+  never.message = "not run: the run ended before this step";
+  rec.phases.push_back(never);
+  const fs::path f = dir_ / "run.xml";
+  testing::write_file(f, to_junit(rec));
+  const auto r = testing::run_command("python3 " + kSrc + "/tests/unit/reports/junit_summary.py " +
+                                      f.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["properties"], 6 + rec.metadata.size()) << "the run's properties, once";
+  ASSERT_EQ(j["suites"].size(), 3u) << "setup, main, teardown";
+  const auto& main = j["suites"][1];
+  EXPECT_EQ(main["hostname"], "bench-1");
+  EXPECT_EQ(main["timestamp"], iso_utc(rec.phases[2].start_time_millis));
+  ASSERT_EQ(main["cases"].size(), 1u) << "the group step is not a test case";
+  const auto& acc = main["cases"][0];
+  EXPECT_EQ(acc["name"], "accuracy");
+  const double step_s = static_cast<double>(rec.phases[2].duration_ns()) * 1e-9;
+  EXPECT_NEAR(acc["time"].get<double>(), step_s, 0.001) << "the step's own time";
+  EXPECT_NE(
+      acc["system_out"].get<std::string>().find(
+          "point_error_max_mm = " + format_double(rec.phases[2].measurements[0].measured_value)),
+      std::string::npos)
+      << "a passing value is visible: " << acc["system_out"];
+  EXPECT_TRUE(acc["verdicts"].empty());
+  const auto& park = j["suites"][2]["cases"][0];
+  EXPECT_EQ(park["name"], "park");
+  EXPECT_EQ(park["verdicts"][0], "skipped");
+  EXPECT_EQ(park["time"], 0.0);
+}
+
+TEST_F(Writers, JunitReaderNoticesTimesThatDoNotAddUp) {
+  // The reader above can fail: a suite whose time is not its cases'.
+  if (testing::run_command("python3 --version").code != 0) GTEST_SKIP() << "no python3";
+  std::string xml = to_junit(sample_record(Kind::kFailing));
+  const auto at = xml.find("time=\"", xml.find("<testsuite name=\"yps-acceptance.main\""));
+  xml.replace(at, xml.find('"', at + 6) + 1 - at, "time=\"999.000\"");
+  const fs::path f = dir_ / "bad.xml";
+  testing::write_file(f, xml);
+  const auto r = testing::run_command("python3 " + kSrc + "/tests/unit/reports/junit_summary.py " +
+                                      f.string());
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("add up"), std::string::npos) << r.output;
 }
 
 TEST_F(Writers, CsvHasEveryMeasurementAndObservation) {
@@ -120,7 +185,8 @@ TEST_F(Writers, HtmlIsSelfContainedWithVerdictFirstAndPlots) {
   std::size_t svgs = 0;
   for (auto at = html.find("<svg"); at != std::string::npos; at = html.find("<svg", at + 1)) ++svgs;
   EXPECT_EQ(svgs, 6u);
-  EXPECT_NE(html.find("@page{size:A4"), std::string::npos);
+  EXPECT_NE(html.find("@page{size:A4;margin:0}"), std::string::npos)
+      << "no page margin: no room for the browser's header and footer";
   EXPECT_NE(html.find("@media print"), std::string::npos);
   EXPECT_NE(html.find("Sensor model coefficients"), std::string::npos);
   // The calibration in use beside the identity; the log; depth by distance.
@@ -128,6 +194,38 @@ TEST_F(Writers, HtmlIsSelfContainedWithVerdictFirstAndPlots) {
   EXPECT_NE(html.find(std::string(64, 'c')), std::string::npos) << "its SHA-256";
   EXPECT_NE(html.find("retrying accuracy in 1 s"), std::string::npos) << "the log records";
   EXPECT_NE(html.find("distance to the LEDs seen"), std::string::npos);
+}
+
+std::size_t occurrences(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (auto at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+TEST_F(Writers, HtmlExplainsItsPlotsAndListsEveryFailingStep) {
+  const Record rec = sample_record(Kind::kFailing);
+  const std::string html = to_html(rec);
+  // Legends: mean/max bars, LEDs vs poses; the limit line labelled.
+  EXPECT_NE(html.find(">mean |error|</text>"), std::string::npos);
+  EXPECT_NE(html.find(">max |error|</text>"), std::string::npos);
+  EXPECT_NE(html.find(">LED</text>"), std::string::npos);
+  EXPECT_NE(html.find(">pose, solved</text>"), std::string::npos);
+  EXPECT_NE(html.find(">limit 3 mm</text>"), std::string::npos);
+  // The arrows' exaggeration and what the histogram counts.
+  EXPECT_NE(html.find("XY error vectors, drawn "), std::string::npos);
+  EXPECT_NE(html.find(">error \u00d7 "), std::string::npos);
+  EXPECT_NE(html.find("Histogram of the 3D position error"), std::string::npos);
+  // Marginal bands with the limits: [0, 3] with a 0.3 band.
+  EXPECT_NE(html.find("[0, 3]; marginal below 0.3 or above 2.7"), std::string::npos);
+  // Both failing attempts in the outcome details, with what failed.
+  EXPECT_NE(html.find("step 'accuracy' attempt 1: point_error_max_mm = "), std::string::npos);
+  EXPECT_NE(html.find("step 'accuracy' attempt 2: point_error_max_mm = "), std::string::npos);
+  // The calibration once (its block), not again in the identity table.
+  EXPECT_EQ(occurrences(html, "runs/calibration.yaml"), 1u);
+  // Both clocks, labelled.
+  EXPECT_NE(html.find("Duration, wall time"), std::string::npos);
+  EXPECT_NE(html.find("Steps, station time"), std::string::npos);
+  EXPECT_NE(html.find("<th>Station time (s)</th>"), std::string::npos);
 }
 
 TEST_F(Writers, EveryFormatRendersTheSameBytesTwice) {
