@@ -7,6 +7,9 @@
 #include <map>
 #include <set>
 
+#include <fmt/format.h>
+#include <openssl/evp.h>
+
 #include "ypsrig/rig/config/rig_file.hpp"
 #include "ypsrig/rig/journal/run_models.hpp"
 #include "ypsrig/rig/procedure/loader.hpp"
@@ -54,15 +57,20 @@ std::vector<ProcedureStep> procedure_steps(const std::string& path, const std::s
   return out;
 }
 
-// The SHA-1 OpenHTF wants, of the file as it is now, when it is still the
-// file that was recorded (same SHA-256); "" otherwise.
+// The SHA-1 OpenHTF wants (an attachment's identity there, not security), of the file as it is now,
+// when it is still the file that was recorded (same SHA-256); "" otherwise.
 std::string sha1_if_unchanged(const std::string& path, const std::string& sha256) {
   if (path.empty()) return "";
   std::ifstream in(path, std::ios::binary);
   if (!in) return "";
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (!sha256.empty() && journal::sha256_hex(bytes) != sha256) return "";
-  return journal::sha1_hex(bytes);
+  unsigned char md[EVP_MAX_MD_SIZE];
+  unsigned n = 0;
+  EVP_Digest(bytes.data(), bytes.size(), md, &n, EVP_sha1(), nullptr);
+  std::string hex;
+  for (unsigned i = 0; i < n; ++i) hex += fmt::format("{:02x}", md[i]);
+  return hex;
 }
 
 // The sequencer's message for a step that overran its timeout.

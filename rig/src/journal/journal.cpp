@@ -869,13 +869,6 @@ std::string sha256_hex(const std::string& bytes) {
   return hex(md, n);
 }
 
-std::string sha1_hex(const std::string& bytes) {
-  unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned n = 0;
-  EVP_Digest(bytes.data(), bytes.size(), md, &n, EVP_sha1(), nullptr);
-  return hex(md, n);
-}
-
 std::string utc_now() {
   const auto now = std::chrono::system_clock::now();
   const auto t = std::chrono::system_clock::to_time_t(now);

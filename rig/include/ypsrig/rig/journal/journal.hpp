@@ -275,8 +275,6 @@ class Journal {
 // SHA-256 of a file's bytes as 64 lower-case hex digits (traceability).
 Result<std::string> sha256_file(const std::string& path);
 std::string sha256_hex(const std::string& bytes);
-// SHA-1 (OpenHTF's attachment hash; not for security).
-std::string sha1_hex(const std::string& bytes);
 // The current wall-clock time as ISO-8601 UTC with milliseconds.
 std::string utc_now();
 
