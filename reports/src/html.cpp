@@ -562,7 +562,7 @@ std::string to_html(const Record& r) {
     if (p.outcome != Outcome::kFail && p.outcome != Outcome::kError &&
         p.outcome != Outcome::kAborted && p.outcome != Outcome::kTimeout)
       continue;
-    std::string text = "step '" + p.name + "' attempt " + std::to_string(p.attempt);
+    std::string text = "step " + p.name + ", attempt " + std::to_string(p.attempt);
     std::string failed;
     for (const auto& m : p.measurements)
       if (m.outcome == Outcome::kFail)

@@ -103,10 +103,9 @@ std::vector<std::string> Limits::validators() const {
                            bound_text(*equals + tolerance)));
   }
   if (min || max)
-    v.push_back(in_range(min ? S(format_double(*min)) : S(),
-                         min && m ? S(bound_text(*min + marginal)) : S(),
-                         max && m ? S(bound_text(*max - marginal)) : S(),
-                         max ? S(format_double(*max)) : S()));
+    v.push_back(in_range(
+        min ? S(format_double(*min)) : S(), min && m ? S(bound_text(*min + marginal)) : S(),
+        max && m ? S(bound_text(*max - marginal)) : S(), max ? S(format_double(*max)) : S()));
   return v;
 }
 

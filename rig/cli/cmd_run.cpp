@@ -62,6 +62,15 @@ std::string sha_or_empty(const std::string& path) {
   return h ? *h : "";
 }
 
+// Input files are recorded by absolute path (traceability: the record names
+// the file wherever it is read); "" stays "".
+std::string absolute_or_empty(const std::string& path) {
+  if (path.empty()) return "";
+  std::error_code ec;
+  const auto p = fs::absolute(path, ec);
+  return ec ? path : p.lexically_normal().string();
+}
+
 // Ctrl-C (or SIGTERM) once: terminate (the current step stops, teardown
 // runs); twice: abort (straight to the safe state). The signals are taken by
 // a thread with sigwait, so no handler and no global state is involved.
@@ -175,8 +184,9 @@ Result<void> journal_what_the_run_uses(rig::journal::Journal& j, rig::journal::R
     if (path.empty()) continue;
     std::error_code ec;
     const auto size = fs::file_size(path, ec);
-    if (auto r = j.add_attachment(run, {name, path, "application/yaml", sha_or_empty(path),
-                                        ec ? -1 : static_cast<std::int64_t>(size)});
+    if (auto r =
+            j.add_attachment(run, {name, absolute_or_empty(path), "application/yaml",
+                                   sha_or_empty(path), ec ? -1 : static_cast<std::int64_t>(size)});
         !r)
       return r;
   }
@@ -265,11 +275,11 @@ int run_command(const RunArgs& a) {
   id.station = a.station;
   id.operator_name = a.operator_name;
   id.software_version = YPSRIG_VERSION;
-  id.procedure_path = a.procedure;
+  id.procedure_path = absolute_or_empty(a.procedure);
   id.procedure_sha256 = sha_or_empty(a.procedure);
-  id.rig_path = a.rig;
+  id.rig_path = absolute_or_empty(a.rig);
   id.rig_sha256 = sha_or_empty(a.rig);
-  id.sensor_path = desc.sensor_file;
+  id.sensor_path = absolute_or_empty(desc.sensor_file);
   id.sensor_sha256 = sha_or_empty(desc.sensor_file);
   id.calibration_date = calibration_date;
   id.command_line = "ypsrig run " + a.procedure + " --rig " + a.rig +

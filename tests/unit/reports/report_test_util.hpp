@@ -46,14 +46,19 @@ inline void write_file(const std::filesystem::path& p, const std::string& text) 
 // must not depend on.
 inline std::string strip_volatile(std::string s) {
   static const std::regex kJsonTimes(
-      R"re(("(start_time_millis|end_time_millis|start_time_ns|end_time_ns|t_ns|timestamp_millis)": )-?[0-9]+)re");
+      R"re(("(start_time_millis|end_time_millis|station_start_ns|station_end_ns|t_ns|timestamp_millis)": )-?[0-9]+)re");
   static const std::regex kJsonUtc(R"re(("(started_utc|finished_utc)": )"[^"]*")re");
   static const std::regex kXmlAttrs(R"re(( (time|timestamp|hostname)=)"[^"]*")re");
   static const std::regex kIso(R"([0-9]{4}-[0-9]{2}-[0-9]{2}T[0-9:.]+Z)");
+  static const std::regex kXmlDurations(
+      R"re((<property name="(wall|station)_time_s" value=)"[^"]*")re");
+  static const std::regex kStationTime(R"(station time [0-9.]+ s)");
   s = std::regex_replace(s, kJsonTimes, "$1\"<volatile>\"");
   s = std::regex_replace(s, kJsonUtc, "$1\"<volatile>\"");
   s = std::regex_replace(s, kXmlAttrs, "$1\"<volatile>\"");
   s = std::regex_replace(s, kIso, "<volatile>");
+  s = std::regex_replace(s, kXmlDurations, "$1\"<volatile>\"");
+  s = std::regex_replace(s, kStationTime, "station time <volatile> s");
   return s;
 }
 

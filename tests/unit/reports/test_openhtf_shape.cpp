@@ -177,8 +177,9 @@ TEST(OpenHtfShape, TheCheckNoticesAListOfMeasurementsAndAWrongType) {
   // The check above can fail: format 1 wrote measurements as a list, and
   // phase times in nanoseconds under other names.
   json p = json::parse(to_json(testing::sample_record(Kind::kPassing)))["phases"][1];
-  p["measurements"] = json::array();
-  EXPECT_NONFATAL_FAILURE(expect_fields(p, kPhase, "p"), "p.measurements");
+  json list = p;
+  list["measurements"] = json::array();
+  EXPECT_NONFATAL_FAILURE(expect_fields(list, kPhase, "p"), "p.measurements");
   p.erase("start_time_millis");
   EXPECT_NONFATAL_FAILURE(expect_fields(p, kPhase, "p"), "p.start_time_millis missing");
 }

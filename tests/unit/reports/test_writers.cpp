@@ -218,8 +218,8 @@ TEST_F(Writers, HtmlExplainsItsPlotsAndListsEveryFailingStep) {
   // Marginal bands with the limits: [0, 3] with a 0.3 band.
   EXPECT_NE(html.find("[0, 3]; marginal below 0.3 or above 2.7"), std::string::npos);
   // Both failing attempts in the outcome details, with what failed.
-  EXPECT_NE(html.find("step 'accuracy' attempt 1: point_error_max_mm = "), std::string::npos);
-  EXPECT_NE(html.find("step 'accuracy' attempt 2: point_error_max_mm = "), std::string::npos);
+  EXPECT_NE(html.find("step accuracy, attempt 1: point_error_max_mm = "), std::string::npos);
+  EXPECT_NE(html.find("step accuracy, attempt 2: point_error_max_mm = "), std::string::npos);
   // The calibration once (its block), not again in the identity table.
   EXPECT_EQ(occurrences(html, "runs/calibration.yaml"), 1u);
   // Both clocks, labelled.
