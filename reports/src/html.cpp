@@ -504,6 +504,10 @@ void models_section(std::ostringstream& o, const Record& r) {
   }
 }
 
+// Print: the browser prints its header and footer (date, title, URL, page
+// numbers) in the page margin, so the page has none (@page margin 0) and
+// the body's padding, repeated on every page (box-decoration-break: clone),
+// is the margin instead.
 const char* kCss = R"(
 body{font-family:"DejaVu Sans",Arial,sans-serif;font-size:10pt;color:#111;margin:16px;max-width:190mm}
 h1{font-size:15pt;margin:0 0 4px}h2{font-size:12pt;margin:14px 0 4px;border-bottom:1px solid #999}
@@ -523,7 +527,7 @@ td.pass{color:#1a7f37;font-weight:bold}td.fail{color:#c62828;font-weight:bold}td
 .plot .lg{font-size:8px}
 .note{font-size:8.5pt;color:#444;margin:2px 0}
 @page{size:A4;margin:0}
-@media print{body{margin:12mm;max-width:none}h2{break-after:avoid}table,svg{break-inside:avoid}.plots{gap:3mm}.plot{width:88mm;height:auto}}
+@media print{body{margin:0;padding:12mm;box-decoration-break:clone;-webkit-box-decoration-break:clone;max-width:none}h2{break-after:avoid}table,svg{break-inside:avoid}.plots{gap:3mm}.plot{width:88mm;height:auto}}
 )";
 
 }  // namespace
