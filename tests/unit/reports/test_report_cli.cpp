@@ -143,5 +143,61 @@ TEST_F(ReportCli, BadInputExitsTwoWithAClearMessage) {
   EXPECT_EQ(neither.code, 2) << neither.output;
 }
 
+// A step that overran its timeout and the steps the run never reached, from
+// a real journal: TIMEOUT (OpenHTF's test outcome, a null phase result),
+// SKIP phases, JUnit <skipped>; the input files by absolute path with the
+// SHA-1 OpenHTF wants.
+TEST(ReportCliTimeout, TimedOutAndNeverRunStepsFromTheJournal) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("ypsrig-report-timeout-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path proc = dir / "slow.yaml";
+  testing::write_file(proc,
+                      "procedure: slow\nversion: 1\n"
+                      "main:\n"
+                      "  - name: slow\n    wait: 2\n    timeout_s: 0.5\n"
+                      "  - measure: {name: never, poses: {list: [[10, -10, 80, 30]]},\n"
+                      "              limits: {leds_seen: {min: 3}}}\n"
+                      "teardown:\n  - leds: off\n");
+  const auto run =
+      ypsrig("run " + proc.string() + " --rig " + kSrc +
+             "/fixtures/rigs/sim.yaml --serial YPS-000009 --batch --out " + (dir / "out").string());
+  ASSERT_EQ(run.code, 3) << "a timeout is an error: " << run.output;
+  const std::string db = " --db " + (dir / "out" / "journal.db").string();
+  const auto json = ypsrig("report 1 --format json" + db);
+  ASSERT_EQ(json.code, 0) << json.output;
+  const Record rec = from_json(json.output);
+  EXPECT_EQ(rec.outcome, Outcome::kTimeout);
+  std::map<std::string, const Phase*> by_name;
+  for (const auto& p : rec.phases) by_name[p.name] = &p;
+  ASSERT_TRUE(by_name.contains("slow") && by_name.contains("never")) << json.output.substr(0, 2000);
+  EXPECT_EQ(by_name["slow"]->outcome, Outcome::kTimeout);
+  EXPECT_EQ(by_name["never"]->outcome, Outcome::kSkip);
+  EXPECT_TRUE(by_name["never"]->never_ran());
+  const auto j = nlohmann::json::parse(json.output);
+  EXPECT_EQ(j["outcome"], "TIMEOUT");
+  for (const auto& p : j["phases"])
+    if (p["name"] == "slow") {
+      EXPECT_TRUE(p["result"]["phase_result"].is_null()) << p["result"];
+    }
+
+  // The inputs by absolute path, with the SHA-1 of the file as it is.
+  EXPECT_EQ(rec.metadata.at("procedure_path"), proc.string());
+  const auto sha1 = testing::run_command("sha1sum " + proc.string());
+  for (const auto& a : rec.attachments) {
+    if (a.name != "procedure") continue;
+    EXPECT_EQ(a.path, proc.string());
+    EXPECT_EQ(a.sha1, sha1.output.substr(0, 40));
+  }
+
+  const auto junit = ypsrig("report 1 --format junit" + db);
+  ASSERT_EQ(junit.code, 0) << junit.output;
+  EXPECT_NE(junit.output.find("<error type=\"TIMEOUT\""), std::string::npos) << junit.output;
+  EXPECT_NE(junit.output.find("name=\"never\" time=\"0.000\">\n      <skipped"), std::string::npos)
+      << junit.output;
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace ypsrig::reports
