@@ -78,6 +78,18 @@ inline Phase measure_phase(const std::string& name, int attempt, double error_sc
   return p;
 }
 
+// A teardown step the run never reached (as the loader records one).
+inline Phase never_ran(const std::string& name) {
+  Phase p;
+  p.name = name;
+  p.kind = "home";
+  p.group = "teardown";
+  p.attempt = 0;
+  p.outcome = Outcome::kSkip;
+  p.message = "not run: the run ended before this step";
+  return p;
+}
+
 inline Record sample_record(Kind kind) {
   Record r;
   r.dut_id = kind == Kind::kPassing ? "YPS-0001" : kind == Kind::kFailing ? "YPS-0002" : "YPS-0003";

@@ -162,13 +162,7 @@ TEST(OpenHtfShape, EveryKindOfRunHasOpenHtfsFieldsAndTypes) {
     // An attachment of a phase and a step that never ran, to cover both.
     r.attachments.push_back({"calibration.yaml", "runs/calibration.yaml", "application/yaml",
                              std::string(64, 'd'), 10, std::string(40, 'e'), "home", 1});
-    Phase never;
-    never.name = "teardown-park";
-    never.kind = "move";
-    never.group = "teardown";
-    never.attempt = 0;
-    never.outcome = Outcome::kSkip;
-    r.phases.push_back(never);
+    r.phases.push_back(testing::never_ran("park"));
     expect_openhtf_shape(r, "record");
   }
 }

@@ -102,14 +102,7 @@ TEST_F(Writers, JunitAsAnIndependentReaderSeesIt) {
   group.start_ns = rec.phases[1].start_ns;
   group.end_ns = rec.phases[1].end_ns;
   rec.phases.insert(rec.phases.begin() + 1, group);
-  Phase never;
-  never.name = "park";
-  never.kind = "move";
-  never.group = "teardown";
-  never.attempt = 0;
-  never.outcome = Outcome::kSkip;
-  never.message = "not run: the run ended before this step";
-  rec.phases.push_back(never);
+  rec.phases.push_back(testing::never_ran("park"));
   const fs::path f = dir_ / "run.xml";
   testing::write_file(f, to_junit(rec));
   const auto r = testing::run_command("python3 " + kSrc + "/tests/unit/reports/junit_summary.py " +
