@@ -683,10 +683,13 @@ std::string to_html(const Record& r) {
   }
   models_section(o, r);
   if (!r.attachments.empty()) {
-    o << "<h2>Attachments</h2><table><tr><th>Name</th><th>Path</th><th>SHA-256</th></tr>";
+    o << "<h2>Attachments</h2><table><tr><th>Name</th><th>Step</th><th>Path</th>"
+         "<th>SHA-256</th></tr>";
     for (const auto& a : r.attachments)
-      o << "<tr><td>" << esc(a.name) << "</td><td>" << esc(a.path) << "</td><td><code>"
-        << esc(a.sha256) << "</code></td></tr>";
+      o << "<tr><td>" << esc(a.name) << "</td><td>"
+        << (a.step.empty() ? std::string("(run input)")
+                           : esc(a.step) + " #" + std::to_string(a.attempt))
+        << "</td><td>" << esc(a.path) << "</td><td><code>" << esc(a.sha256) << "</code></td></tr>";
     o << "</table>\n";
   }
   if (!r.log_records.empty()) {
