@@ -55,8 +55,9 @@ struct Limits {
   double marginal = 0;   // band inside each bound flagged as marginal
   bool empty() const { return !min && !max && !equals; }
   // The validator strings OpenHTF's InRange writes: "0 <= x <= 3",
-  // "x <= Marginal:2.5 <= 3" (marginal band), "x == 4" (equals, no
-  // tolerance), "3.9 <= x <= 4.1" (equals with a tolerance).
+  // "0 <= Marginal:0.5 <= x <= Marginal:2.5 <= 3" (a marginal band inside
+  // each bound), "x == 4" (equals, no tolerance), "3.9 <= x <= 4.1" (equals
+  // with a tolerance).
   std::vector<std::string> validators() const;
   // "[0, 3]", "<= 3", "== 4 ± 0.1", "none".
   std::string describe() const;
