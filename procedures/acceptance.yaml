@@ -2,7 +2,11 @@
 # is Y · K(q) · X; X (mount) and Y (base) are first registered on poses with
 # yaw diversity, then accuracy is measured on DIFFERENT poses (the engine
 # refuses to evaluate on the registration set). Limits follow the paper's
-# claims: point error <= 3 mm at about 2 m.
+# claims: point error <= 3 mm at about 2 m. Accuracy limits use the guarded
+# decision rule (ISO 14253-1): a value passes only when it is inside its
+# limit by the guard band w = 1 x U (its expanded uncertainty, k = 2); within
+# w of the limit it is inconclusive and the step is measured once more, then
+# FAILs (procedures/README.md, "Decision rules").
 procedure: yps-acceptance
 version: 1
 description: Registration, point and pose accuracy by depth band, repeatability.
@@ -40,10 +44,11 @@ main:
       poses: {random: {count: 10, seed: 7, inside: field_of_view,
                        x: [-200, 200], y: [-200, 200], z: [0, 60], yaw_deg: [-170, 170]}}
       limits:
-        point_error_mm: {max: 3.0, marginal: 1.0}
-        point_error_mm_rms: {metric: point_error_mm, stat: rms, max: 1.5}
-        position_error_mm: {max: 3.0, marginal: 1.0}
-        attitude_error_deg: {max: 0.2, marginal: 0.1}
+        point_error_mm: {max: 3.0, marginal: 1.0, rule: guarded, guard_band: 1, inconclusive: retest}
+        point_error_mm_rms: {metric: point_error_mm, stat: rms, max: 1.5, rule: guarded}
+        position_error_mm: {max: 3.0, marginal: 1.0, rule: guarded, guard_band: 1, inconclusive: retest}
+        attitude_error_deg: {max: 0.2, marginal: 0.1, rule: guarded, guard_band: 1,
+                             inconclusive: retest}
         leds_seen: {min: 3}
 
   - measure:
@@ -51,9 +56,10 @@ main:
       poses: {random: {count: 10, seed: 8, inside: field_of_view,
                        x: [-200, 200], y: [-200, 200], z: [100, 180], yaw_deg: [-170, 170]}}
       limits:
-        point_error_mm: {max: 3.0, marginal: 1.0}
-        position_error_mm: {max: 3.0, marginal: 1.0}
-        attitude_error_deg: {max: 0.2, marginal: 0.1}
+        point_error_mm: {max: 3.0, marginal: 1.0, rule: guarded, guard_band: 1, inconclusive: retest}
+        position_error_mm: {max: 3.0, marginal: 1.0, rule: guarded, guard_band: 1, inconclusive: retest}
+        attitude_error_deg: {max: 0.2, marginal: 0.1, rule: guarded, guard_band: 1,
+                             inconclusive: retest}
         leds_seen: {min: 3}
 
   - name: repeatability-group

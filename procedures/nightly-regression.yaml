@@ -28,9 +28,10 @@ main:
       poses: {random: {count: 6, seed: 11, inside: field_of_view,
                        x: [-200, 200], y: [-200, 200], z: [0, 180], yaw_deg: [-170, 170]}}
       limits:
-        point_error_mm: {max: 3.0, marginal: 1.0}
-        position_error_mm: {max: 3.0, marginal: 1.0}
-        attitude_error_deg: {max: 0.2, marginal: 0.1}
+        point_error_mm: {max: 3.0, marginal: 1.0, rule: guarded, guard_band: 1, inconclusive: retest}
+        position_error_mm: {max: 3.0, marginal: 1.0, rule: guarded, guard_band: 1, inconclusive: retest}
+        attitude_error_deg: {max: 0.2, marginal: 0.1, rule: guarded, guard_band: 1,
+                             inconclusive: retest}
 
 teardown:
   - name: lights-off

@@ -177,7 +177,7 @@ std::string plot_error_per_pose(const std::vector<Sample>& s, double limit) {
   if (s.empty()) return no_data("Error per pose");
   double ymax = limit > 0 ? limit : 0;
   for (const auto& x : s) ymax = std::max(ymax, x.pose->position_error_norm_mm());
-  Plot p("Position error per pose", "pose (run order)", "|error| (mm)", 0,
+  Plot p("Position error per pose (bars: U, k = 2)", "pose (run order)", "|error| (mm)", 0,
          static_cast<double>(s.size() - 1), 0, ymax);
   if (limit > 0)
     p.add(line(p.X(0), p.Y(limit), p.X(static_cast<double>(s.size() - 1)), p.Y(limit), "limit"));
@@ -188,6 +188,11 @@ std::string plot_error_per_pose(const std::vector<Sample>& s, double limit) {
   p.add(path + "\"/>");
   for (std::size_t i = 0; i < s.size(); ++i) {
     const double e = s[i].pose->position_error_norm_mm();
+    // Error bar: +- U (k = 2) of the length, clipped at 0 and the plot's top.
+    const double u = s[i].pose->position_uncertainty_mm;
+    if (std::isfinite(u) && u > 0)
+      p.add(line(p.X(static_cast<double>(i)), p.Y(std::max(e - u, 0.0)),
+                 p.X(static_cast<double>(i)), p.Y(std::min(e + u, ymax)), "ubar"));
     p.add(circle(p.X(static_cast<double>(i)), p.Y(e), 2.2, limit > 0 && e > limit ? "bad" : "pt"));
   }
   return p.render();
@@ -459,12 +464,55 @@ td.pass{color:#1a7f37;font-weight:bold}td.fail{color:#c62828;font-weight:bold}td
 .plot .pt{font-size:11px;font-weight:bold}.plot .tk{font-size:8px;fill:#333}.plot .al{font-size:9px}
 .plot .grid{stroke:#e3e3e3;stroke-width:0.6}.plot .frame{fill:none;stroke:#444;stroke-width:0.8}
 .plot .series{fill:none;stroke:#1f5fa8;stroke-width:1}.plot circle.pt{fill:#1f5fa8}
-.plot circle.bad{fill:#c62828}.plot circle.led{fill:#f2b705;stroke:#6b5000;stroke-width:0.6}
+.plot .ubar{stroke:#1f5fa8;stroke-width:0.8;opacity:0.6}.plot circle.bad{fill:#c62828}.plot circle.led{fill:#f2b705;stroke:#6b5000;stroke-width:0.6}
 .plot .limit{stroke:#c62828;stroke-dasharray:4 3;stroke-width:1}.plot .vec{stroke:#c62828;stroke-width:1}
 .plot .bar{fill:#1f5fa8}.plot .bar2{fill:#9db9de}
 @page{size:A4;margin:12mm}
 @media print{body{margin:0;max-width:none}h2{break-after:avoid}table,svg{break-inside:avoid}.plots{gap:3mm}.plot{width:88mm;height:auto}}
 )";
+
+// "guarded (w = 1 U)" / "simple".
+std::string decision_text(const Decision& d) {
+  if (d.rule != "guarded") return d.rule;
+  return d.rule + " (w = " + format_double(d.guard_band) + " U)";
+}
+
+std::string acceptance_text(const Decision& d) {
+  if (d.acceptance_min && d.acceptance_max)
+    return "[" + format_double(*d.acceptance_min) + ", " + format_double(*d.acceptance_max) + "]";
+  if (d.acceptance_max) return "<= " + format_double(*d.acceptance_max);
+  if (d.acceptance_min) return ">= " + format_double(*d.acceptance_min);
+  return "-";
+}
+
+// Every measurement with an uncertainty: its budget, the lines combined in
+// quadrature to the standard uncertainty u, and U = k u.
+void write_budget_table(std::ostream& o, const Record& r) {
+  bool any = false;
+  for (const auto& p : r.phases)
+    for (const auto& m : p.measurements) any = any || m.uncertainty.has_value();
+  if (!any) return;
+  o << "<h2>Uncertainty budgets</h2><p>Standard uncertainties per source, combined in "
+       "quadrature; U = k u with k = 2 (95 %). Method: README, \"Uncertainty and decision "
+       "rules\".</p><table><tr><th>Step</th><th>#</th><th>Measurement</th><th>Source</th>"
+       "<th>u</th><th>Share of u&sup2;</th></tr>";
+  for (const auto& p : r.phases)
+    for (const auto& m : p.measurements) {
+      if (!m.uncertainty) continue;
+      const auto& u = *m.uncertainty;
+      for (const auto& b : u.budget)
+        o << "<tr><td>" << esc(p.name) << "</td><td class=\"n\">" << p.attempt << "</td><td>"
+          << esc(m.name) << "</td><td>" << esc(b.source) << "</td><td class=\"n\">"
+          << fmt(b.standard, "%.3g") << " " << esc(m.units.suffix) << "</td><td class=\"n\">"
+          << fmt(u.standard > 0 ? 100 * b.standard * b.standard / (u.standard * u.standard) : 0,
+                 "%.1f")
+          << " %</td></tr>";
+      o << "<tr><th colspan=\"3\">" << esc(m.name) << "</th><th>combined u / U</th><td "
+        << "class=\"n\">" << fmt(u.standard, "%.3g") << " / " << fmt(u.expanded, "%.3g") << " "
+        << esc(m.units.suffix) << "</td><td>k = " << fmt(u.coverage_factor, "%g") << "</td></tr>";
+    }
+  o << "</table>\n";
+}
 
 }  // namespace
 
@@ -500,7 +548,8 @@ std::string to_html(const Record& r) {
 
   // Measurements.
   o << "<h2>Measurements</h2><table><tr><th>Step</th><th>#</th><th>Measurement</th><th>Value</th>"
-       "<th>Unit</th><th>Limits</th><th>Statistic</th><th>Outcome</th></tr>";
+       "<th>U (k=2)</th><th>Unit</th><th>Limits</th><th>Rule</th><th>Acceptance limits</th>"
+       "<th>P(false accept)</th><th>Statistic</th><th>Outcome</th></tr>";
   // The limit drawn on the error-per-pose plot: the position error's, else
   // the first max-statistic limit in mm.
   double point_limit = 0;
@@ -512,13 +561,19 @@ std::string to_html(const Record& r) {
   for (const auto& p : r.phases)
     for (const auto& m : p.measurements) {
       o << "<tr><td>" << esc(p.name) << "</td><td class=\"n\">" << p.attempt << "</td><td>"
-        << esc(m.name) << "</td><td class=\"n\">" << fmt(m.measured_value, "%.5g") << "</td><td>"
-        << esc(m.units.suffix) << "</td><td>" << esc(m.limits.describe()) << "</td><td>"
-        << esc(m.statistic) << "</td><td class=\"" << outcome_class(m.outcome) << "\">"
-        << to_string(m.outcome) << (m.marginal ? " <span class=\"marg\">marginal</span>" : "")
+        << esc(m.name) << "</td><td class=\"n\">" << fmt(m.measured_value, "%.5g")
+        << "</td><td class=\"n\">" << (m.uncertainty ? fmt(m.uncertainty->expanded, "%.3g") : "-")
+        << "</td><td>" << esc(m.units.suffix) << "</td><td>" << esc(m.limits.describe())
+        << "</td><td>" << esc(decision_text(m.decision)) << "</td><td>"
+        << esc(acceptance_text(m.decision)) << "</td><td class=\"n\">"
+        << fmt(m.decision.pfa, "%.2g") << "</td><td>" << esc(m.statistic) << "</td><td class=\""
+        << outcome_class(m.outcome) << "\">" << to_string(m.outcome)
+        << (m.marginal ? " <span class=\"marg\">marginal</span>" : "")
+        << (m.decision.outcome == "inconclusive" ? " <span class=\"marg\">inconclusive</span>" : "")
         << "</td></tr>";
     }
   o << "</table>\n";
+  write_budget_table(o, r);
   o << "<h2>Steps</h2><table><tr><th>Step</th><th>Kind</th><th>Group</th><th>Attempt</th>"
        "<th>Duration (s)</th><th>Poses</th><th>Outcome</th><th>Message</th></tr>";
   for (const auto& p : r.phases)

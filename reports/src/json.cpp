@@ -64,6 +64,17 @@ J limits_json(const Limits& l) {
            {"marginal", l.marginal}};
 }
 
+J uncertainty_json(const std::optional<Uncertainty>& u) {
+  if (!u) return nullptr;
+  J budget = J::array();
+  for (const auto& b : u->budget)
+    budget.push_back(J{{"source", b.source}, {"standard", num(b.standard)}});
+  return J{{"standard", num(u->standard)},
+           {"expanded", num(u->expanded)},
+           {"coverage_factor", num(u->coverage_factor)},
+           {"budget", budget}};
+}
+
 J measurement_json(const Measurement& m) {
   J v = J::array();
   for (const auto& s : m.limits.validators()) v.push_back(s);
@@ -76,7 +87,14 @@ J measurement_json(const Measurement& m) {
            {"limits", limits_json(m.limits)},
            {"statistic", m.statistic},
            {"marginal", m.marginal},
-           {"retry_count", m.retry_count}};
+           {"retry_count", m.retry_count},
+           {"uncertainty", uncertainty_json(m.uncertainty)},
+           {"decision", J{{"rule", m.decision.rule},
+                          {"guard_band", m.decision.guard_band},
+                          {"acceptance_limits", J{{"min", opt(m.decision.acceptance_min)},
+                                                  {"max", opt(m.decision.acceptance_max)}}},
+                          {"pfa", num(m.decision.pfa)},
+                          {"outcome", m.decision.outcome}}}};
 }
 
 J pose_json(const PoseSample& p) {
@@ -98,6 +116,8 @@ J pose_json(const PoseSample& p) {
            // Derived (solved - truth) for consumers; ignored when reading.
            {"position_error_mm", arr(p.position_error_mm())},
            {"rotation_error_rad", num(p.rotation_error_rad())},
+           {"position_uncertainty_mm", num(p.position_uncertainty_mm)},
+           {"rotation_uncertainty_rad", num(p.rotation_uncertainty_rad)},
            {"observations", obs}};
 }
 
@@ -147,6 +167,12 @@ struct Reader {
     if (it == j.end())
       throw std::invalid_argument("record " + path + ": missing key '" + key + "'");
     return {*it, path + "." + key};
+  }
+  std::optional<Reader> find(const std::string& key) const {
+    if (!j.is_object()) bad("an object");
+    const auto it = j.find(key);
+    if (it == j.end()) return std::nullopt;
+    return Reader{*it, path + "." + key};
   }
   Reader at(std::size_t i) const { return {j[i], path + "[" + std::to_string(i) + "]"}; }
   std::size_t size() const {
@@ -207,6 +233,26 @@ Measurement read_measurement(const Reader& r) {
   m.statistic = r.at("statistic").str();
   m.marginal = r.at("marginal").boolean();
   m.retry_count = static_cast<int>(r.at("retry_count").integer());
+  // Conformity fields: absent in records written before them.
+  if (const auto u = r.find("uncertainty"); u && !u->j.is_null()) {
+    Uncertainty x;
+    x.standard = u->at("standard").number();
+    x.expanded = u->at("expanded").number();
+    x.coverage_factor = u->at("coverage_factor").number();
+    const auto b = u->at("budget");
+    for (std::size_t i = 0; i < b.size(); ++i)
+      x.budget.push_back({b.at(i).at("source").str(), b.at(i).at("standard").number()});
+    m.uncertainty = std::move(x);
+  }
+  if (const auto d = r.find("decision")) {
+    m.decision.rule = d->at("rule").str();
+    m.decision.guard_band = d->at("guard_band").number();
+    const auto a = d->at("acceptance_limits");
+    m.decision.acceptance_min = a.at("min").optional();
+    m.decision.acceptance_max = a.at("max").optional();
+    m.decision.pfa = d->at("pfa").number();
+    m.decision.outcome = d->at("outcome").str();
+  }
   return m;
 }
 
@@ -220,6 +266,8 @@ PoseSample read_pose(const Reader& r) {
   p.truth = r.at("truth").numbers<7>();
   p.solved = r.at("solved").numbers<7>();
   p.status = r.at("status").str();
+  if (const auto u = r.find("position_uncertainty_mm")) p.position_uncertainty_mm = u->number();
+  if (const auto u = r.find("rotation_uncertainty_rad")) p.rotation_uncertainty_rad = u->number();
   const auto obs = r.at("observations");
   for (std::size_t i = 0; i < obs.size(); ++i) {
     const auto o = obs.at(i);

@@ -33,6 +33,9 @@ std::string to_junit(const Record& r) {
   // Suites in order of first appearance of their group.
   std::vector<std::string> order;
   std::map<std::string, std::vector<Case>> suites;
+  // Conformity of each measurement as suite properties (a testcase has none
+  // in the JUnit schema): PHASE.MEASUREMENT.KEY.
+  std::map<std::string, std::vector<std::pair<std::string, std::string>>> conformity;
   for (const auto& p : r.phases) {
     const std::string group = p.group.empty() ? p.name : p.group;
     if (!suites.contains(group)) order.push_back(group);
@@ -42,12 +45,31 @@ std::string to_junit(const Record& r) {
     const std::int64_t dur = p.end_ns - p.start_ns;
     bool failed_measurement = false;
     for (const auto& m : p.measurements) {
+      auto& props = conformity[group];
+      const std::string key = p.name + suffix + "." + m.name + ".";
+      props.emplace_back(key + "decision_rule", m.decision.rule);
+      if (m.decision.rule == "guarded")
+        props.emplace_back(key + "guard_band", format_double(m.decision.guard_band));
+      if (m.decision.acceptance_min)
+        props.emplace_back(key + "acceptance_min", format_double(*m.decision.acceptance_min));
+      if (m.decision.acceptance_max)
+        props.emplace_back(key + "acceptance_max", format_double(*m.decision.acceptance_max));
+      if (!m.decision.outcome.empty()) props.emplace_back(key + "decision", m.decision.outcome);
+      props.emplace_back(key + "pfa", format_double(m.decision.pfa));
+      if (m.uncertainty) {
+        props.emplace_back(key + "uncertainty_standard", format_double(m.uncertainty->standard));
+        props.emplace_back(key + "uncertainty_expanded", format_double(m.uncertainty->expanded));
+        props.emplace_back(key + "coverage_factor", format_double(m.uncertainty->coverage_factor));
+      }
       Case c{cls, m.name + suffix, 0, "", "", ""};
       if (m.outcome == Outcome::kFail) {
         failed_measurement = true;
         c.kind = "failure";
         c.message = m.name + " = " + with_unit(m.measured_value, m.units) + ", limit " +
                     m.limits.describe() + (m.units.suffix.empty() ? "" : " " + m.units.suffix);
+        if (m.decision.outcome == "inconclusive")
+          c.message += " (inconclusive, " + m.decision.rule + " rule, U = " +
+                       (m.uncertainty ? with_unit(m.uncertainty->expanded, m.units) : "0") + ")";
         c.body = c.message + (m.statistic.empty() ? "" : " (statistic " + m.statistic + ")");
       } else if (m.outcome == Outcome::kError || m.outcome == Outcome::kAborted) {
         c.kind = "error";
@@ -115,6 +137,7 @@ std::string to_junit(const Record& r) {
     prop("outcome", to_string(r.outcome));
     prop("marginal", r.marginal() ? "true" : "false");
     for (const auto& [k, v] : r.metadata) prop(k, v);
+    for (const auto& [k, v] : conformity[g]) prop(k, v);
     o << "    </properties>\n";
     for (const auto& c : cases) {
       o << "    <testcase classname=\"" << attr(c.classname) << "\" name=\"" << attr(c.name)

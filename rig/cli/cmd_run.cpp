@@ -228,7 +228,11 @@ int run_command(const RunArgs& a) {
     model.sensor = calibration->sensor;
     calibration_date = calibration->created;
   }
-  for (const auto& l : desc.leds.leds) model.leds_world_mm.push_back(l.position_world_mm);
+  for (const auto& l : desc.leds.leds) {
+    model.leds_world_mm.push_back(l.position_world_mm);
+    model.led_survey_mm.push_back(l.survey_uncertainty_mm.value_or(desc.uncertainty.led_survey_mm));
+  }
+  model.uncertainty = desc.uncertainty;
   model.T_flange_body = desc.mount.value_or(solver::Rigid{});
   model.T_world_base = desc.base.value_or(solver::Rigid{});
   fs::create_directories(a.out);

@@ -257,6 +257,13 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
       out.outcome = to_report_outcome(m.outcome);
       out.marginal = m.marginal;
       out.retry_count = m.attempt - 1;
+      if (m.uncertainty) {
+        reports::Uncertainty u{
+            m.uncertainty->standard, m.uncertainty->expanded, m.uncertainty->coverage_factor, {}};
+        for (const auto& b : m.uncertainty->budget) u.budget.push_back({b.source, b.standard});
+        out.uncertainty = std::move(u);
+      }
+      out.decision = {m.rule, m.guard_band, m.acceptance_min, m.acceptance_max, m.pfa, m.decision};
       p.measurements.push_back(out);
     }
     auto poses = j.poses(run, s.step, s.attempt);
@@ -271,6 +278,8 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
       q.solved = ps.solved;
       q.status = ps.status;
       q.t_ns = ps.t_ns;
+      q.position_uncertainty_mm = ps.position_uncertainty_mm;
+      q.rotation_uncertainty_rad = ps.attitude_uncertainty_rad;
       for (const auto& o : ps.observations)
         q.observations.push_back({o.led, o.unit, o.u_px, kNaN, o.status});
       // The model in use at this pose: the last one recorded before it.

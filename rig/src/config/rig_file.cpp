@@ -275,6 +275,11 @@ LedsDescription parse_leds(const YamlNode& n, const std::string& base_dir) {
         l.brightness = t.number(r, "brightness");
         if (l.brightness < 0) t.fail(r, "brightness", "a relative brightness >= 0");
       }
+      if (t.has_column("u_mm")) {
+        const double u = t.number(r, "u_mm");
+        if (!(u >= 0)) t.fail(r, "u_mm", "a standard uncertainty >= 0 (mm)");
+        l.survey_uncertainty_mm = u;
+      }
       d.leds.push_back(l);
     }
   } else {
@@ -386,6 +391,46 @@ WorldDescription parse_world(const YamlNode& n, const std::string& base_dir) {
   return w;
 }
 
+double parse_standard(const YamlNode& n, double to_code, const char* unit) {
+  const double v = n.as_double(std::string("a standard uncertainty >= 0 (") + unit + ")");
+  if (!(v >= 0) || !std::isfinite(v))
+    n.fail(std::string("a standard uncertainty >= 0 (") + unit + ")");
+  return v * to_code;
+}
+
+UncertaintyDescription parse_uncertainty(const YamlNode& n, const std::vector<AxisKind>& axes) {
+  n.expect_keys({"stage", "led_survey_mm", "extra"});
+  UncertaintyDescription u;
+  if (auto s = n.find("stage")) {
+    for (const auto& [key, value] : s->entries()) {
+      if (key == "angular_deg") {
+        u.stage_angular_rad = parse_standard(value, deg2rad(1.0), "degrees");
+        continue;
+      }
+      const auto ak = axis_key(key);
+      if (!ak) value.fail(std::string(kAxisKeys) + " or angular_deg (got key '" + key + "')");
+      if (!has_axis(axes, ak->axis))
+        value.fail(std::string("an axis listed in stage.axes (this stage has no ") +
+                   drivers::to_string(ak->axis) + " axis)");
+      u.stage_axis[ak->axis] = parse_standard(value, ak->to_code, "mm or degrees");
+    }
+  }
+  if (auto l = n.find("led_survey_mm")) u.led_survey_mm = parse_standard(*l, 1.0, "mm");
+  if (auto e = n.find("extra")) {
+    for (const auto& item : e->items()) {
+      item.expect_keys({"source", "position_mm", "attitude_deg"});
+      UncertaintyDescription::Extra x;
+      x.source = item.get_string("source");
+      if (x.source.empty()) item.at("source").fail("a non-empty source name");
+      if (auto p = item.find("position_mm")) x.position_mm = parse_standard(*p, 1.0, "mm");
+      if (auto a = item.find("attitude_deg"))
+        x.attitude_rad = parse_standard(*a, deg2rad(1.0), "degrees");
+      u.extra.push_back(std::move(x));
+    }
+  }
+  return u;
+}
+
 }  // namespace
 
 solver::Rigid parse_placement(const YamlNode& n) {
@@ -398,8 +443,8 @@ solver::Rigid parse_placement(const YamlNode& n) {
 }
 
 RigDescription parse_rig(const YamlNode& root, const std::string& base_dir) {
-  root.expect_keys(
-      {"rig", "stage", "leds", "ccd", "sensor", "calibration", "mount", "base", "world"});
+  root.expect_keys({"rig", "stage", "leds", "ccd", "sensor", "calibration", "mount", "base",
+                    "world", "uncertainty"});
   RigDescription r;
   r.name = root.get_string("rig");
   r.file = root.file();
@@ -424,6 +469,7 @@ RigDescription parse_rig(const YamlNode& root, const std::string& base_dir) {
       w->at("sensor_as_built")
           .fail("as many units as the nominal sensor (" + std::to_string(r.sensor.size()) + ")");
   }
+  if (auto u = root.find("uncertainty")) r.uncertainty = parse_uncertainty(*u, r.stage.axes);
   if (r.any_sim() && !r.world)
     root.fail("a 'world' section (seed, sensor_as_built, mount, base): a device is simulated");
   return r;

@@ -46,6 +46,14 @@ Result<drivers::LineSet> capture_set(drivers::LinearCcdArray& ccd, const PathOpt
   return set;
 }
 
+solver::LengthUncertainty in_degrees(solver::LengthUncertainty u) {
+  const double k = 180.0 / M_PI;
+  u.standard *= k;
+  u.expanded *= k;
+  for (auto& b : u.budget) b.standard *= k;
+  return u;
+}
+
 Error with_step(Error e, const std::string& step) {
   if (e.where.empty()) e.where = "step " + step;
   return e;
@@ -93,6 +101,22 @@ struct HardwareExecutor::Samples {
   std::map<std::size_t, Spread> positions;
 
   void add(const char* metric, double v) { by_metric[metric].add(v); }
+  // A sample with its uncertainty (accuracy metrics).
+  std::map<std::string, solver::StatisticUncertainty> u_by_metric;
+  void add(const char* metric, double v, const solver::LengthUncertainty& u) {
+    add(metric, v);
+    u_by_metric[metric].add(v, u);
+  }
+  std::vector<std::optional<solver::LengthUncertainty>> uncertainties(
+      const std::vector<procedure::MeasurementSpec>& specs) const {
+    std::vector<std::optional<solver::LengthUncertainty>> out;
+    for (const auto& sp : specs) {
+      auto it = u_by_metric.find(sp.metric);
+      out.push_back(it == u_by_metric.end() ? std::nullopt
+                                            : it->second.of(procedure::to_string(sp.stat)));
+    }
+    return out;
+  }
 
   void finish_repeatability() {
     for (const auto& [k, sp] : led_points)
@@ -417,13 +441,16 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
       rec.index = index;
       rec.repeat = rep;
       // 5. Reconstruct each LED; 6. compare with the ground truth.
+      const auto reference = reference_contributions(model_, a->actual);
+      solver::PoseOptions po;
       for (std::size_t k = 0; k < a->obs.size(); ++k) {
         if (!a->complete[k]) continue;
         const auto rc = solver::reconstruct(model_.sensor, a->obs[k].y_mm);
         if (rc.status != solver::ReconstructionStatus::kOk) continue;
         const solver::Vec3 truth_body = T_true.R.transpose() * (a->obs[k].p_world_mm - T_true.t);
         const solver::Vec3 d = rc.p_body - truth_body;
-        s.add("point_error_mm", d.norm());
+        s.add("point_error_mm", d.norm(),
+              point_uncertainty(model_, reference, T_true, a->obs[k], a->leds[k], po.sigma_y_mm));
         s.add("point_error_x_mm", std::abs(d.x()));
         s.add("point_error_y_mm", std::abs(d.y()));
         s.add("point_error_z_mm", std::abs(d.z()));
@@ -432,7 +459,6 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
       s.add("leds_seen", a->seen);
       // 5. The pose, directly from the image readings; the stage's nominal
       // pose is the starting point (a real rig knows it too).
-      solver::PoseOptions po;
       po.initial_T_world_body = T_true;
       const auto pose = solver::solve_pose_direct(model_.sensor, a->obs, po);
       rec.status = solver::to_string(pose.status);
@@ -444,9 +470,13 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
       if (pose.status == solver::PoseStatus::kOk) {
         rec.solved = pose_values(pose.T_world_body);
         s.add("valid_poses", 1);
-        s.add("position_error_mm", (pose.T_world_body.t - T_true.t).norm());
+        const auto u = pose_uncertainty(model_, reference, pose, a->obs, a->leds, po.sigma_y_mm);
+        rec.position_uncertainty_mm = u.position_mm.expanded;
+        rec.attitude_uncertainty_rad = u.attitude_rad.expanded;
+        s.add("position_error_mm", (pose.T_world_body.t - T_true.t).norm(), u.position_mm);
         s.add("attitude_error_deg",
-              Eigen::AngleAxisd(pose.T_world_body.R.transpose() * T_true.R).angle() * 180.0 / M_PI);
+              Eigen::AngleAxisd(pose.T_world_body.R.transpose() * T_true.R).angle() * 180.0 / M_PI,
+              in_degrees(u.attitude_rad));
         s.add("image_rms_px", pose.rms_px);
         if (m.repeat >= 2) s.positions[pi].add(pose.T_world_body.t);
       }
@@ -459,6 +489,7 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
     }
   }
   s.finish_repeatability();
+  ctx.uncertainties = s.uncertainties(m.measurements);
   return s.values(m.measurements);
 }
 
@@ -484,10 +515,12 @@ constexpr double kPriorWeight = 1e-4;
 
 // The X/Y fit of a register step: minimises over (X, Y)
 // sum_i |Log(S_i^-1 · Y · K_i · X)|^2 (rotation at kLeverMm, translation mm)
-// from X0, Y0 (the prior). Returns the RMS position residual (mm).
+// from X0, Y0 (the prior). Returns the RMS position residual (mm); with
+// `covariance`, the fit's covariance of [X, Y] (right perturbations, rad and
+// mm): s^2 (J^T J + P)^-1, s^2 the residual variance per degree of freedom.
 double fit_mount_base(const std::vector<solver::Rigid>& K, const std::vector<solver::Rigid>& S,
                       const solver::Rigid& X0, const solver::Rigid& Y0, solver::Rigid& X,
-                      solver::Rigid& Y) {
+                      solver::Rigid& Y, Eigen::Matrix<double, 12, 12>* covariance = nullptr) {
   X = X0;
   Y = Y0;
   const auto n = static_cast<Eigen::Index>(S.size());
@@ -501,6 +534,7 @@ double fit_mount_base(const std::vector<solver::Rigid>& K, const std::vector<sol
     }
     return res;
   };
+  Eigen::Matrix<double, 12, 12> H_last = Eigen::Matrix<double, 12, 12>::Identity();
   for (int it = 0; it < 20; ++it) {
     const Eigen::VectorXd r0 = residuals(X, Y);
     Eigen::MatrixXd J(6 * n, 12);
@@ -520,6 +554,7 @@ double fit_mount_base(const std::vector<solver::Rigid>& K, const std::vector<sol
     Eigen::Matrix<double, 12, 12> P = Eigen::Matrix<double, 12, 12>::Identity() * kPriorWeight;
     for (int k : {0, 1, 2, 6, 7, 8}) P(k, k) *= kLeverMm * kLeverMm;
     const Eigen::Matrix<double, 12, 12> H = J.transpose() * J + P;
+    H_last = H;
     Eigen::Matrix<double, 12, 1> g = J.transpose() * r0;
     for (int k = 0; k < 12; ++k) g[k] += kPriorWeight * prior[k] * ((k % 6) < 3 ? kLeverMm : 1.0);
     const Eigen::Matrix<double, 12, 1> step = -H.ldlt().solve(g);
@@ -530,6 +565,10 @@ double fit_mount_base(const std::vector<solver::Rigid>& K, const std::vector<sol
   const Eigen::VectorXd rf = residuals(X, Y);
   double ss = 0;
   for (Eigen::Index i = 0; i < n; ++i) ss += rf.segment<3>(6 * i + 3).squaredNorm();
+  if (covariance) {
+    const double dof = std::max<double>(double(6 * n - 12), 1.0);
+    *covariance = (rf.squaredNorm() / dof) * H_last.inverse();
+  }
   return std::sqrt(ss / double(n));
 }
 
@@ -582,10 +621,12 @@ Result<std::vector<double>> HardwareExecutor::register_xy(StepContext& ctx,
                       false, "", ctx.step.name});
 
   solver::Rigid X, Y;
-  const double rms = fit_mount_base(K, S, model_.T_flange_body, model_.T_world_base, X, Y);
+  Eigen::Matrix<double, 12, 12> cov;
+  const double rms = fit_mount_base(K, S, model_.T_flange_body, model_.T_world_base, X, Y, &cov);
   s.add("registration_rms_mm", rms);
   model_.T_flange_body = X;
   model_.T_world_base = Y;
+  model_.registration_covariance = cov;
   for (const auto& p : plan) registered_.push_back(p.target);
   // What the following poses are measured with, from here on.
   if (ctx.journal) {
@@ -652,6 +693,7 @@ Result<std::vector<double>> HardwareExecutor::calibrate(StepContext& ctx,
   const solver::Rigid X0 = model_.T_flange_body, Y0 = model_.T_world_base;
   solver::Rigid X = X0, Y = Y0;
   std::optional<solver::SensorCalibration> cal;
+  std::optional<Eigen::Matrix<double, 12, 12>> joint_covariance;
   int iterations = 0;
   for (int it = 0; it < (joint ? kJointIterations : 1); ++it) {
     if (auto e = ctx.interruption()) return fail(*e);
@@ -677,7 +719,9 @@ Result<std::vector<double>> HardwareExecutor::calibrate(StepContext& ctx,
       S.push_back(pose.T_world_body);
     }
     if (S.size() < 3) break;
-    fit_mount_base(K, S, X0, Y0, X, Y);
+    Eigen::Matrix<double, 12, 12> cov;
+    fit_mount_base(K, S, X0, Y0, X, Y, &cov);
+    joint_covariance = cov;
   }
 
   Samples s;
@@ -710,6 +754,7 @@ Result<std::vector<double>> HardwareExecutor::calibrate(StepContext& ctx,
   model_.sensor = cal->sensor;
   model_.T_flange_body = X;
   model_.T_world_base = Y;
+  model_.registration_covariance = joint_covariance;
   for (const auto& p : plan) registered_.push_back(p.target);
   // The calibrated sensor (and X/Y) measure every pose from here on.
   if (ctx.journal) {

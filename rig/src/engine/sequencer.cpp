@@ -115,16 +115,44 @@ struct Sequencer::Impl {
     Outcome out = Outcome::kPass;
     for (std::size_t i = 0; i < specs.size(); ++i) {
       const double v = i < values->size() ? (*values)[i] : std::nan("");
-      MeasurementResult m{specs[i], v, procedure::evaluate(specs[i].limits, v)};
+      MeasurementResult m{specs[i], v, procedure::evaluate(specs[i].limits, v), std::nullopt, {}};
+      if (i < ctx.uncertainties.size()) m.uncertainty = ctx.uncertainties[i];
+      const auto& l = specs[i].limits;
+      m.decision = solver::decide(l.rule, l.guard_band, procedure::tolerance_of(l), v,
+                                  m.uncertainty ? m.uncertainty->standard : 0.0,
+                                  m.uncertainty ? m.uncertainty->expanded : 0.0);
+      if (l.rule == solver::DecisionRule::kGuarded) {
+        m.verdict.pass = m.decision.decision == solver::Decision::kAccept;
+        m.verdict.marginal = m.verdict.marginal && m.verdict.pass;
+      }
       if (!m.verdict.pass) {
         out = Outcome::kFail;
         if (rep.message.empty())
-          rep.message = fmt::format("{} = {:g} {} outside {}", m.spec.name, v, m.spec.unit,
-                                    m.spec.limits.describe());
+          rep.message =
+              m.decision.decision == solver::Decision::kInconclusive
+                  ? fmt::format("{} = {:g} {} inconclusive against {} (U = {:g}, {} rule)",
+                                m.spec.name, v, m.spec.unit, l.describe(),
+                                m.uncertainty ? m.uncertainty->expanded : 0.0,
+                                solver::to_string(l.rule))
+                  : fmt::format("{} = {:g} {} outside {}", m.spec.name, v, m.spec.unit,
+                                l.describe());
       }
       rep.measurements.push_back(m);
     }
     return out;
+  }
+
+  // True when the attempt failed only by inconclusive decisions that ask for a retest.
+  static bool retest_requested(const StepReport& rep) {
+    bool any = false;
+    for (const auto& m : rep.measurements) {
+      if (m.verdict.pass) continue;
+      if (m.decision.decision != solver::Decision::kInconclusive ||
+          m.spec.limits.inconclusive != procedure::OnInconclusive::kRetest)
+        return false;
+      any = true;
+    }
+    return any;
   }
 
   static const std::vector<procedure::MeasurementSpec>& declared(const Step& step) {
@@ -182,7 +210,8 @@ struct Sequencer::Impl {
   // `group`: the section and the enclosing groups, dot-separated.
   Outcome run_step(const Step& step, const std::string& section, const std::string& group,
                    Nanoseconds outer_deadline) {
-    const int max_attempts = 1 + (step.retry ? step.retry->limit : 0);
+    int max_attempts = 1 + (step.retry ? step.retry->limit : 0);
+    bool retested = false;
     const std::size_t slot = report.steps.size();
     report.steps.push_back({step.name, step.kind(), section, 0, Outcome::kRunning, true, "", {}});
     Outcome out = Outcome::kRunning;
@@ -238,6 +267,21 @@ struct Sequencer::Impl {
           mr.statistic = procedure::to_string(m.spec.stat);
           mr.outcome = m.verdict.pass ? Outcome::kPass : Outcome::kFail;
           mr.marginal = m.verdict.marginal;
+          if (m.uncertainty) {
+            journal::MeasurementRecord::Uncertainty u{m.uncertainty->standard,
+                                                      m.uncertainty->expanded,
+                                                      m.uncertainty->coverage_factor,
+                                                      {}};
+            for (const auto& b : m.uncertainty->budget) u.budget.push_back({b.source, b.standard});
+            mr.uncertainty = std::move(u);
+          }
+          mr.rule = solver::to_string(m.spec.limits.rule);
+          mr.guard_band =
+              m.spec.limits.rule == solver::DecisionRule::kGuarded ? m.spec.limits.guard_band : 0;
+          mr.acceptance_min = m.decision.acceptance.lower;
+          mr.acceptance_max = m.decision.acceptance.upper;
+          mr.pfa = m.decision.pfa;
+          mr.decision = solver::to_string(m.decision.decision);
           journal_check(s.journal_->add_measurement(s.run_, mr));
         }
         journal_check(s.journal_->finish_step(s.run_, jr));
@@ -259,6 +303,14 @@ struct Sequencer::Impl {
         log("INFO", step.name, attempt,
             fmt::format("{} passed on attempt {} of {} (recovered)", step.name, k, max_attempts));
       if (out == Outcome::kPass || out == Outcome::kAborted || stopping()) break;
+      if (!retested && retest_requested(rep)) {
+        retested = true;
+        ++max_attempts;
+        log("WARNING", step.name, attempt,
+            fmt::format("{}: inconclusive under the guarded rule: retest once (attempt {} of {})",
+                        step.name, k + 1, max_attempts));
+        continue;
+      }
       if (k < max_attempts && step.retry) {
         log("WARNING", step.name, attempt,
             fmt::format("retrying {} in {:g} s (attempt {} of {})", step.name,

@@ -41,7 +41,13 @@ CREATE TABLE IF NOT EXISTS measurements (
   id INTEGER PRIMARY KEY, run_id INTEGER NOT NULL REFERENCES runs(id),
   step TEXT NOT NULL, attempt INTEGER NOT NULL, name TEXT NOT NULL, value REAL, unit TEXT NOT NULL,
   lim_min REAL, lim_max REAL, lim_equals REAL, tolerance REAL NOT NULL, marginal_band REAL NOT NULL,
-  statistic TEXT NOT NULL, outcome TEXT NOT NULL, marginal INTEGER NOT NULL);
+  statistic TEXT NOT NULL, outcome TEXT NOT NULL, marginal INTEGER NOT NULL,
+  u_standard REAL, u_expanded REAL, u_k REAL, rule TEXT NOT NULL DEFAULT 'simple',
+  guard_band REAL NOT NULL DEFAULT 0, acc_min REAL, acc_max REAL, pfa REAL NOT NULL DEFAULT 0,
+  decision TEXT NOT NULL DEFAULT '');
+CREATE TABLE IF NOT EXISTS measurement_budget (
+  measurement_id INTEGER NOT NULL REFERENCES measurements(id), line INTEGER NOT NULL,
+  source TEXT NOT NULL, standard REAL, PRIMARY KEY (measurement_id, line)) WITHOUT ROWID;
 CREATE TABLE IF NOT EXISTS poses (
   id INTEGER PRIMARY KEY, run_id INTEGER NOT NULL REFERENCES runs(id),
   step TEXT NOT NULL, attempt INTEGER NOT NULL, idx INTEGER NOT NULL, rep INTEGER NOT NULL,
@@ -49,7 +55,7 @@ CREATE TABLE IF NOT EXISTS poses (
   act_x REAL, act_y REAL, act_z REAL, act_yaw REAL, act_pitch REAL, act_roll REAL,
   true_x REAL, true_y REAL, true_z REAL, true_qw REAL, true_qx REAL, true_qy REAL, true_qz REAL,
   sol_x REAL, sol_y REAL, sol_z REAL, sol_qw REAL, sol_qx REAL, sol_qy REAL, sol_qz REAL,
-  status TEXT NOT NULL, t_ns INTEGER NOT NULL,
+  status TEXT NOT NULL, t_ns INTEGER NOT NULL, pos_u_mm REAL, att_u_rad REAL,
   UNIQUE (run_id, step, attempt, idx));
 CREATE TABLE IF NOT EXISTS observations (
   pose_id INTEGER NOT NULL REFERENCES poses(id), led INTEGER NOT NULL, unit INTEGER NOT NULL,
@@ -96,6 +102,20 @@ struct AddedColumn {
 constexpr AddedColumn kAddedColumns[] = {
     {"steps", "section", "ALTER TABLE steps ADD COLUMN section TEXT NOT NULL DEFAULT '';"},
     {"steps", "grp", "ALTER TABLE steps ADD COLUMN grp TEXT NOT NULL DEFAULT '';"},
+    {"measurements", "u_standard", "ALTER TABLE measurements ADD COLUMN u_standard REAL;"},
+    {"measurements", "u_expanded", "ALTER TABLE measurements ADD COLUMN u_expanded REAL;"},
+    {"measurements", "u_k", "ALTER TABLE measurements ADD COLUMN u_k REAL;"},
+    {"measurements", "rule",
+     "ALTER TABLE measurements ADD COLUMN rule TEXT NOT NULL DEFAULT 'simple';"},
+    {"measurements", "guard_band",
+     "ALTER TABLE measurements ADD COLUMN guard_band REAL NOT NULL DEFAULT 0;"},
+    {"measurements", "acc_min", "ALTER TABLE measurements ADD COLUMN acc_min REAL;"},
+    {"measurements", "acc_max", "ALTER TABLE measurements ADD COLUMN acc_max REAL;"},
+    {"measurements", "pfa", "ALTER TABLE measurements ADD COLUMN pfa REAL NOT NULL DEFAULT 0;"},
+    {"measurements", "decision",
+     "ALTER TABLE measurements ADD COLUMN decision TEXT NOT NULL DEFAULT '';"},
+    {"poses", "pos_u_mm", "ALTER TABLE poses ADD COLUMN pos_u_mm REAL;"},
+    {"poses", "att_u_rad", "ALTER TABLE poses ADD COLUMN att_u_rad REAL;"},
 };
 
 std::string hex(const unsigned char* d, unsigned n) {
@@ -519,20 +539,39 @@ Result<std::vector<StepRecord>> Journal::steps(RunId run) {
 Result<void> Journal::add_measurement(RunId run, const MeasurementRecord& m) {
   auto& s = impl_->stmt(
       "INSERT INTO measurements (run_id, step, attempt, name, value, unit, lim_min, lim_max, "
-      "lim_equals, tolerance, marginal_band, statistic, outcome, marginal) "
-      "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+      "lim_equals, tolerance, marginal_band, statistic, outcome, marginal, u_standard, "
+      "u_expanded, u_k, rule, guard_band, acc_min, acc_max, pfa, decision) "
+      "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
   s.bind(run).bind(m.step).bind(m.attempt).bind(m.name).bind(m.value).bind(m.unit);
   s.bind(m.min).bind(m.max).bind(m.equals).bind(m.tolerance).bind(m.marginal_band);
   s.bind(m.statistic).bind(std::string(to_string(m.outcome))).bind(int(m.marginal));
-  return impl_->done(s);
+  const auto& u = m.uncertainty;
+  s.bind(u ? u->standard : kNaN).bind(u ? u->expanded : kNaN).bind(u ? u->coverage_factor : kNaN);
+  s.bind(m.rule).bind(m.guard_band).bind(m.acceptance_min).bind(m.acceptance_max).bind(m.pfa);
+  s.bind(m.decision);
+  if (auto r = impl_->done(s); !r) return r;
+  if (!u) return {};
+  const std::int64_t id = sqlite3_last_insert_rowid(impl_->db);
+  for (std::size_t k = 0; k < u->budget.size(); ++k) {
+    auto& b = impl_->stmt(
+        "INSERT INTO measurement_budget (measurement_id, line, source, standard) VALUES "
+        "(?,?,?,?)");
+    b.bind(id).bind(static_cast<std::int64_t>(k)).bind(u->budget[k].source);
+    b.bind(u->budget[k].standard);
+    if (auto r = impl_->done(b); !r) return r;
+  }
+  return {};
 }
 
 Result<std::vector<MeasurementRecord>> Journal::measurements(RunId run) {
   auto& s = impl_->stmt(
       "SELECT step, attempt, name, value, unit, lim_min, lim_max, lim_equals, tolerance, "
-      "marginal_band, statistic, outcome, marginal FROM measurements WHERE run_id=? ORDER BY id");
+      "marginal_band, statistic, outcome, marginal, u_standard, u_expanded, u_k, rule, "
+      "guard_band, acc_min, acc_max, pfa, decision, id FROM measurements WHERE run_id=? ORDER BY "
+      "id");
   s.bind(run);
   std::vector<MeasurementRecord> out;
+  std::vector<std::int64_t> ids;
   int rc;
   while ((rc = s.step()) == SQLITE_ROW) {
     MeasurementRecord m;
@@ -549,9 +588,27 @@ Result<std::vector<MeasurementRecord>> Journal::measurements(RunId run) {
     m.statistic = s.text(10);
     m.outcome = outcome_from_string(s.text(11)).value_or(Outcome::kError);
     m.marginal = s.i64(12) != 0;
+    if (const auto u = s.opt(13))
+      m.uncertainty = MeasurementRecord::Uncertainty{*u, s.real(14), s.real(15), {}};
+    m.rule = s.text(16);
+    m.guard_band = s.real(17);
+    m.acceptance_min = s.opt(18);
+    m.acceptance_max = s.opt(19);
+    m.pfa = s.real(20);
+    m.decision = s.text(21);
+    ids.push_back(s.i64(22));
     out.push_back(m);
   }
   if (rc != SQLITE_DONE) return fail(s.error());
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    if (!out[k].uncertainty) continue;
+    auto& b = impl_->stmt(
+        "SELECT source, standard FROM measurement_budget WHERE measurement_id=? ORDER BY line");
+    b.bind(ids[k]);
+    while ((rc = b.step()) == SQLITE_ROW)
+      out[k].uncertainty->budget.push_back({b.text(0), b.real(1)});
+    if (rc != SQLITE_DONE) return fail(b.error());
+  }
   return out;
 }
 
@@ -562,14 +619,14 @@ Result<void> Journal::commit_pose(RunId run, const PoseRecord& p) {
         "INSERT INTO poses (run_id, step, attempt, idx, rep, cmd_x, cmd_y, cmd_z, cmd_yaw, "
         "cmd_pitch, cmd_roll, act_x, act_y, act_z, act_yaw, act_pitch, act_roll, true_x, true_y, "
         "true_z, true_qw, true_qx, true_qy, true_qz, sol_x, sol_y, sol_z, sol_qw, sol_qx, sol_qy, "
-        "sol_qz, status, t_ns) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,"
-        "?,?,?,?)");
+        "sol_qz, status, t_ns, pos_u_mm, att_u_rad) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,"
+        "?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
     s.bind(run).bind(p.step).bind(p.attempt).bind(p.index).bind(p.repeat);
     for (double v : p.commanded) s.bind(v);
     for (double v : p.actual) s.bind(v);
     for (double v : p.truth) s.bind(v);
     for (double v : p.solved) s.bind(v);
-    s.bind(p.status).bind(p.t_ns);
+    s.bind(p.status).bind(p.t_ns).bind(p.position_uncertainty_mm).bind(p.attitude_uncertainty_rad);
     if (!s.ok() || s.step() != SQLITE_DONE) {
       if (sqlite3_extended_errcode(impl_->db) == SQLITE_CONSTRAINT_UNIQUE)
         return fail(ErrorCode::kInvalidArgument,
@@ -616,8 +673,8 @@ Result<std::vector<PoseRecord>> Journal::poses(RunId run, const std::string& ste
     auto& s = impl_->stmt(
         "SELECT id, idx, rep, cmd_x, cmd_y, cmd_z, cmd_yaw, cmd_pitch, cmd_roll, act_x, act_y, "
         "act_z, act_yaw, act_pitch, act_roll, true_x, true_y, true_z, true_qw, true_qx, true_qy, "
-        "true_qz, sol_x, sol_y, sol_z, sol_qw, sol_qx, sol_qy, sol_qz, status, t_ns FROM poses "
-        "WHERE run_id=? AND step=? AND attempt=? ORDER BY idx");
+        "true_qz, sol_x, sol_y, sol_z, sol_qw, sol_qx, sol_qy, sol_qz, status, t_ns, pos_u_mm, "
+        "att_u_rad FROM poses WHERE run_id=? AND step=? AND attempt=? ORDER BY idx");
     s.bind(run).bind(step).bind(attempt);
     int rc;
     while ((rc = s.step()) == SQLITE_ROW) {
@@ -633,7 +690,9 @@ Result<std::vector<PoseRecord>> Journal::poses(RunId run, const std::string& ste
       for (double& v : p.truth) v = s.real(c++);
       for (double& v : p.solved) v = s.real(c++);
       p.status = s.text(c++);
-      p.t_ns = s.i64(c);
+      p.t_ns = s.i64(c++);
+      p.position_uncertainty_mm = s.real(c++);
+      p.attitude_uncertainty_rad = s.real(c);
       p.row_id = ids.back();
       out.push_back(std::move(p));
     }

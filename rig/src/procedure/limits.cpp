@@ -23,6 +23,15 @@ std::string Limits::describe() const {
   return s;
 }
 
+const char* to_string(OnInconclusive o) {
+  return o == OnInconclusive::kRetest ? "retest" : "fail";
+}
+
+solver::Tolerance tolerance_of(const Limits& l) {
+  if (l.equals) return {*l.equals - l.tolerance, *l.equals + l.tolerance};
+  return {l.min, l.max};
+}
+
 Verdict evaluate(const Limits& l, double v) {
   if (std::isnan(v)) return {false, false};
   Verdict out{true, false};

@@ -257,8 +257,8 @@ MeasurementSpec parse_limit(const std::string& key, const YamlNode& n, const Yam
   m.metric = info->key;
   m.unit = info->unit;
   m.stat = info->default_stat;
-  n.expect_keys(
-      {"min", "max", "range", "equals", "tolerance", "marginal", "stat", "unit", "metric"});
+  n.expect_keys({"min", "max", "range", "equals", "tolerance", "marginal", "stat", "unit", "metric",
+                 "rule", "guard_band", "inconclusive"});
   Limits& l = m.limits;
   if (auto u = n.find("unit"); u && u->as_string() != info->unit)
     u->fail(std::string("the unit of ") + info->key + ": '" + info->unit + "'");
@@ -290,6 +290,27 @@ MeasurementSpec parse_limit(const std::string& key, const YamlNode& n, const Yam
     if (l.min && l.max && 2 * l.marginal > *l.max - *l.min)
       mg->fail("a marginal band at most half the range's width");
     if (l.equals && l.marginal > l.tolerance) mg->fail("a marginal band at most the tolerance");
+  }
+  if (auto r = n.find("rule")) {
+    const std::string v = r->as_string("'simple' or 'guarded'");
+    if (v == "guarded")
+      l.rule = solver::DecisionRule::kGuarded;
+    else if (v != "simple")
+      r->fail("'simple' (ILAC-G8) or 'guarded' (ISO 14253-1)");
+  }
+  if (auto g = n.find("guard_band")) {
+    if (l.rule != solver::DecisionRule::kGuarded) g->fail("'guard_band' only with rule: guarded");
+    l.guard_band = g->as_double("a guard band >= 0 (multiple of U)");
+    if (!(l.guard_band >= 0) || l.guard_band > 10)
+      g->fail("a guard band in [0, 10] (multiple of U)");
+  }
+  if (auto i = n.find("inconclusive")) {
+    if (l.rule != solver::DecisionRule::kGuarded) i->fail("'inconclusive' only with rule: guarded");
+    const std::string v = i->as_string("'fail' or 'retest'");
+    if (v == "fail")
+      l.inconclusive = OnInconclusive::kFail;
+    else if (v != "retest")
+      i->fail("'fail' or 'retest' (the step once more, then fail)");
   }
   return m;
 }

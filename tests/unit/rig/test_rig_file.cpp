@@ -198,13 +198,36 @@ INSTANTIATE_TEST_SUITE_P(
                 "  kinematic_errors: {x: {pivot_offset_mm: [0, 0, 1]}}",
                 6, "revolute only"},
         BadCase{"master clock out of range", 12,
-                "ccd: {driver: sim, optics: {master_clock_hz: 9.0e6}}", 12, "master clock"}),
+                "ccd: {driver: sim, optics: {master_clock_hz: 9.0e6}}", 12, "master clock"},
+        BadCase{"negative stage uncertainty", 0, "uncertainty: {stage: {x: -0.1}}\n", 19,
+                "standard uncertainty >= 0"},
+        BadCase{"stage uncertainty of an absent axis", 0,
+                "uncertainty: {stage: {pitch_deg: 0.1}}\n", 19, "no pitch axis"},
+        BadCase{"unknown uncertainty key", 0, "uncertainty: {temperature: 0.1}\n", 19, "one of"},
+        BadCase{"extra term without a source", 0, "uncertainty: {extra: [{position_mm: 0.1}]}\n",
+                19, "source"}),
     [](const ::testing::TestParamInfo<BadCase>& param_info) {
       std::string n = param_info.param.what;
       for (char& ch : n)
         if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
       return n;
     });
+
+TEST(RigFile, UncertaintyTermsLoadInMmAndRadians) {
+  const RigDescription r = parse_text(
+      base_rig() +
+      "uncertainty:\n  stage: {x: 0.04, yaw_deg: 0.002, angular_deg: 0.004}\n"
+      "  led_survey_mm: 0.3\n  extra: [{source: temperature, position_mm: 0.01, attitude_deg: "
+      "0.001}]\n");
+  EXPECT_DOUBLE_EQ(r.uncertainty.stage_axis[AxisKind::kX], 0.04);
+  EXPECT_NEAR(r.uncertainty.stage_axis[AxisKind::kYaw], deg2rad(0.002), kConversionTol);
+  EXPECT_NEAR(r.uncertainty.stage_angular_rad, deg2rad(0.004), kConversionTol);
+  EXPECT_DOUBLE_EQ(r.uncertainty.led_survey_mm, 0.3);
+  ASSERT_EQ(r.uncertainty.extra.size(), 1u);
+  EXPECT_EQ(r.uncertainty.extra[0].source, "temperature");
+  EXPECT_NEAR(r.uncertainty.extra[0].attitude_rad, deg2rad(0.001), kConversionTol);
+  EXPECT_EQ(parse_text(base_rig()).uncertainty.led_survey_mm, 0.0) << "absent: all zero";
+}
 
 TEST(RigFile, MissingWorldForASimRigIsAnError) {
   std::string text = base_rig();

@@ -57,12 +57,14 @@
 #include "ypsrig/drivers/linear_ccd_array.hpp"
 #include "ypsrig/drivers/rig_state.hpp"
 #include "ypsrig/drivers/stage.hpp"
+#include "ypsrig/rig/config/rig_file.hpp"
 #include "ypsrig/rig/engine/sequencer.hpp"
 #include "ypsrig/rig/procedure/pose_plan.hpp"
 #include "ypsrig/solver/calibration.hpp"
 #include "ypsrig/solver/line_peaks.hpp"
 #include "ypsrig/solver/pose.hpp"
 #include "ypsrig/solver/sensor.hpp"
+#include "ypsrig/solver/uncertainty.hpp"
 
 namespace ypsrig::rig::engine {
 
@@ -74,9 +76,40 @@ struct RigModel {
   solver::Rigid T_flange_body;              // X, mount
   solver::Rigid T_world_base;               // Y, base
   drivers::StageKinematics kinematics;      // nominal unless calibrated
+  // The declared uncertainty of the reference (rig file `uncertainty`) and
+  // the per-LED survey standard uncertainty (mm; index = LedBank index;
+  // shorter = uncertainty.led_survey_mm for the rest).
+  UncertaintyDescription uncertainty;
+  std::vector<double> led_survey_mm;
+  // Covariance of the last X/Y fit (register or a joint calibrate), in the
+  // right perturbations [X: omega, dt (6); Y: omega, dt (6)], rad and mm;
+  // nullopt while X and Y are the rig file's (their uncertainty is then in
+  // the rig file's extra terms, if any).
+  std::optional<Eigen::Matrix<double, 12, 12>> registration_covariance;
 
   solver::Rigid T_world_body(const drivers::StagePose& q) const;
 };
+
+// The uncertainty of one pose's errors (solver/uncertainty.hpp) on this rig.
+// reference_contributions: what the reference T_ref = Y · K(q) · X adds —
+// the stage (declared per-axis and angular terms through the kinematics),
+// the registration (the X/Y fit's covariance), the rig file's extra terms.
+std::vector<solver::PoseErrorContribution> reference_contributions(const RigModel& model,
+                                                                   const drivers::StagePose& q);
+// Position and attitude error: the reference's terms, image noise (the
+// solve's covariance) and the LED survey. `leds[k]` is the LedBank index of
+// `obs[k]`.
+solver::PoseErrorUncertainty pose_uncertainty(
+    const RigModel& model, const std::vector<solver::PoseErrorContribution>& reference,
+    const solver::PoseResult& pose, const std::vector<solver::LedObservation>& obs,
+    const std::vector<std::size_t>& leds, double sigma_y_mm);
+// Point error of one reconstructed LED, p_body - T_ref^-1 · A (body, mm): the
+// reconstruction's image noise, the reference's terms through T_ref^-1, and
+// the LED's survey.
+solver::LengthUncertainty point_uncertainty(
+    const RigModel& model, const std::vector<solver::PoseErrorContribution>& reference,
+    const solver::Rigid& T_ref, const solver::LedObservation& obs, std::size_t led,
+    double sigma_y_mm);
 
 struct Devices {
   drivers::Stage& stage;

@@ -10,6 +10,12 @@
 //   started, except after abort(). A non-PASS setup step skips main.
 // - In main a FAIL does not stop the run (every measurement gets recorded);
 //   an ERROR or ABORTED ends main and goes to teardown.
+// - Decisions: each measurement is judged by its limit's decision rule with
+//   the uncertainty the executor reports (simple: inside the limits passes;
+//   guarded: inside the limits by the guard band passes, beyond them by it
+//   fails, between is inconclusive and FAILs). A step that FAILs only by
+//   inconclusive decisions whose limits say `inconclusive: retest` runs once
+//   more (an attempt on top of any retry), then the last attempt stands.
 // - Retry (of a step, or of a group `steps:`) re-runs it after `delay` while
 //   it ends FAIL or ERROR, up to `limit` extra attempts; when exhausted the
 //   last outcome stands (on_exhausted: fail / error), or the run is stopped
@@ -81,6 +87,10 @@ struct StepContext {
   // committed (nullable; SequencerOptions::on_pose).
   const std::function<void(const std::string& step, std::int64_t done, std::int64_t total)>*
       on_pose = nullptr;
+  // Filled by the executor (optional): the uncertainty of each declared
+  // measurement's value, in the order of the values (nullopt: none, e.g. a
+  // count). The decision rules use it; empty = no uncertainty known.
+  std::vector<std::optional<solver::LengthUncertainty>> uncertainties;
 
   void pose_done(std::int64_t done, std::int64_t total) const {
     if (on_pose && *on_pose) (*on_pose)(step.name, done, total);
@@ -112,7 +122,9 @@ class StepExecutor {
 struct MeasurementResult {
   procedure::MeasurementSpec spec;
   double value = 0;
-  procedure::Verdict verdict;
+  procedure::Verdict verdict;  // pass = the decision rule accepted the value
+  std::optional<solver::LengthUncertainty> uncertainty;
+  solver::DecisionResult decision;
 };
 
 struct StepReport {

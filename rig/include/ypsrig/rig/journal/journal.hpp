@@ -26,6 +26,7 @@
 //
 // Versions: 1 (no section/group, no models, logs, LEDs or attachments, no
 // rig states or resumes); 2 (development files with only one of the two);
+// 3 (no uncertainty or decision of measurements, no pose uncertainty);
 // open() upgrades an older file in place (new tables, new columns with
 // defaults; nothing is lost) and refuses a newer one (kInvalidArgument).
 //
@@ -38,6 +39,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -50,7 +52,7 @@ namespace ypsrig::rig::journal {
 
 using RunId = std::int64_t;
 
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 
 enum class Durability { kProcessCrash, kPowerLoss };
 
@@ -103,6 +105,23 @@ struct MeasurementRecord {
   std::string statistic;  // "max", "rms", ...
   Outcome outcome = Outcome::kPass;
   bool marginal = false;
+  // Conformity (README "Uncertainty and decision rules"). Uncertainty of the
+  // value: standard u, expanded U = k u, its budget (sources in quadrature);
+  // nullopt when the metric has none (counts) or the file predates it.
+  struct BudgetLine {
+    std::string source;
+    double standard = 0;
+  };
+  struct Uncertainty {
+    double standard = 0, expanded = 0, coverage_factor = 2;
+    std::vector<BudgetLine> budget;
+  };
+  std::optional<Uncertainty> uncertainty;
+  std::string rule = "simple";                           // "simple" | "guarded"
+  double guard_band = 0;                                 // w = guard_band * U (guarded)
+  std::optional<double> acceptance_min, acceptance_max;  // the limits the value was compared with
+  double pfa = 0;        // specific probability of false accept (JCGM 106)
+  std::string decision;  // "accept" | "reject" | "inconclusive" ("" in older files)
 };
 
 // One unit's reading of one LED at one pose.
@@ -135,6 +154,10 @@ struct PoseRecord {
   PoseValues solved{};    // the sensor's answer (NaN when unsolved)
   std::string status;     // the pose solve's verdict, "ok" or why not
   std::int64_t t_ns = 0;  // run clock at capture
+  // Expanded uncertainty (k = 2, 95 %) of the length of the position error
+  // (mm) and of the attitude error angle (rad); NaN when not evaluated.
+  double position_uncertainty_mm = std::nan("");
+  double attitude_uncertainty_rad = std::nan("");
   std::vector<Observation> observations;
   std::vector<RawLine> raw_lines;  // empty unless the step keeps them
   // The rig's state right after this pose (drivers/rig_state.hpp), opaque;

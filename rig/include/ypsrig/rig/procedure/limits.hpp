@@ -12,7 +12,15 @@
 #include <optional>
 #include <string>
 
+#include "ypsrig/solver/uncertainty.hpp"
+
 namespace ypsrig::rig::procedure {
+
+// What an inconclusive decision (guarded rule, the value within the guard
+// band of a limit) means: FAIL at once, or measure the step once more and
+// FAIL if it is still inconclusive.
+enum class OnInconclusive { kFail, kRetest };
+const char* to_string(OnInconclusive o);
 
 struct Limits {
   std::optional<double> min;     // value >= min passes
@@ -20,6 +28,11 @@ struct Limits {
   std::optional<double> equals;  // |value - equals| <= tolerance passes
   double tolerance = 0.0;        // for `equals`, >= 0
   double marginal = 0.0;         // band inside each bound, >= 0; 0 = never marginal
+  // The decision rule (procedures/README.md, "Decision rules"): simple
+  // acceptance, or guarded with a guard band of guard_band * U.
+  solver::DecisionRule rule = solver::DecisionRule::kSimple;
+  double guard_band = 1.0;  // multiple of U, >= 0 (guarded only)
+  OnInconclusive inconclusive = OnInconclusive::kRetest;
 
   bool empty() const { return !min && !max && !equals; }
   // "[0, 3] mm", "<= 3", "== 4 ± 0" — for messages and reports.
@@ -34,5 +47,8 @@ struct Verdict {
 // Precondition: limits were validated (min <= max, bands >= 0). Empty limits
 // pass every finite value (a measurement recorded for information only).
 Verdict evaluate(const Limits& limits, double value);
+
+// The tolerance interval of the limits (equals ± tolerance, or [min, max]).
+solver::Tolerance tolerance_of(const Limits& limits);
 
 }  // namespace ypsrig::rig::procedure

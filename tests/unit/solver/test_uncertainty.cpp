@@ -1,0 +1,204 @@
+// Uncertainty propagation validated by Monte Carlo (GUM Supplement 1, short
+// runs: the long ones are in bench/bench_uncertainty), and the decision rules.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <random>
+
+#include "ypsrig/solver/uncertainty.hpp"
+
+namespace ypsrig::solver {
+namespace {
+
+// Monte Carlo trials of the short suite; the sampling error of a coverage
+// share p over N trials is sqrt(p (1 - p) / N) = 0.0015 at N = 20000.
+constexpr int kTrials = 20000;
+// Coverage of coverage_radius: the Wilson–Hilferty quantile is within ~1 %
+// of the chi-square's, which moves the coverage by < 0.6 %; plus 3 sigma of
+// sampling.
+constexpr double kCoverageTolerance = 0.006 + 3 * 0.0015;
+// A propagated covariance against the Monte Carlo one: first order is exact
+// for a linear map; these maps are nonlinear at the 1e-3 level, and the
+// sampling error of a variance over N trials is sqrt(2 / N) = 1 %.
+constexpr double kCovarianceRelTolerance = 0.05;
+
+Mat3 random_covariance(std::mt19937_64& rng, double scale) {
+  std::normal_distribution<double> n(0, 1);
+  Mat3 A;
+  for (int i = 0; i < 9; ++i) A(i / 3, i % 3) = n(rng) * scale;
+  return A * A.transpose();
+}
+
+double mc_coverage(const Mat3& cov, double radius, std::mt19937_64& rng) {
+  const Eigen::LLT<Mat3> llt(cov);
+  const Mat3 L = llt.matrixL();
+  std::normal_distribution<double> n(0, 1);
+  int inside = 0;
+  for (int i = 0; i < kTrials; ++i) {
+    const Vec3 e = L * Vec3(n(rng), n(rng), n(rng));
+    inside += e.norm() <= radius ? 1 : 0;
+  }
+  return double(inside) / kTrials;
+}
+
+TEST(CoverageRadius, Holds95PercentForAnyShape) {
+  std::mt19937_64 rng(15);
+  const Mat3 one_d = Vec3(1, 0, 0).asDiagonal();
+  const Mat3 two_d = Vec3(1, 1, 0).asDiagonal();
+  const Mat3 three_d = Mat3::Identity() * 0.01;
+  const Mat3 flat = Vec3(1, 0.05, 0.01).asDiagonal();
+  for (const Mat3& cov :
+       {one_d, two_d, three_d, flat, random_covariance(rng, 0.3), random_covariance(rng, 2.0)}) {
+    const double r = coverage_radius(cov + Mat3::Identity() * 1e-12);
+    EXPECT_NEAR(mc_coverage(cov + Mat3::Identity() * 1e-12, r, rng), 0.95, kCoverageTolerance)
+        << "eigenvalues " << Eigen::SelfAdjointEigenSolver<Mat3>(cov).eigenvalues().transpose();
+  }
+  EXPECT_NEAR(coverage_radius(one_d), 1.96, 0.03) << "1-D: the normal's 1.96";
+  EXPECT_NEAR(coverage_radius(Mat3::Identity()), 2.796, 0.01) << "3-D: sqrt(chi2_3(0.95))";
+  EXPECT_EQ(coverage_radius(Mat3::Zero()), 0.0);
+}
+
+// T(p) = Y · Exp(p[0..5]) · K · X with a pose-like chain: the propagated
+// covariance equals the Monte Carlo one.
+TEST(PropagatePoseCovariance, AgreesWithMonteCarlo) {
+  const Rigid Y{rotation_from_vector(Vec3(0.01, -0.02, 0.3)), Vec3(2.5, -1.8, 0.6)};
+  const Rigid X{rotation_from_vector(Vec3(0.001, 0.0005, 0.007)), Vec3(0.35, -0.22, 85.4)};
+  auto T_of_p = [&](const Eigen::VectorXd& p) {
+    const Rigid K{
+        rotation_from_vector(Vec3(0, 0, 0.8 + p[3])) * rotation_from_vector(Vec3(p[4], p[5], 0)),
+        Vec3(100 + p[0], -50 + p[1], 60 + p[2])};
+    return Y * K * X;
+  };
+  Eigen::VectorXd p0 = Eigen::VectorXd::Zero(6);
+  Eigen::VectorXd sd(6);
+  sd << 0.04, 0.03, 0.015, deg2rad(0.003), deg2rad(0.005), deg2rad(0.005);
+  const Eigen::MatrixXd cov_p = sd.array().square().matrix().asDiagonal();
+  const Mat6 cov = propagate_pose_covariance(T_of_p, p0, cov_p, Eigen::VectorXd::Constant(6, 1e-6));
+
+  std::mt19937_64 rng(106);
+  std::normal_distribution<double> n(0, 1);
+  const Rigid T0 = T_of_p(p0);
+  Mat6 mc = Mat6::Zero();
+  for (int i = 0; i < kTrials; ++i) {
+    Eigen::VectorXd p(6);
+    for (int k = 0; k < 6; ++k) p[k] = sd[k] * n(rng);
+    const Rigid T = T_of_p(p);
+    Eigen::Matrix<double, 6, 1> d;
+    d.head<3>() = rotation_vector(T0.R.transpose() * T.R);
+    d.tail<3>() = T.t - T0.t;
+    mc += d * d.transpose() / kTrials;
+  }
+  for (int k = 0; k < 6; ++k)
+    EXPECT_NEAR(cov(k, k), mc(k, k), kCovarianceRelTolerance * mc(k, k) + 1e-18)
+        << "diagonal " << k;
+  EXPECT_NEAR(cov.trace(), mc.trace(), kCovarianceRelTolerance * mc.trace());
+}
+
+std::vector<LedObservation> observe(const Sensor& s, const Rigid& T_world_body,
+                                    const std::vector<Vec3>& leds) {
+  std::vector<LedObservation> obs;
+  const Rigid T_body_world = T_world_body.inverse();
+  for (const Vec3& a : leds) {
+    LedObservation o{a, {}};
+    for (std::size_t i = 0; i < s.size(); ++i)
+      o.y_mm.push_back(s.reading_mm(i, T_body_world.apply(a)));
+    obs.push_back(std::move(o));
+  }
+  return obs;
+}
+
+// The LED survey's effect on the direct solution: re-solving with perturbed
+// LED positions (and exact readings) scatters the pose as predicted.
+TEST(LedSurveyPoseCovariance, AgreesWithMonteCarloOfTheSolver) {
+  const Sensor sensor = paper_prototype_sensor();
+  const std::vector<Vec3> leds = {Vec3(250, 0, 2000), Vec3(-125, 216.5, 2010),
+                                  Vec3(-125, -216.5, 1990), Vec3(500, 500, 2000)};
+  const Rigid T{rotation_from_vector(Vec3(0, 0, 0.4)), Vec3(30, -20, 60)};
+  const auto obs = observe(sensor, T, leds);
+  const double sigma_led = 0.3, sigma_y = 0.0004;
+  const Mat6 cov =
+      led_survey_pose_covariance(sensor, T, obs, std::vector<double>(4, sigma_led), sigma_y);
+  constexpr int kSolves = 2000;  // each a Levenberg–Marquardt solve: 2 % sampling error
+  std::mt19937_64 rng(14253);
+  std::normal_distribution<double> n(0, sigma_led);
+  Mat6 mc = Mat6::Zero();
+  for (int i = 0; i < kSolves; ++i) {
+    auto o = obs;
+    for (auto& l : o) l.p_world_mm += Vec3(n(rng), n(rng), n(rng));
+    PoseOptions po;
+    po.initial_T_world_body = T;
+    po.sigma_y_mm = sigma_y;
+    const auto r = solve_pose_direct(sensor, o, po);
+    ASSERT_EQ(r.status, PoseStatus::kOk);
+    Eigen::Matrix<double, 6, 1> d;
+    d.head<3>() = rotation_vector(T.R.transpose() * r.T_world_body.R);
+    d.tail<3>() = r.T_world_body.t - T.t;
+    mc += d * d.transpose() / kSolves;
+  }
+  constexpr double kSolverMcTolerance = 0.10;  // 2 % sampling (x 3) + nonlinearity
+  EXPECT_NEAR(cov.block<3, 3>(3, 3).trace(), mc.block<3, 3>(3, 3).trace(),
+              kSolverMcTolerance * mc.block<3, 3>(3, 3).trace())
+      << "position";
+  EXPECT_NEAR(cov.block<3, 3>(0, 0).trace(), mc.block<3, 3>(0, 0).trace(),
+              kSolverMcTolerance * mc.block<3, 3>(0, 0).trace())
+      << "attitude";
+}
+
+TEST(PoseErrorUncertainty, BudgetCombinesInQuadratureToTheStandard) {
+  PoseErrorContribution a{"image_noise", Mat6::Identity() * 0.01, false};
+  PoseErrorContribution b{"stage", Mat6::Zero(), false};
+  b.covariance.block<3, 3>(3, 3) = Mat3::Identity() * 0.04;
+  const auto u = pose_error_uncertainty({a, b});
+  double sq = 0;
+  for (const auto& l : u.position_mm.budget) sq += l.standard * l.standard;
+  EXPECT_NEAR(std::sqrt(sq), u.position_mm.standard, 1e-12);
+  EXPECT_NEAR(u.position_mm.expanded, coverage_radius(Mat3::Identity() * 0.05), 1e-12);
+  EXPECT_NEAR(u.position_mm.expanded, kCoverageFactor * u.position_mm.standard, 1e-12);
+  EXPECT_EQ(u.attitude_rad.budget[1].standard, 0.0) << "the stage term has no rotation here";
+}
+
+LengthUncertainty one_source(double u, bool systematic) {
+  return {u, 2 * u, 2, {{"s", u, systematic}}};
+}
+
+TEST(StatisticUncertainty, SystematicSourcesDoNotAverageOut) {
+  StatisticUncertainty random, systematic;
+  for (int i = 0; i < 100; ++i) {
+    random.add(1.0 + 0.01 * i, one_source(0.1, false));
+    systematic.add(1.0 + 0.01 * i, one_source(0.1, true));
+  }
+  EXPECT_NEAR(random.of("mean")->standard, 0.1 / 10, 1e-12) << "sqrt(n) u / n";
+  EXPECT_NEAR(systematic.of("mean")->standard, 0.1, 1e-12);
+  EXPECT_NEAR(systematic.of("max")->standard, 0.1, 1e-12);
+  EXPECT_NEAR(systematic.of("rms")->standard, 0.1, 1e-12) << "weights sum to mean/rms ~ 1";
+  EXPECT_FALSE(systematic.of("count"));
+  EXPECT_FALSE(StatisticUncertainty{}.of("max"));
+}
+
+// ISO 14253-1 against ILAC-G8 simple acceptance: a unit 0.1 mm inside a
+// 3 mm limit with U = 0.3 mm passes the simple rule and is inconclusive
+// under the guarded one; 0.1 mm beyond the limit it fails simply and is
+// still inconclusive guarded; far beyond, both reject.
+TEST(Decide, SimpleAndGuardedDisagreeNearTheLimit) {
+  const Tolerance tol{std::nullopt, 3.0};
+  const auto simple = decide(DecisionRule::kSimple, 1.0, tol, 2.9, 0.15, 0.3);
+  const auto guarded = decide(DecisionRule::kGuarded, 1.0, tol, 2.9, 0.15, 0.3);
+  EXPECT_EQ(simple.decision, Decision::kAccept);
+  EXPECT_EQ(guarded.decision, Decision::kInconclusive);
+  EXPECT_NEAR(*guarded.acceptance.upper, 2.7, 1e-12);
+  EXPECT_NEAR(simple.pfa, 0.2525, 1e-3) << "Phi(-0.1 / 0.15)";
+  EXPECT_EQ(decide(DecisionRule::kSimple, 1, tol, 3.1, 0.15, 0.3).decision, Decision::kReject);
+  EXPECT_EQ(decide(DecisionRule::kGuarded, 1, tol, 3.1, 0.15, 0.3).decision,
+            Decision::kInconclusive);
+  EXPECT_EQ(decide(DecisionRule::kGuarded, 1, tol, 3.4, 0.15, 0.3).decision, Decision::kReject);
+  EXPECT_EQ(decide(DecisionRule::kGuarded, 1, tol, 2.5, 0.15, 0.3).decision, Decision::kAccept);
+  EXPECT_EQ(decide(DecisionRule::kGuarded, 0.5, tol, 2.8, 0.15, 0.3).decision, Decision::kAccept)
+      << "a narrower guard band";
+  EXPECT_EQ(decide(DecisionRule::kGuarded, 1, {2.0, 4.0}, 2.1, 0, 0).decision, Decision::kAccept)
+      << "no uncertainty: guarded is simple";
+  EXPECT_EQ(decide(DecisionRule::kGuarded, 1, tol, std::nan(""), 0.1, 0.2).decision,
+            Decision::kReject);
+}
+
+}  // namespace
+}  // namespace ypsrig::solver
