@@ -50,6 +50,7 @@ find_package(Boost 1.74 REQUIRED)  # header-only: Boost.Random (the simulator's 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBMODBUS REQUIRED IMPORTED_TARGET libmodbus)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 pkg_check_modules(UMOCKDEV IMPORTED_TARGET umockdev-1.0)
 
 add_subdirectory(solver)

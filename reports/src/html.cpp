@@ -514,6 +514,47 @@ void write_budget_table(std::ostream& o, const Record& r) {
   o << "</table>\n";
 }
 
+std::string summary_cells(const solver::ErrorSummary& e, const char* f) {
+  return "<td class=\"n\">" + std::to_string(e.n) + "</td><td class=\"n\">" + fmt(e.mean, f) +
+         "</td><td class=\"n\">" + fmt(e.sd, f) + "</td><td class=\"n\">" + fmt(e.max, f) +
+         "</td><td class=\"n\">" + fmt(e.p95, f) + "</td>";
+}
+
+// ASTM E2919-style statistics of every phase with solved poses.
+void write_statistics_table(std::ostream& o, const Record& r) {
+  std::string rows;
+  for (const auto& p : r.phases) {
+    const auto st = phase_statistics(p);
+    if (!st) continue;
+    const std::string step = esc(p.name) + (p.attempt > 1 ? " #" + std::to_string(p.attempt) : "");
+    const auto row = [&](const std::string& what, const solver::ErrorSummary& e, const char* f) {
+      rows += "<tr><td>" + step + "</td><td>" + what + "</td>" + summary_cells(e, f) + "</tr>";
+    };
+    row("translation error (mm)", st->translation_mm, "%.4g");
+    row("rotation error (deg)", st->rotation_deg, "%.3g");
+    for (const auto& b : st->depth_bands) {
+      const std::string band = " z " + format_double(b.z_from_mm) + "&ndash;" +
+                               format_double(b.z_to_mm) + " mm";
+      row("translation error (mm)," + band, b.translation_mm, "%.4g");
+      row("rotation error (deg)," + band, b.rotation_deg, "%.3g");
+    }
+    row("relative distance error (mm)", st->relative_distance_mm, "%.4g");
+    row("relative angle error (deg)", st->relative_angle_deg, "%.3g");
+    for (const auto& rp : st->repeatability)
+      rows += "<tr><td>" + step + "</td><td>repeatability of plan pose " +
+              std::to_string(rp.plan_index) + " (sd: position mm / attitude deg)</td><td "
+              "class=\"n\">" + std::to_string(rp.n) + "</td><td class=\"n\" colspan=\"4\">" +
+              fmt(rp.position_sd_mm, "%.3g") + " / " + fmt(rp.attitude_sd_deg, "%.3g") +
+              "</td></tr>";
+  }
+  if (rows.empty()) return;
+  o << "<h2>Pose error statistics (ASTM E2919 style)</h2><p>Against the stage's reference; "
+       "relative errors between consecutive poses do not depend on the base Y; p95: nearest "
+       "rank.</p><table><tr><th>Step</th><th>Quantity</th><th>n</th><th>Mean</th><th>SD</th>"
+       "<th>Max</th><th>P95</th></tr>"
+    << rows << "</table>\n";
+}
+
 }  // namespace
 
 std::string to_html(const Record& r) {
@@ -574,6 +615,7 @@ std::string to_html(const Record& r) {
     }
   o << "</table>\n";
   write_budget_table(o, r);
+  write_statistics_table(o, r);
   o << "<h2>Steps</h2><table><tr><th>Step</th><th>Kind</th><th>Group</th><th>Attempt</th>"
        "<th>Duration (s)</th><th>Poses</th><th>Outcome</th><th>Message</th></tr>";
   for (const auto& p : r.phases)

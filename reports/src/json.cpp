@@ -135,6 +135,32 @@ J units_json(const std::vector<UnitModelInfo>& us) {
   return units;
 }
 
+J summary_json(const solver::ErrorSummary& s) {
+  return J{{"n", s.n}, {"mean", s.mean}, {"sd", s.sd}, {"max", s.max}, {"p95", s.p95}};
+}
+
+J statistics_json(const std::optional<solver::PoseErrorStatistics>& st) {
+  if (!st) return nullptr;
+  J bands = J::array();
+  for (const auto& b : st->depth_bands)
+    bands.push_back(J{{"z_from_mm", b.z_from_mm},
+                      {"z_to_mm", b.z_to_mm},
+                      {"translation_error_mm", summary_json(b.translation_mm)},
+                      {"rotation_error_deg", summary_json(b.rotation_deg)}});
+  J rep = J::array();
+  for (const auto& r : st->repeatability)
+    rep.push_back(J{{"plan_index", r.plan_index},
+                    {"n", r.n},
+                    {"position_sd_mm", r.position_sd_mm},
+                    {"attitude_sd_deg", r.attitude_sd_deg}});
+  return J{{"translation_error_mm", summary_json(st->translation_mm)},
+           {"rotation_error_deg", summary_json(st->rotation_deg)},
+           {"depth_bands", bands},
+           {"relative_distance_error_mm", summary_json(st->relative_distance_mm)},
+           {"relative_angle_error_deg", summary_json(st->relative_angle_deg)},
+           {"repeatability", rep}};
+}
+
 J phase_json(const Phase& p) {
   J ms = J::array();
   for (const auto& m : p.measurements) ms.push_back(measurement_json(m));
@@ -149,6 +175,8 @@ J phase_json(const Phase& p) {
            {"start_time_ns", p.start_ns},
            {"end_time_ns", p.end_ns},
            {"measurements", ms},
+           // Derived (ASTM E2919 style) for consumers; ignored when reading.
+           {"statistics", statistics_json(phase_statistics(p))},
            {"poses", poses}};
 }
 

@@ -1,5 +1,7 @@
 #include "ypsrig/reports/record.hpp"
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cctype>
 #include <charconv>
@@ -9,6 +11,13 @@
 #include <stdexcept>
 
 namespace ypsrig::reports {
+
+namespace {
+// Depth bands of the statistics: 50 mm of the reference's z (the shipped
+// acceptance splits its volume at 60 / 100 mm; finer bands stay populated
+// with its 10-pose steps).
+constexpr double kDepthBandMm = 50.0;
+}  // namespace
 
 const char* to_string(Outcome o) {
   switch (o) {
@@ -112,6 +121,23 @@ double PoseSample::rotation_error_rad() const {
   for (int i = 3; i < 7; ++i) d += truth[i] * solved[i];
   d = std::min(1.0, std::abs(d));
   return 2 * std::acos(d);
+}
+
+std::optional<solver::PoseErrorStatistics> phase_statistics(const Phase& p) {
+  // A repeat's poses follow the plan again: the plan size is the count of repeat 0.
+  std::int64_t plan = 0;
+  for (const auto& s : p.poses) plan += s.repeat == 0 ? 1 : 0;
+  std::vector<solver::MeasuredPose> poses;
+  const auto rigid = [](const Pose& q) {
+    return solver::Rigid{solver::Quat(q[3], q[4], q[5], q[6]).normalized().toRotationMatrix(),
+                         solver::Vec3(q[0], q[1], q[2])};
+  };
+  for (const auto& s : p.poses) {
+    if (!s.solved_ok() || !std::isfinite(s.truth[0]) || !std::isfinite(s.truth[3])) continue;
+    poses.push_back({rigid(s.truth), rigid(s.solved), plan > 0 ? s.index % plan : s.index});
+  }
+  if (poses.empty()) return std::nullopt;
+  return solver::pose_error_statistics(poses, kDepthBandMm);
 }
 
 bool Record::marginal() const {

@@ -1,4 +1,4 @@
-// `ypsrig report RUN|RECORD --format json|junit|html|csv [-o FILE] [--db DB]`
+// `ypsrig report RUN|RECORD --format json|junit|html|csv|certificate [-o FILE] [--db DB]`
 // — renders one run's record: RUN is a run id in the journal database,
 // RECORD a JSON record written by `ypsrig report --format json`. Output is a
 // pure function of the record (same record, same bytes); -o writes
@@ -72,8 +72,12 @@ int report_command(const ReportArgs& a) {
     text = reports::to_junit(r);
   else if (a.format == "html")
     text = reports::to_html(r);
+  else if (a.format == "certificate")
+    text = reports::to_certificate_pdf(r);
   else
     text = reports::to_csv(r);
+  if (a.format == "certificate" && (a.out.empty() || a.out == "-"))
+    throw rig::ConfigError({"", 0, 0}, "-o", a.out, "an output file for the PDF certificate");
   if (a.out.empty() || a.out == "-") {
     std::cout << text;
   } else {
@@ -87,12 +91,12 @@ int report_command(const ReportArgs& a) {
 }  // namespace
 
 void add_report_command(CLI::App& app, int& exit_code) {
-  auto* cmd = app.add_subcommand("report", "Render a run's record as JSON, JUnit XML, HTML or CSV");
+  auto* cmd = app.add_subcommand("report", "Render a run's record as JSON, JUnit XML, HTML, CSV or a PDF certificate");
   auto a = std::make_shared<ReportArgs>();
   cmd->add_option("RUN|RECORD", a->target, "run id in the journal, or a JSON record file")
       ->required();
   cmd->add_option("--format", a->format, "output format")
-      ->check(CLI::IsMember({"json", "junit", "html", "csv"}))
+      ->check(CLI::IsMember({"json", "junit", "html", "csv", "certificate"}))
       ->capture_default_str();
   cmd->add_option("-o,--output", a->out, "output file (default stdout)");
   cmd->add_option("--db", a->db, "journal database (ypsrig run's default: runs/journal.db)")

@@ -169,3 +169,45 @@ TEST_F(Writers, StrippingRemovesTimesOnly) {
 
 }  // namespace
 }  // namespace ypsrig::reports
+
+namespace ypsrig::reports {
+namespace {
+
+bool have_poppler() {
+  return ::access("/usr/bin/pdftotext", X_OK) == 0 && ::access("/usr/bin/pdfinfo", X_OK) == 0;
+}
+
+Record record_with_conformity() {
+  Record r = testing::sample_record(Kind::kPassing);
+  for (auto& p : r.phases)
+    for (auto& m : p.measurements) {
+      if (m.units.suffix != "mm" || !m.limits.max) continue;
+      m.uncertainty = Uncertainty{0.0625, 0.125, 2, {{"image_noise", 0.05}, {"stage", 0.0375}}};
+      m.decision = {"guarded", 1, std::nullopt, *m.limits.max - 0.125, 1e-6, "accept"};
+    }
+  return r;
+}
+
+TEST_F(Writers, CertificateIsOnePageWithRuleMeasurandsTraceabilityAndApproval) {
+  if (!have_poppler()) GTEST_SKIP() << "pdftotext/pdfinfo (poppler-utils) missing";
+  const Record r = record_with_conformity();
+  const std::string pdf = to_certificate_pdf(r);
+  EXPECT_EQ(pdf, to_certificate_pdf(r)) << "same record, same bytes";
+  const fs::path f = dir_ / "certificate.pdf";
+  testing::write_file(f, pdf);
+  const auto info = testing::run_command("pdfinfo " + f.string());
+  ASSERT_EQ(info.code, 0) << info.output;
+  EXPECT_NE(info.output.find("Pages:          1"), std::string::npos) << info.output;
+  EXPECT_NE(info.output.find("595.276 x 841.89"), std::string::npos) << "A4: " << info.output;
+  const auto text = testing::run_command("pdftotext -layout " + f.string() + " -");
+  ASSERT_EQ(text.code, 0) << text.output;
+  for (const char* want :
+       {"Certificate of conformity", "YPS-0001", "Verdict: PASS", "Decision rule",
+        "guarded (ISO 14253-1)", "U (k=2)", "0.125", "guarded w=1", "Traceability",
+        "aaaaaaaaaaaaaaaa", "ypsrig 0.1.0", "calibration: runs/calibration.yaml", "Approved by"})
+    EXPECT_NE(text.output.find(want), std::string::npos) << "missing '" << want << "' in\n"
+                                                         << text.output;
+}
+
+}  // namespace
+}  // namespace ypsrig::reports

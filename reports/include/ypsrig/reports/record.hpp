@@ -25,6 +25,8 @@
 #include <string>
 #include <vector>
 
+#include "ypsrig/solver/pose_statistics.hpp"
+
 namespace ypsrig::reports {
 
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -142,6 +144,12 @@ struct Phase {
   std::vector<Measurement> measurements;
   std::vector<PoseSample> poses;
 };
+
+// ASTM E2919-style statistics of a phase's solved poses against their
+// reference (solver/pose_statistics.hpp; depth bands of 50 mm); nullopt for
+// a phase without solved poses. Derived: written into the JSON record, never
+// read back.
+std::optional<solver::PoseErrorStatistics> phase_statistics(const Phase& p);
 
 struct Attachment {
   std::string name, path, mimetype;

@@ -35,4 +35,13 @@ std::string to_html(const Record& r);
 // raw observation; the `kind` column says which.
 std::string to_csv(const Record& r);
 
+// The one-page conformity certificate, PDF bytes (A4; cairo's PDF surface):
+// unit, verdict, the decision rules, each measurand of every step's last
+// attempt with value, U (k = 2), limit, acceptance limits, rule, PFA and
+// outcome; traceability (procedure, rig, sensor, calibration and
+// qualification files with their SHA-256, software version); an approval
+// block. Its dates are the run's start (same record, same bytes). Throws
+// std::runtime_error when cairo fails (out of memory).
+std::string to_certificate_pdf(const Record& r);
+
 }  // namespace ypsrig::reports
