@@ -2,6 +2,7 @@
 #include <cairo-pdf.h>
 #include <cairo.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -81,10 +82,11 @@ std::string to_certificate_pdf(const Record& r) {
   cairo_surface_t* surface = cairo_pdf_surface_create_for_stream(append, &out, kPageW, kPageH);
   // Same record, same bytes: the document's dates are the run's, not now.
   const std::string date = iso_utc(r.start_time_millis);
+  const std::string pdf_date = date.substr(0, 19) + "Z";  // cairo: YYYY-MM-DDThh:mm:ssZ
   cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_TITLE, "Certificate of conformity");
   cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_CREATOR, "ypsrig");
-  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_CREATE_DATE, date.c_str());
-  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_MOD_DATE, date.c_str());
+  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_CREATE_DATE, pdf_date.c_str());
+  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_MOD_DATE, pdf_date.c_str());
   cairo_t* cr = cairo_create(surface);
   cairo_set_source_rgb(cr, 0, 0, 0);
   Page p(cr);
@@ -96,8 +98,8 @@ std::string to_certificate_pdf(const Record& r) {
          ", run " + meta(r, "run_id"));
   p.newline(0.5);
   p.font(11, true);
-  p.line("Unit " + (r.dut_id.empty() ? std::string("-") : r.dut_id) + "    Verdict: " +
-         to_string(r.outcome));
+  p.line("Unit " + (r.dut_id.empty() ? std::string("-") : r.dut_id) +
+         "    Verdict: " + to_string(r.outcome));
   p.font(9);
   p.line("Station " + (r.station_id.empty() ? std::string("-") : r.station_id) + ", operator " +
          meta(r, "operator") + ", started " + date + ", finished " + meta(r, "finished_utc"));
@@ -112,26 +114,30 @@ std::string to_certificate_pdf(const Record& r) {
   for (const auto& ph : r.phases)
     for (const auto& m : ph.measurements) (m.decision.rule == "guarded" ? guarded : simple) = true;
   if (guarded)
-    p.line("guarded (ISO 14253-1): conformance only inside the acceptance limits = tolerance "
-           "limits moved inwards by w = guard_band x U;");
+    p.line(
+        "guarded (ISO 14253-1): conformance only inside the acceptance limits = tolerance "
+        "limits moved inwards by w = guard_band x U;");
   if (guarded)
-    p.line("    beyond a tolerance limit by more than w: non-conformance; between: inconclusive "
-           "(FAIL, or one retest).");
+    p.line(
+        "    beyond a tolerance limit by more than w: non-conformance; between: inconclusive "
+        "(FAIL, or one retest).");
   if (simple)
-    p.line("simple (ILAC-G8): inside the tolerance limits conforms (measurands without an "
-           "uncertainty: counts).");
-  p.line("U: expanded uncertainty, k = 2 (95 %); PFA: specific probability of false accept "
-         "(JCGM 106).");
+    p.line(
+        "simple (ILAC-G8): inside the tolerance limits conforms (measurands without an "
+        "uncertainty: counts).");
+  p.line(
+      "U: expanded uncertainty, k = 2 (95 %); PFA: specific probability of false accept "
+      "(JCGM 106).");
 
   // Measurands of every step's last attempt.
   p.newline(0.4);
   p.font(10, true);
   p.line("Results");
   p.font(7.5, true);
-  const double cols[] = {kMargin, kMargin + 95, kMargin + 215, kMargin + 262, kMargin + 302,
+  const double cols[] = {kMargin,       kMargin + 95,  kMargin + 215, kMargin + 262, kMargin + 302,
                          kMargin + 362, kMargin + 420, kMargin + 458, kMargin + 490};
-  const char* heads[] = {"Step",  "Measurand", "Value", "U (k=2)", "Limit",
-                         "Accept", "Rule",     "PFA",   "Outcome"};
+  const char* heads[] = {"Step",   "Measurand", "Value", "U (k=2)", "Limit",
+                         "Accept", "Rule",      "PFA",   "Outcome"};
   for (int i = 0; i < 9; ++i) p.text(cols[i], heads[i]);
   p.newline();
   p.rule();
@@ -171,15 +177,17 @@ std::string to_certificate_pdf(const Record& r) {
     if (path == "-" && sha == "-") continue;
     p.line(std::string(k) + ": " + path + "  sha256 " + sha);
   }
-  if (meta(r, "calibration_date") != "-") p.line("calibration date: " + meta(r, "calibration_date"));
+  if (meta(r, "calibration_date") != "-")
+    p.line("calibration date: " + meta(r, "calibration_date"));
 
   p.newline(1.0);
   p.font(10, true);
   p.line("Approval");
   p.font(9);
   p.newline(0.8);
-  p.line("Tested by: ______________________    Approved by: ______________________    Date: "
-         "______________");
+  p.line(
+      "Tested by: ______________________    Approved by: ______________________    Date: "
+      "______________");
   p.newline(0.8);
   p.line("Signature: ______________________    Signature: ______________________");
 

@@ -533,8 +533,8 @@ void write_statistics_table(std::ostream& o, const Record& r) {
     row("translation error (mm)", st->translation_mm, "%.4g");
     row("rotation error (deg)", st->rotation_deg, "%.3g");
     for (const auto& b : st->depth_bands) {
-      const std::string band = " z " + format_double(b.z_from_mm) + "&ndash;" +
-                               format_double(b.z_to_mm) + " mm";
+      const std::string band =
+          " z " + format_double(b.z_from_mm) + "&ndash;" + format_double(b.z_to_mm) + " mm";
       row("translation error (mm)," + band, b.translation_mm, "%.4g");
       row("rotation error (deg)," + band, b.rotation_deg, "%.3g");
     }
@@ -542,8 +542,10 @@ void write_statistics_table(std::ostream& o, const Record& r) {
     row("relative angle error (deg)", st->relative_angle_deg, "%.3g");
     for (const auto& rp : st->repeatability)
       rows += "<tr><td>" + step + "</td><td>repeatability of plan pose " +
-              std::to_string(rp.plan_index) + " (sd: position mm / attitude deg)</td><td "
-              "class=\"n\">" + std::to_string(rp.n) + "</td><td class=\"n\" colspan=\"4\">" +
+              std::to_string(rp.plan_index) +
+              " (sd: position mm / attitude deg)</td><td "
+              "class=\"n\">" +
+              std::to_string(rp.n) + "</td><td class=\"n\" colspan=\"4\">" +
               fmt(rp.position_sd_mm, "%.3g") + " / " + fmt(rp.attitude_sd_deg, "%.3g") +
               "</td></tr>";
   }

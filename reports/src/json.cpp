@@ -262,12 +262,12 @@ Measurement read_measurement(const Reader& r) {
   m.marginal = r.at("marginal").boolean();
   m.retry_count = static_cast<int>(r.at("retry_count").integer());
   // Conformity fields: absent in records written before them.
-  if (const auto u = r.find("uncertainty"); u && !u->j.is_null()) {
+  if (const auto unc = r.find("uncertainty"); unc && !unc->j.is_null()) {
     Uncertainty x;
-    x.standard = u->at("standard").number();
-    x.expanded = u->at("expanded").number();
-    x.coverage_factor = u->at("coverage_factor").number();
-    const auto b = u->at("budget");
+    x.standard = unc->at("standard").number();
+    x.expanded = unc->at("expanded").number();
+    x.coverage_factor = unc->at("coverage_factor").number();
+    const auto b = unc->at("budget");
     for (std::size_t i = 0; i < b.size(); ++i)
       x.budget.push_back({b.at(i).at("source").str(), b.at(i).at("standard").number()});
     m.uncertainty = std::move(x);

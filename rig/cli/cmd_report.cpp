@@ -91,7 +91,8 @@ int report_command(const ReportArgs& a) {
 }  // namespace
 
 void add_report_command(CLI::App& app, int& exit_code) {
-  auto* cmd = app.add_subcommand("report", "Render a run's record as JSON, JUnit XML, HTML, CSV or a PDF certificate");
+  auto* cmd = app.add_subcommand(
+      "report", "Render a run's record as JSON, JUnit XML, HTML, CSV or a PDF certificate");
   auto a = std::make_shared<ReportArgs>();
   cmd->add_option("RUN|RECORD", a->target, "run id in the journal, or a JSON record file")
       ->required();

@@ -50,8 +50,8 @@ PoseErrorStatistics pose_error_statistics(const std::vector<MeasuredPose>& poses
   out.translation_mm = summarize(te);
   out.rotation_deg = summarize(re);
   for (const auto& [k, b] : bands)
-    out.depth_bands.push_back({double(k) * band_mm, double(k + 1) * band_mm, summarize(b.first),
-                               summarize(b.second)});
+    out.depth_bands.push_back(
+        {double(k) * band_mm, double(k + 1) * band_mm, summarize(b.first), summarize(b.second)});
 
   std::vector<double> rd, ra;
   for (std::size_t i = 1; i < poses.size(); ++i) {
@@ -84,8 +84,7 @@ PoseErrorStatistics pose_error_statistics(const std::vector<MeasuredPose>& poses
       sp += (ps[i]->T_solved.t - mean).squaredNorm();
       sa += (w[i] - w_mean).squaredNorm();
     }
-    out.repeatability.push_back({k, static_cast<int>(ps.size()),
-                                 std::sqrt(sp / double(ps.size())),
+    out.repeatability.push_back({k, static_cast<int>(ps.size()), std::sqrt(sp / double(ps.size())),
                                  rad2deg(std::sqrt(sa / double(ps.size())))});
   }
   return out;

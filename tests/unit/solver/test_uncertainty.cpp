@@ -136,12 +136,10 @@ TEST(LedSurveyPoseCovariance, AgreesWithMonteCarloOfTheSolver) {
     mc += d * d.transpose() / kSolves;
   }
   constexpr double kSolverMcTolerance = 0.10;  // 2 % sampling (x 3) + nonlinearity
-  EXPECT_NEAR(cov.block<3, 3>(3, 3).trace(), mc.block<3, 3>(3, 3).trace(),
-              kSolverMcTolerance * mc.block<3, 3>(3, 3).trace())
-      << "position";
-  EXPECT_NEAR(cov.block<3, 3>(0, 0).trace(), mc.block<3, 3>(0, 0).trace(),
-              kSolverMcTolerance * mc.block<3, 3>(0, 0).trace())
-      << "attitude";
+  const double pos = cov.block<3, 3>(3, 3).trace(), pos_mc = mc.block<3, 3>(3, 3).trace();
+  const double att = cov.block<3, 3>(0, 0).trace(), att_mc = mc.block<3, 3>(0, 0).trace();
+  EXPECT_NEAR(pos, pos_mc, kSolverMcTolerance * pos_mc) << "position";
+  EXPECT_NEAR(att, att_mc, kSolverMcTolerance * att_mc) << "attitude";
 }
 
 TEST(PoseErrorUncertainty, BudgetCombinesInQuadratureToTheStandard) {
@@ -163,14 +161,20 @@ LengthUncertainty one_source(double u, bool systematic) {
 
 TEST(StatisticUncertainty, SystematicSourcesDoNotAverageOut) {
   StatisticUncertainty random, systematic;
+  double sum = 0, sum2 = 0;
   for (int i = 0; i < 100; ++i) {
-    random.add(1.0 + 0.01 * i, one_source(0.1, false));
-    systematic.add(1.0 + 0.01 * i, one_source(0.1, true));
+    const double v = 1.0 + 0.01 * i;
+    random.add(v, one_source(0.1, false));
+    systematic.add(v, one_source(0.1, true));
+    sum += v;
+    sum2 += v * v;
   }
+  const double mean_over_rms = (sum / 100) / std::sqrt(sum2 / 100);
   EXPECT_NEAR(random.of("mean")->standard, 0.1 / 10, 1e-12) << "sqrt(n) u / n";
   EXPECT_NEAR(systematic.of("mean")->standard, 0.1, 1e-12);
   EXPECT_NEAR(systematic.of("max")->standard, 0.1, 1e-12);
-  EXPECT_NEAR(systematic.of("rms")->standard, 0.1, 1e-12) << "weights sum to mean/rms ~ 1";
+  EXPECT_NEAR(systematic.of("rms")->standard, 0.1 * mean_over_rms, 1e-12)
+      << "a common shift d moves the rms by d * mean / rms";
   EXPECT_FALSE(systematic.of("count"));
   EXPECT_FALSE(StatisticUncertainty{}.of("max"));
 }

@@ -24,8 +24,8 @@ struct ErrorSummary {
 };
 
 struct MeasuredPose {
-  Rigid T_ref;     // the reference (ground truth from the stage), T_world_body
-  Rigid T_solved;  // the sensor's answer
+  Rigid T_ref;                  // the reference (ground truth from the stage), T_world_body
+  Rigid T_solved;               // the sensor's answer
   std::int64_t plan_index = 0;  // which planned pose (repeats share it)
 };
 
@@ -37,8 +37,8 @@ struct DepthBand {
 struct PoseRepeatability {
   std::int64_t plan_index = 0;
   int n = 0;
-  double position_sd_mm = 0;  // RMS distance of the solved positions from their mean
-  double attitude_sd_deg = 0; // RMS angle of the solved attitudes from the first one's mean
+  double position_sd_mm = 0;   // RMS distance of the solved positions from their mean
+  double attitude_sd_deg = 0;  // RMS angle of the solved attitudes from the first one's mean
 };
 
 struct PoseErrorStatistics {
