@@ -113,7 +113,8 @@ void check_keys(const YamlNode& n, const std::vector<std::string>& keys, bool al
 }
 
 solver::UnitCalibration parse_unit(const YamlNode& n, UnitModelKind kind) {
-  n.expect_keys({"model", "rms_px", "points_used", "parameters", "sigma", "not_identifiable"});
+  n.expect_keys(
+      {"model", "rms_px", "points_used", "parameters", "sigma", "not_identifiable", "covariance"});
   const YamlNode m = n.at("model");
   if (parse_kind(m) != kind)
     m.fail(std::string("the file's model '") + solver::to_string(kind) + "'");
@@ -158,6 +159,22 @@ solver::UnitCalibration parse_unit(const YamlNode& n, UnitModelKind kind) {
   if (auto ni = n.find("not_identifiable"))
     for (const auto& item : ni->items())
       u.not_identifiable.push_back(item.as_string("a parameter name"));
+  if (auto cov = n.find("covariance")) {
+    const auto rows = cov->items();
+    const std::size_t k = rows.size();
+    if (k == 0 || k > u.parameters.size())
+      cov->fail("a square matrix of at most " + std::to_string(u.parameters.size()) +
+                " rows (one per fitted parameter)");
+    u.covariance.resize(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(k));
+    for (std::size_t r = 0; r < k; ++r) {
+      const auto v = rows[r].as_doubles(k, std::to_string(k) + " numbers (a square matrix)");
+      for (std::size_t c = 0; c < k; ++c)
+        u.covariance(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = v[c];
+    }
+    for (std::size_t r = 0; r < k; ++r)
+      if (!(u.covariance(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(r)) >= 0))
+        rows[r].fail("a covariance with non-negative diagonal");
+  }
   return u;
 }
 
@@ -218,6 +235,17 @@ std::string calibration_file_text(const CalibrationFile& f) {
     for (std::size_t j = 0; j < u.not_identifiable.size(); ++j)
       o << (j ? ", " : "") << u.not_identifiable[j];
     o << "]\n";
+    // The fit's parameter covariance (internal units, row by row), for the
+    // uncertainty budget; absent in older files.
+    if (u.covariance.size() > 0) {
+      o << "    covariance:\n";
+      for (Eigen::Index r = 0; r < u.covariance.rows(); ++r) {
+        o << "      - [";
+        for (Eigen::Index c = 0; c < u.covariance.cols(); ++c)
+          o << (c ? ", " : "") << num(u.covariance(r, c));
+        o << "]\n";
+      }
+    }
   }
   return o.str();
 }

@@ -57,6 +57,11 @@ TEST(CalibrationFile, RoundTripGivesTheSameSensorAndTheSameText) {
       ASSERT_EQ(back.units[i].parameters.size(), cal.units[i].parameters.size());
       for (std::size_t j = 0; j < cal.units[i].parameters.size(); ++j)
         EXPECT_DOUBLE_EQ(back.units[i].parameters[j].sigma, cal.units[i].parameters[j].sigma);
+      // The parameter covariance is kept (the uncertainty budget's source).
+      ASSERT_GT(cal.units[i].covariance.size(), 0) << to_string(kind);
+      ASSERT_EQ(back.units[i].covariance.rows(), cal.units[i].covariance.rows());
+      EXPECT_TRUE(back.units[i].covariance.isApprox(cal.units[i].covariance, 1e-15))
+          << to_string(kind) << " unit " << i;
     }
     // The loaded sensor reconstructs like the calibrated one.
     const Vec3 p(120, -80, 1900);

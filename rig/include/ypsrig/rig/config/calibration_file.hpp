@@ -9,8 +9,10 @@
 // Writing is deterministic: fixed key order, shortest round-trip numbers, so
 // the same calibration gives the same bytes. Reading goes through YamlNode;
 // errors are ConfigError with file:line:column, key, value and what was
-// expected. Parameter covariances are not stored (only the sigmas); loaded
-// UnitCalibration::covariance and null_space are empty. Thread-safe (no state).
+// expected. Each unit's parameter covariance (UnitCalibration::covariance,
+// internal units) is stored as `covariance:` rows when the fit computed one;
+// files without it load with an empty covariance. null_space is not stored.
+// Thread-safe (no state).
 #pragma once
 
 #include <ostream>
