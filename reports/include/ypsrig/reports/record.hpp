@@ -64,22 +64,22 @@ struct Limits {
 // rules"): standard u, expanded U = k u (95 %), and the budget whose lines
 // combine in quadrature to u. Same unit as the value.
 struct BudgetLine {
-  std::string source;  // "image_noise", "stage", "registration", "led_survey", ...
+  std::string source{};  // "image_noise", "stage", "registration", "led_survey", ...
   double standard = kNaN;
   bool operator==(const BudgetLine&) const = default;
 };
 struct Uncertainty {
   double standard = kNaN, expanded = kNaN, coverage_factor = 2;
-  std::vector<BudgetLine> budget;
+  std::vector<BudgetLine> budget{};
   bool operator==(const Uncertainty&) const = default;
 };
 // How the value was judged against its limits.
 struct Decision {
   std::string rule = "simple";  // "simple" (ILAC-G8) | "guarded" (ISO 14253-1)
   double guard_band = 0;        // w = guard_band * U; 0 for simple
-  std::optional<double> acceptance_min, acceptance_max;
-  double pfa = 0;       // specific probability of false accept (JCGM 106)
-  std::string outcome;  // "accept" | "reject" | "inconclusive" ("" = not recorded)
+  std::optional<double> acceptance_min{}, acceptance_max{};
+  double pfa = 0;         // specific probability of false accept (JCGM 106)
+  std::string outcome{};  // "accept" | "reject" | "inconclusive" ("" = not recorded)
   bool operator==(const Decision&) const = default;
 };
 
@@ -91,10 +91,10 @@ struct Measurement {
   std::string statistic;  // how the value reduces the poses: "max", "rms", ...
   std::string docstring;
   Outcome outcome = Outcome::kUnset;
-  bool marginal = false;                   // passed within the marginal band of a bound
-  int retry_count = 0;                     // attempt - 1 of the phase that measured it
-  std::optional<Uncertainty> uncertainty;  // nullopt: none (a count, an older record)
-  Decision decision;
+  bool marginal = false;                     // passed within the marginal band of a bound
+  int retry_count = 0;                       // attempt - 1 of the phase that measured it
+  std::optional<Uncertainty> uncertainty{};  // nullopt: none (a count, an older record)
+  Decision decision{};
 };
 
 // One unit's reading of one LED at one pose.

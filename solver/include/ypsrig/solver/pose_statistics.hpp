@@ -24,14 +24,14 @@ struct ErrorSummary {
 };
 
 struct MeasuredPose {
-  Rigid T_ref;                  // the reference (ground truth from the stage), T_world_body
-  Rigid T_solved;               // the sensor's answer
+  Rigid T_ref{};                // the reference (ground truth from the stage), T_world_body
+  Rigid T_solved{};             // the sensor's answer
   std::int64_t plan_index = 0;  // which planned pose (repeats share it)
 };
 
 struct DepthBand {
   double z_from_mm = 0, z_to_mm = 0;  // [from, to) of the reference's world z
-  ErrorSummary translation_mm, rotation_deg;
+  ErrorSummary translation_mm{}, rotation_deg{};
 };
 
 struct PoseRepeatability {

@@ -36,7 +36,7 @@ inline constexpr double kCoverageProbability = 0.95;
 
 // One source's covariance of the pose error.
 struct PoseErrorContribution {
-  std::string source;  // "image_noise", "stage", "mount_x", "base_y", "led_survey", ...
+  std::string source{};  // "image_noise", "stage", "registration", "led_survey", ...
   Mat6 covariance = Mat6::Zero();
   // True when the source has the same error at every pose of a run (the
   // registration, the LED survey, the calibration, a temperature offset);
@@ -45,7 +45,7 @@ struct PoseErrorContribution {
 };
 
 struct BudgetLine {
-  std::string source;
+  std::string source{};
   double standard = 0;  // in the length's unit
   bool systematic = false;
 };
@@ -54,13 +54,13 @@ struct LengthUncertainty {
   double standard = 0;  // U / k
   double expanded = 0;  // U, 95 % coverage radius
   double coverage_factor = kCoverageFactor;
-  std::vector<BudgetLine> budget;
+  std::vector<BudgetLine> budget{};
 };
 
 // One source's covariance of a 3-D error vector (e.g. a reconstructed LED's
 // point error in the body frame, mm).
 struct VectorErrorContribution {
-  std::string source;
+  std::string source{};
   Mat3 covariance = Mat3::Zero();
   bool systematic = false;
 };
@@ -69,8 +69,8 @@ struct VectorErrorContribution {
 LengthUncertainty length_uncertainty(const std::vector<VectorErrorContribution>& sources);
 
 struct PoseErrorUncertainty {
-  LengthUncertainty position_mm;   // of |t_solved - t_ref|
-  LengthUncertainty attitude_rad;  // of the angle of R_ref^T R_solved
+  LengthUncertainty position_mm{};   // of |t_solved - t_ref|
+  LengthUncertainty attitude_rad{};  // of the angle of R_ref^T R_solved
 };
 
 // First-order propagation: the covariance of T(p) about T(p0), in the pose
@@ -116,7 +116,7 @@ class StatisticUncertainty {
 
  private:
   struct Source {
-    std::string name;
+    std::string name{};
     bool systematic = false;
     double sum_u = 0, sum_u2 = 0;     // for mean
     double sum_vu = 0, sum_v2u2 = 0;  // for rms
@@ -140,12 +140,12 @@ enum class Decision { kAccept, kReject, kInconclusive };
 const char* to_string(Decision d);
 
 struct Tolerance {  // a tolerance interval; an open end is nullopt
-  std::optional<double> lower, upper;
+  std::optional<double> lower{}, upper{};
 };
 
 struct DecisionResult {
   Decision decision = Decision::kReject;
-  Tolerance acceptance;  // the acceptance limits the value was compared with
+  Tolerance acceptance{};  // the acceptance limits the value was compared with
   // Specific probability that the true value lies outside the tolerance
   // interval given the measured value (JCGM 106, Gaussian with the standard
   // uncertainty); for an accepted value this is the probability of a false

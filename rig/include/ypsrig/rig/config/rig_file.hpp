@@ -42,7 +42,7 @@ struct LedDescription {
   solver::Vec3 position_world_mm = solver::Vec3::Zero();  // as surveyed (sim: the truth)
   double brightness = 1.0;                                // sim only: relative emission
   drivers::sim::LedFault fault;                           // sim only: a built-in fault
-  std::optional<double> survey_uncertainty_mm;            // CSV column u_mm (standard, per axis)
+  std::optional<double> survey_uncertainty_mm{};          // CSV column u_mm (standard, per axis)
 };
 
 struct LedsDescription {
@@ -76,11 +76,11 @@ struct UncertaintyDescription {
   double stage_angular_rad = 0;  // unmodelled flange rotation about each axis (tilts, wobble)
   double led_survey_mm = 0;      // per LED and axis, unless the LED's CSV row has u_mm
   struct Extra {
-    std::string source;
+    std::string source{};
     double position_mm = 0;   // per world axis
     double attitude_rad = 0;  // per body axis
   };
-  std::vector<Extra> extra;
+  std::vector<Extra> extra{};
 };
 
 struct RigDescription {
@@ -99,7 +99,7 @@ struct RigDescription {
   std::optional<solver::Rigid> mount;  // nominal X = T_flange_body, if known
   std::optional<solver::Rigid> base;   // nominal Y = T_world_base, if known
   std::optional<WorldDescription> world;
-  UncertaintyDescription uncertainty;  // all zero without an `uncertainty` section
+  UncertaintyDescription uncertainty{};  // all zero without an `uncertainty` section
 
   bool any_sim() const {
     return stage.driver == "sim" || leds.driver == "sim" || ccd.driver == "sim";

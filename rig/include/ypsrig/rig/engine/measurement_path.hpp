@@ -79,13 +79,13 @@ struct RigModel {
   // The declared uncertainty of the reference (rig file `uncertainty`) and
   // the per-LED survey standard uncertainty (mm; index = LedBank index;
   // shorter = uncertainty.led_survey_mm for the rest).
-  UncertaintyDescription uncertainty;
-  std::vector<double> led_survey_mm;
+  UncertaintyDescription uncertainty{};
+  std::vector<double> led_survey_mm{};
   // Covariance of the last X/Y fit (register or a joint calibrate), in the
   // right perturbations [X: omega, dt (6); Y: omega, dt (6)], rad and mm;
   // nullopt while X and Y are the rig file's (their uncertainty is then in
   // the rig file's extra terms, if any).
-  std::optional<Eigen::Matrix<double, 12, 12>> registration_covariance;
+  std::optional<Eigen::Matrix<double, 12, 12>> registration_covariance{};
 
   solver::Rigid T_world_body(const drivers::StagePose& q) const;
 };

@@ -90,7 +90,7 @@ struct StepContext {
   // Filled by the executor (optional): the uncertainty of each declared
   // measurement's value, in the order of the values (nullopt: none, e.g. a
   // count). The decision rules use it; empty = no uncertainty known.
-  std::vector<std::optional<solver::LengthUncertainty>> uncertainties;
+  std::vector<std::optional<solver::LengthUncertainty>> uncertainties{};
 
   void pose_done(std::int64_t done, std::int64_t total) const {
     if (on_pose && *on_pose) (*on_pose)(step.name, done, total);
@@ -123,8 +123,8 @@ struct MeasurementResult {
   procedure::MeasurementSpec spec;
   double value = 0;
   procedure::Verdict verdict;  // pass = the decision rule accepted the value
-  std::optional<solver::LengthUncertainty> uncertainty;
-  solver::DecisionResult decision;
+  std::optional<solver::LengthUncertainty> uncertainty{};
+  solver::DecisionResult decision{};
 };
 
 struct StepReport {

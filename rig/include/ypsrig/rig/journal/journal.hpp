@@ -109,19 +109,20 @@ struct MeasurementRecord {
   // value: standard u, expanded U = k u, its budget (sources in quadrature);
   // nullopt when the metric has none (counts) or the file predates it.
   struct BudgetLine {
-    std::string source;
+    std::string source{};
     double standard = 0;
   };
   struct Uncertainty {
     double standard = 0, expanded = 0, coverage_factor = 2;
-    std::vector<BudgetLine> budget;
+    std::vector<BudgetLine> budget{};
   };
-  std::optional<Uncertainty> uncertainty;
-  std::string rule = "simple";                           // "simple" | "guarded"
-  double guard_band = 0;                                 // w = guard_band * U (guarded)
-  std::optional<double> acceptance_min, acceptance_max;  // the limits the value was compared with
-  double pfa = 0;        // specific probability of false accept (JCGM 106)
-  std::string decision;  // "accept" | "reject" | "inconclusive" ("" in older files)
+  std::optional<Uncertainty> uncertainty{};
+  std::string rule = "simple";  // "simple" | "guarded"
+  double guard_band = 0;        // w = guard_band * U (guarded)
+  std::optional<double> acceptance_min{},
+      acceptance_max{};    // the limits the value was compared with
+  double pfa = 0;          // specific probability of false accept (JCGM 106)
+  std::string decision{};  // "accept" | "reject" | "inconclusive" ("" in older files)
 };
 
 // One unit's reading of one LED at one pose.
