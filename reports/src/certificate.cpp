@@ -30,14 +30,6 @@ std::string num(double v, const char* f = "%.4g") {
   return b;
 }
 
-std::string acceptance(const Decision& d) {
-  if (d.acceptance_min && d.acceptance_max)
-    return "[" + num(*d.acceptance_min) + ", " + num(*d.acceptance_max) + "]";
-  if (d.acceptance_max) return "<= " + num(*d.acceptance_max);
-  if (d.acceptance_min) return ">= " + num(*d.acceptance_min);
-  return "-";
-}
-
 cairo_status_t append(void* closure, const unsigned char* data, unsigned int length) {
   static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(data), length);
   return CAIRO_STATUS_SUCCESS;
@@ -155,7 +147,7 @@ std::string to_certificate_pdf(const Record& r) {
           num(m.measured_value) + unit,
           m.uncertainty ? num(m.uncertainty->expanded, "%.3g") : "-",
           m.limits.describe(),
-          acceptance(m.decision),
+          m.decision.describe_acceptance(),
           m.decision.rule == "guarded" ? "guarded w=" + num(m.decision.guard_band, "%g")
                                        : m.decision.rule,
           num(m.decision.pfa, "%.2g"),

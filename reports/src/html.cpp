@@ -477,14 +477,6 @@ std::string decision_text(const Decision& d) {
   return d.rule + " (w = " + format_double(d.guard_band) + " U)";
 }
 
-std::string acceptance_text(const Decision& d) {
-  if (d.acceptance_min && d.acceptance_max)
-    return "[" + format_double(*d.acceptance_min) + ", " + format_double(*d.acceptance_max) + "]";
-  if (d.acceptance_max) return "<= " + format_double(*d.acceptance_max);
-  if (d.acceptance_min) return ">= " + format_double(*d.acceptance_min);
-  return "-";
-}
-
 // Every measurement with an uncertainty: its budget, the lines combined in
 // quadrature to the standard uncertainty u, and U = k u.
 void write_budget_table(std::ostream& o, const Record& r) {
@@ -608,7 +600,7 @@ std::string to_html(const Record& r) {
         << "</td><td class=\"n\">" << (m.uncertainty ? fmt(m.uncertainty->expanded, "%.3g") : "-")
         << "</td><td>" << esc(m.units.suffix) << "</td><td>" << esc(m.limits.describe())
         << "</td><td>" << esc(decision_text(m.decision)) << "</td><td>"
-        << esc(acceptance_text(m.decision)) << "</td><td class=\"n\">"
+        << esc(m.decision.describe_acceptance()) << "</td><td class=\"n\">"
         << fmt(m.decision.pfa, "%.2g") << "</td><td>" << esc(m.statistic) << "</td><td class=\""
         << outcome_class(m.outcome) << "\">" << to_string(m.outcome)
         << (m.marginal ? " <span class=\"marg\">marginal</span>" : "")

@@ -123,6 +123,14 @@ double PoseSample::rotation_error_rad() const {
   return 2 * std::acos(d);
 }
 
+std::string Decision::describe_acceptance() const {
+  if (acceptance_min && acceptance_max)
+    return "[" + format_double(*acceptance_min) + ", " + format_double(*acceptance_max) + "]";
+  if (acceptance_max) return "<= " + format_double(*acceptance_max);
+  if (acceptance_min) return ">= " + format_double(*acceptance_min);
+  return "-";
+}
+
 std::optional<solver::PoseErrorStatistics> phase_statistics(const Phase& p) {
   // A repeat's poses follow the plan again: the plan size is the count of repeat 0.
   std::int64_t plan = 0;

@@ -22,27 +22,23 @@ constexpr int kSeed = 2919;
 constexpr double kMinCoverage = 0.93;
 constexpr double kMaxCoverage = 0.97;
 
-TEST(UncertaintyCoverage, SimRigPositionAndAttitudeWithin93To97Percent) {
-  const Coverage c = testing::measure_coverage(kSource, "sim.yaml", "", kPoses, kSeed);
+void expect_coverage(const Coverage& c) {
   ASSERT_GE(c.poses, kPoses * 9 / 10) << "most poses solved";
-  RecordProperty("position_coverage", std::to_string(c.position()));
-  RecordProperty("attitude_coverage", std::to_string(c.attitude()));
+  ::testing::Test::RecordProperty("position_coverage", std::to_string(c.position()));
+  ::testing::Test::RecordProperty("attitude_coverage", std::to_string(c.attitude()));
   EXPECT_GE(c.position(), kMinCoverage);
   EXPECT_LE(c.position(), kMaxCoverage);
   EXPECT_GE(c.attitude(), kMinCoverage);
   EXPECT_LE(c.attitude(), kMaxCoverage);
 }
 
+TEST(UncertaintyCoverage, SimRigPositionAndAttitudeWithin93To97Percent) {
+  expect_coverage(testing::measure_coverage(kSource, "sim.yaml", "", kPoses, kSeed));
+}
+
 TEST(UncertaintyCoverage, TiltedSimRigPositionAndAttitudeWithin93To97Percent) {
-  const Coverage c =
-      testing::measure_coverage(kSource, "sim-tilt.yaml", ", pitch_deg: [-10, 10]", kPoses, kSeed);
-  ASSERT_GE(c.poses, kPoses * 9 / 10) << "most poses solved";
-  RecordProperty("position_coverage", std::to_string(c.position()));
-  RecordProperty("attitude_coverage", std::to_string(c.attitude()));
-  EXPECT_GE(c.position(), kMinCoverage);
-  EXPECT_LE(c.position(), kMaxCoverage);
-  EXPECT_GE(c.attitude(), kMinCoverage);
-  EXPECT_LE(c.attitude(), kMaxCoverage);
+  expect_coverage(
+      testing::measure_coverage(kSource, "sim-tilt.yaml", ", pitch_deg: [-10, 10]", kPoses, kSeed));
 }
 
 }  // namespace

@@ -4,6 +4,8 @@
 
 #include "ypsrig/solver/pose.hpp"
 
+#include "observe_util.hpp"
+
 namespace ypsrig::solver {
 namespace {
 
@@ -12,18 +14,7 @@ std::vector<Vec3> ceiling_leds() {
   return {Vec3(250, 0, 2000), Vec3(-125, 216.5, 2010), Vec3(-125, -216.5, 1990)};
 }
 
-std::vector<LedObservation> observe(const Sensor& s, const Rigid& T_world_body,
-                                    const std::vector<Vec3>& leds) {
-  std::vector<LedObservation> obs;
-  const Rigid T_body_world = T_world_body.inverse();
-  for (const Vec3& a : leds) {
-    LedObservation o{a, {}};
-    for (std::size_t i = 0; i < s.size(); ++i)
-      o.y_mm.push_back(s.reading_mm(i, T_body_world.apply(a)));
-    obs.push_back(std::move(o));
-  }
-  return obs;
-}
+using testing::observe;
 
 bool all_seen(const std::vector<LedObservation>& obs) {
   for (const auto& o : obs)

@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <random>
 
+#include "observe_util.hpp"
 #include "ypsrig/solver/uncertainty.hpp"
 
 namespace ypsrig::solver {
@@ -94,18 +95,7 @@ TEST(PropagatePoseCovariance, AgreesWithMonteCarlo) {
   EXPECT_NEAR(cov.trace(), mc.trace(), kCovarianceRelTolerance * mc.trace());
 }
 
-std::vector<LedObservation> observe(const Sensor& s, const Rigid& T_world_body,
-                                    const std::vector<Vec3>& leds) {
-  std::vector<LedObservation> obs;
-  const Rigid T_body_world = T_world_body.inverse();
-  for (const Vec3& a : leds) {
-    LedObservation o{a, {}};
-    for (std::size_t i = 0; i < s.size(); ++i)
-      o.y_mm.push_back(s.reading_mm(i, T_body_world.apply(a)));
-    obs.push_back(std::move(o));
-  }
-  return obs;
-}
+using testing::observe;
 
 // The LED survey's effect on the direct solution: re-solving with perturbed
 // LED positions (and exact readings) scatters the pose as predicted.

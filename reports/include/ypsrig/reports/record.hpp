@@ -81,6 +81,8 @@ struct Decision {
   double pfa = 0;         // specific probability of false accept (JCGM 106)
   std::string outcome{};  // "accept" | "reject" | "inconclusive" ("" = not recorded)
   bool operator==(const Decision&) const = default;
+  // "[a, b]", "<= b", ">= a" or "-" (no acceptance limit).
+  std::string describe_acceptance() const;
 };
 
 struct Measurement {
