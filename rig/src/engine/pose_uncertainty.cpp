@@ -20,6 +20,9 @@ solver::Rigid exp_right(const solver::Rigid& T, const Eigen::Ref<const Vec>& d) 
 // the nonlinearity of the chain at the declared uncertainties.
 constexpr double kStepMm = 1e-4;
 constexpr double kStepRad = 1e-7;
+// Readings needed before the residuals replace the assumed image noise: 6
+// pose parameters plus 6 degrees of freedom (a variance estimate within ~60 %).
+constexpr double kMinReadingsForScale = 12;
 
 }  // namespace
 
@@ -80,14 +83,15 @@ solver::PoseErrorUncertainty pose_uncertainty(
     const solver::PoseResult& pose, const std::vector<solver::LedObservation>& obs,
     const std::vector<std::size_t>& leds, double sigma_y_mm) {
   std::vector<solver::PoseErrorContribution> c;
-  // Image noise: the solve's covariance at the assumed sigma, scaled up by
-  // the a-posteriori variance factor when the residuals say the readings
-  // scatter more (a noisier line, or a model that fits worse).
+  // Image noise (Type A): the solve's covariance at the assumed sigma,
+  // rescaled to the scatter the residuals show, s^2 = n rms^2 / (n - 6) (a
+  // quieter line, a noisier one, or a model that fits worse); the assumed
+  // sigma when there are too few readings for an estimate.
   {
     const double sigma_px = sigma_y_mm / m.sensor.ccd.pitch_mm;
     const double n = pose.n_readings;
-    const double s2 = n > 6 ? n * pose.rms_px * pose.rms_px / (n - 6) : 0.0;
-    const double factor = std::isfinite(s2) ? std::max(1.0, s2 / (sigma_px * sigma_px)) : 1.0;
+    const double s2 = n > kMinReadingsForScale ? n * pose.rms_px * pose.rms_px / (n - 6) : 0.0;
+    const double factor = std::isfinite(s2) && s2 > 0 ? s2 / (sigma_px * sigma_px) : 1.0;
     c.push_back({"image_noise", pose.covariance * factor, false});
   }
   c.insert(c.end(), reference.begin(), reference.end());

@@ -72,7 +72,9 @@ inline Coverage measure_coverage(const std::string& source_dir, const std::strin
     const auto rep = seq.run();
     if (rep.outcome == Outcome::kError || rep.outcome == Outcome::kAborted)
       throw std::runtime_error("coverage run: " + rep.message);
-    for (const auto& p : *j->poses(run, "accuracy", 1)) {
+    const auto poses = j->poses(run, "accuracy", 1);
+    if (!poses) throw std::runtime_error(poses.error().describe());
+    for (const auto& p : *poses) {
       if (p.status != "ok") continue;
       const solver::Vec3 t_ref(p.truth[0], p.truth[1], p.truth[2]);
       const solver::Vec3 t_sol(p.solved[0], p.solved[1], p.solved[2]);
