@@ -69,6 +69,17 @@ J limits_json(const Limits& l) {
            {"marginal", l.marginal}};
 }
 
+J uncertainty_json(const std::optional<Uncertainty>& u) {
+  if (!u) return nullptr;
+  J budget = J::array();
+  for (const auto& b : u->budget)
+    budget.push_back(J{{"source", b.source}, {"standard", num(b.standard)}});
+  return J{{"standard", num(u->standard)},
+           {"expanded", num(u->expanded)},
+           {"coverage_factor", num(u->coverage_factor)},
+           {"budget", budget}};
+}
+
 // OpenHTF keys measurements and attachments by name; a repeated name gets
 // "#2", "#3" so that nothing is overwritten.
 void put_unique(J& object, const std::string& name, J value) {
@@ -146,6 +157,14 @@ J measurement_json(const Measurement& m) {
                   {"statistic", m.statistic},
                   {"marginal", m.marginal},
                   {"retry_count", m.retry_count}};
+  // Conformity (DESIGN.md "Record additions"): beside OpenHTF's keys.
+  j["uncertainty"] = uncertainty_json(m.uncertainty);
+  j["decision"] = J{{"rule", m.decision.rule},
+                    {"guard_band", m.decision.guard_band},
+                    {"acceptance_limits", J{{"min", opt(m.decision.acceptance_min)},
+                                            {"max", opt(m.decision.acceptance_max)}}},
+                    {"pfa", num(m.decision.pfa)},
+                    {"outcome", m.decision.outcome}};
   return j;
 }
 
@@ -168,6 +187,8 @@ J pose_json(const PoseSample& p) {
            // Derived (solved - truth) for consumers; ignored when reading.
            {"position_error_mm", arr(p.position_error_mm())},
            {"rotation_error_rad", num(p.rotation_error_rad())},
+           {"position_uncertainty_mm", num(p.position_uncertainty_mm)},
+           {"rotation_uncertainty_rad", num(p.rotation_uncertainty_rad)},
            {"observations", obs}};
 }
 
@@ -183,6 +204,32 @@ J units_json(const std::vector<UnitModelInfo>& us) {
                       {"points_used", u.points_used}});
   }
   return units;
+}
+
+J summary_json(const solver::ErrorSummary& s) {
+  return J{{"n", s.n}, {"mean", s.mean}, {"sd", s.sd}, {"max", s.max}, {"p95", s.p95}};
+}
+
+J statistics_json(const std::optional<solver::PoseErrorStatistics>& st) {
+  if (!st) return nullptr;
+  J bands = J::array();
+  for (const auto& b : st->depth_bands)
+    bands.push_back(J{{"z_from_mm", b.z_from_mm},
+                      {"z_to_mm", b.z_to_mm},
+                      {"translation_error_mm", summary_json(b.translation_mm)},
+                      {"rotation_error_deg", summary_json(b.rotation_deg)}});
+  J rep = J::array();
+  for (const auto& r : st->repeatability)
+    rep.push_back(J{{"plan_index", r.plan_index},
+                    {"n", r.n},
+                    {"position_sd_mm", r.position_sd_mm},
+                    {"attitude_sd_deg", r.attitude_sd_deg}});
+  return J{{"translation_error_mm", summary_json(st->translation_mm)},
+           {"rotation_error_deg", summary_json(st->rotation_deg)},
+           {"depth_bands", bands},
+           {"relative_distance_error_mm", summary_json(st->relative_distance_mm)},
+           {"relative_angle_error_deg", summary_json(st->relative_angle_deg)},
+           {"repeatability", rep}};
 }
 
 // An attachment by reference: OpenHTF's {mimetype, sha1} without the inline
@@ -229,7 +276,9 @@ J phase_json(const Phase& p, int descriptor_id, const std::vector<Attachment>& a
                         {"station_start_ns", p.start_ns},
                         {"station_end_ns", p.end_ns},
                         {"wall_time_estimated", p.wall_time_estimated},
-                        {"poses", poses}}}};
+                        {"poses", poses}}},
+           // Derived (ASTM E2919 style) for consumers; ignored when reading.
+           {"statistics", statistics_json(phase_statistics(p))}};
 }
 
 // Reading, with the JSON path of every field in errors.
@@ -247,6 +296,12 @@ struct Reader {
     if (it == j.end())
       throw std::invalid_argument("record " + path + ": missing key '" + key + "'");
     return {*it, path + "." + key};
+  }
+  std::optional<Reader> find(const std::string& key) const {
+    if (!j.is_object()) bad("an object");
+    const auto it = j.find(key);
+    if (it == j.end()) return std::nullopt;
+    return Reader{*it, path + "." + key};
   }
   Reader at(std::size_t i) const { return {j[i], path + "[" + std::to_string(i) + "]"}; }
   bool has(const std::string& key) const { return j.is_object() && j.contains(key); }
@@ -318,6 +373,26 @@ Measurement read_measurement(const Reader& r) {
   m.statistic = x.at("statistic").str();
   m.marginal = x.at("marginal").boolean();
   m.retry_count = static_cast<int>(x.at("retry_count").integer());
+  // Conformity fields: absent in records written before them.
+  if (const auto unc = r.find("uncertainty"); unc && !unc->j.is_null()) {
+    Uncertainty u;
+    u.standard = unc->at("standard").number();
+    u.expanded = unc->at("expanded").number();
+    u.coverage_factor = unc->at("coverage_factor").number();
+    const auto b = unc->at("budget");
+    for (std::size_t i = 0; i < b.size(); ++i)
+      u.budget.push_back({b.at(i).at("source").str(), b.at(i).at("standard").number()});
+    m.uncertainty = std::move(u);
+  }
+  if (const auto d = r.find("decision")) {
+    m.decision.rule = d->at("rule").str();
+    m.decision.guard_band = d->at("guard_band").number();
+    const auto a = d->at("acceptance_limits");
+    m.decision.acceptance_min = a.at("min").optional();
+    m.decision.acceptance_max = a.at("max").optional();
+    m.decision.pfa = d->at("pfa").number();
+    m.decision.outcome = d->at("outcome").str();
+  }
   return m;
 }
 
@@ -331,6 +406,8 @@ PoseSample read_pose(const Reader& r) {
   p.truth = r.at("truth").numbers<7>();
   p.solved = r.at("solved").numbers<7>();
   p.status = r.at("status").str();
+  if (const auto u = r.find("position_uncertainty_mm")) p.position_uncertainty_mm = u->number();
+  if (const auto u = r.find("rotation_uncertainty_rad")) p.rotation_uncertainty_rad = u->number();
   const auto obs = r.at("observations");
   for (std::size_t i = 0; i < obs.size(); ++i) {
     const auto o = obs.at(i);

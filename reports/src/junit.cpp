@@ -93,9 +93,31 @@ std::string to_junit(const Record& r) {
   std::vector<Suite> suites;
   std::map<std::string, std::size_t> index;
   std::int64_t station0 = -1, station1 = 0;
+  // Conformity of each measurement as suite properties (a testcase has none
+  // in the JUnit schema): STEP.MEASUREMENT.KEY.
+  std::map<std::string, std::vector<std::pair<std::string, std::string>>> conformity;
   for (const auto& p : r.phases) {
     if (p.kind == "group") continue;
     const std::string group = p.group.empty() ? p.name : p.group;
+    const std::string suffix = p.attempt > 1 ? "#" + std::to_string(p.attempt) : "";
+    for (const auto& m : p.measurements) {
+      auto& props = conformity[group];
+      const std::string key = p.name + suffix + "." + m.name + ".";
+      props.emplace_back(key + "decision_rule", m.decision.rule);
+      if (m.decision.rule == "guarded")
+        props.emplace_back(key + "guard_band", format_double(m.decision.guard_band));
+      if (m.decision.acceptance_min)
+        props.emplace_back(key + "acceptance_min", format_double(*m.decision.acceptance_min));
+      if (m.decision.acceptance_max)
+        props.emplace_back(key + "acceptance_max", format_double(*m.decision.acceptance_max));
+      if (!m.decision.outcome.empty()) props.emplace_back(key + "decision", m.decision.outcome);
+      props.emplace_back(key + "pfa", format_double(m.decision.pfa));
+      if (m.uncertainty) {
+        props.emplace_back(key + "uncertainty_standard", format_double(m.uncertainty->standard));
+        props.emplace_back(key + "uncertainty_expanded", format_double(m.uncertainty->expanded));
+        props.emplace_back(key + "coverage_factor", format_double(m.uncertainty->coverage_factor));
+      }
+    }
     if (!index.contains(group)) {
       index[group] = suites.size();
       suites.push_back({group, p.start_time_millis, {}});
@@ -143,12 +165,13 @@ std::string to_junit(const Record& r) {
       << "\" skipped=\"" << count(s, "skipped") << "\" time=\"" << seconds(suite_ns(s))
       << "\" timestamp=\"" << attr(iso_utc(s.start_millis)) << "\" hostname=\""
       << attr(r.station_id) << "\" id=\"" << id << "\" package=\"" << attr(proc) << "\">\n";
+    const auto& suite_conformity = conformity[s.group];
+    const auto prop = [&](const std::string& k, const std::string& v) {
+      o << "      <property name=\"" << attr(k) << "\" value=\"" << attr(v) << "\"/>\n";
+    };
+    if (id == 0 || !suite_conformity.empty()) o << "    <properties>\n";
     if (id == 0) {
       // The run's identity, once (testsuites has no properties in junit-10.xsd).
-      o << "    <properties>\n";
-      const auto prop = [&](const std::string& k, const std::string& v) {
-        o << "      <property name=\"" << attr(k) << "\" value=\"" << attr(v) << "\"/>\n";
-      };
       prop("dut_id", r.dut_id);
       prop("station_id", r.station_id);
       prop("outcome", to_string(r.outcome));
@@ -156,8 +179,9 @@ std::string to_junit(const Record& r) {
       prop("wall_time_s", seconds((r.end_time_millis - r.start_time_millis) * 1000000));
       prop("station_time_s", seconds(station0 < 0 ? 0 : station1 - station0));
       for (const auto& [k, v] : r.metadata) prop(k, v);
-      o << "    </properties>\n";
     }
+    for (const auto& [k, v] : suite_conformity) prop(k, v);
+    if (id == 0 || !suite_conformity.empty()) o << "    </properties>\n";
     for (const auto& c : s.cases) {
       o << "    <testcase classname=\"" << attr(c.classname) << "\" name=\"" << attr(c.name)
         << "\" time=\"" << seconds(c.ns) << "\">\n";
