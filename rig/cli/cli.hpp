@@ -14,6 +14,12 @@ enum ExitCode : int {
   kExitAborted = 3,   // the run aborted or errored (hardware, safety)
 };
 
+// The exit codes, as every --help states them.
+inline constexpr const char* kExitCodesHelp =
+    "Exit codes: 0 pass (or done), 1 the unit failed its limits, 2 bad input or usage (nothing "
+    "is created), 3 the run aborted or errored (hardware, safety; a stop by SIGINT, SIGTERM, "
+    "SIGHUP or SIGQUIT).";
+
 // Runs a subcommand body; a ConfigError (bad input) prints its message and
 // gives kExitBadInput, any other exception kExitAborted.
 int guarded(const std::function<int()>& body);

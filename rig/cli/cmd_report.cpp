@@ -1,6 +1,8 @@
-// `ypsrig report RUN|RECORD --format json|junit|html|csv [-o FILE] [--db DB]`
-// — renders one run's record: RUN is a run id in the journal database,
-// RECORD a JSON record written by `ypsrig report --format json`. Output is a
+// `ypsrig report RUN|last|RECORD --format json|junit|html|csv [-o FILE] [--db DB]`
+// — renders one run's record: RUN is a run id in the journal database (by
+// default runs/journal.db: where `ypsrig run` and `scripts/demo` write),
+// `last` its newest run, RECORD a JSON record written by `ypsrig report
+// --format json`. Output is a
 // pure function of the record (same record, same bytes); -o writes
 // atomically, otherwise stdout.
 // Exit codes: 0 rendered, 2 bad input (unknown run, unreadable record).
@@ -46,14 +48,25 @@ reports::Record load(const ReportArgs& a) {
           std::string("a ypsrig record (ypsrig report --format json): ") + e.what());
     }
   }
-  if (!is_run_id(a.target))
+  const bool last = a.target == "last";
+  if (!last && !is_run_id(a.target))
     throw rig::ConfigError({"command line", 0, 0}, "RUN|RECORD", a.target,
-                           "a run id of " + a.db + " or an existing record file");
+                           "a run id of " + a.db + ", 'last' or an existing record file");
   if (!fs::exists(a.db))
     throw rig::ConfigError({"command line", 0, 0}, "--db", a.db, "an existing journal database");
   auto journal = rig::journal::Journal::open(a.db);
   if (!journal) throw std::runtime_error(journal.error().describe());
-  auto rec = rig::load_record(*journal, std::stoll(a.target), {.with_files = !a.no_files});
+  rig::journal::RunId run = 0;
+  if (last) {
+    auto runs = journal->runs();
+    if (!runs) throw std::runtime_error(runs.error().describe());
+    if (runs->empty())
+      throw rig::ConfigError({a.db, 0, 0}, "RUN", "last", "a journal with at least one run");
+    run = runs->back().id;
+  } else {
+    run = std::stoll(a.target);
+  }
+  auto rec = rig::load_record(*journal, run, {.with_files = !a.no_files});
   if (!rec) {
     if (rec.error().code == ErrorCode::kInvalidArgument)
       throw rig::ConfigError({a.db, 0, 0}, "RUN", a.target,
@@ -89,13 +102,15 @@ int report_command(const ReportArgs& a) {
 void add_report_command(CLI::App& app, int& exit_code) {
   auto* cmd = app.add_subcommand("report", "Render a run's record as JSON, JUnit XML, HTML or CSV");
   auto a = std::make_shared<ReportArgs>();
-  cmd->add_option("RUN|RECORD", a->target, "run id in the journal, or a JSON record file")
+  cmd->add_option("RUN|RECORD", a->target,
+                  "run id in the journal, 'last' (its newest run), or a JSON record file")
       ->required();
   cmd->add_option("--format", a->format, "output format")
       ->check(CLI::IsMember({"json", "junit", "html", "csv"}))
       ->capture_default_str();
   cmd->add_option("-o,--output", a->out, "output file (default stdout)");
-  cmd->add_option("--db", a->db, "journal database (ypsrig run's default: runs/journal.db)")
+  cmd->add_option("--db", a->db,
+                  "journal database (where ypsrig run and scripts/demo write by default)")
       ->capture_default_str();
   cmd->add_flag("--no-files", a->no_files,
                 "journals of version 1 only (before ypsrig 0.2 kept groups, LEDs and sensor "

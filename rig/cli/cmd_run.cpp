@@ -15,9 +15,12 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <mutex>
 #include <optional>
 #include <stdexcept>
 #include <thread>
@@ -25,6 +28,7 @@
 #include <fmt/format.h>
 
 #include "cli.hpp"
+#include "console.hpp"
 #include "ypsrig/reports/writers.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/config_error.hpp"
@@ -35,6 +39,7 @@
 #include "ypsrig/rig/engine/sequencer.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
 #include "ypsrig/rig/journal/run_models.hpp"
+#include "ypsrig/rig/operator_text.hpp"
 #include "ypsrig/rig/procedure/loader.hpp"
 #include "ypsrig/rig/procedure/pose_plan.hpp"
 #include "ypsrig/rig/report_loader.hpp"
@@ -62,25 +67,51 @@ std::string sha_or_empty(const std::string& path) {
   return h ? *h : "";
 }
 
-// Ctrl-C (or SIGTERM) once: terminate (the current step stops, teardown
-// runs); twice: abort (straight to the safe state). The signals are taken by
-// a thread with sigwait, so no handler and no global state is involved.
+const char* signal_name(int sig) {
+  switch (sig) {
+    case SIGINT:
+      return "SIGINT";
+    case SIGTERM:
+      return "SIGTERM";
+    case SIGHUP:
+      return "SIGHUP";
+    case SIGQUIT:
+      return "SIGQUIT";
+    default:
+      return "a signal";
+  }
+}
+
+// Stop requests by signal: SIGINT (Ctrl-C), SIGTERM, SIGHUP (the operator's
+// terminal hung up) and SIGQUIT (Ctrl-\) alike. Once: terminate (the
+// current step stops, teardown runs, the run is recorded ABORTED); twice:
+// abort (straight to the safe state, no teardown). Until recording() nothing
+// exists on disk and no device is up (validation, planning, the identity
+// prompts), so a stop then ends the process at once: exit 3, nothing
+// created, however long a check would still take. The signals are taken by a
+// thread with sigwait, so no handler and no global state is involved.
 class StopSignals {
  public:
   explicit StopSignals(rig::engine::RunControl& control) {
     sigemptyset(&set_);
-    for (int s : {SIGINT, SIGTERM, SIGUSR1}) sigaddset(&set_, s);
+    for (int s : {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGUSR1}) sigaddset(&set_, s);
     pthread_sigmask(SIG_BLOCK, &set_, &old_);
     thread_ = std::thread([this, &control] {
       for (int presses = 0;;) {
         int sig = 0;
         if (sigwait(&set_, &sig) != 0 || sig == SIGUSR1) return;
+        std::lock_guard lock(mutex_);
+        if (!recording_) {
+          std::cerr << "\nypsrig: " << signal_name(sig)
+                    << ": stopped before the run started; nothing was recorded\n";
+          std::_Exit(kExitAborted);
+        }
         if (++presses == 1) {
-          std::cerr << "\nypsrig: stopping after the current operation (teardown runs); "
-                       "again to abort\n";
+          std::cerr << "\nypsrig: " << signal_name(sig)
+                    << ": stopping after the current operation (teardown runs); again to abort\n";
           control.request_terminate();
         } else {
-          std::cerr << "\nypsrig: aborting\n";
+          std::cerr << "\nypsrig: " << signal_name(sig) << ": aborting\n";
           control.request_abort();
         }
       }
@@ -94,9 +125,65 @@ class StopSignals {
   StopSignals(const StopSignals&) = delete;
   StopSignals& operator=(const StopSignals&) = delete;
 
+  // From here on the run is being recorded: a stop is the run's to honour.
+  void recording() {
+    std::lock_guard lock(mutex_);
+    recording_ = true;
+  }
+
  private:
   sigset_t set_{}, old_{};
+  std::mutex mutex_;
+  bool recording_ = false;  // guarded by mutex_
   std::thread thread_;
+};
+
+// What a refused run created is removed again: folders it made for --out (or
+// --db) while still empty, a journal file it made. Nothing else is touched.
+class CreatedPaths {
+ public:
+  // Creates `dir` and its missing parents; ConfigError (exit 2) when that is
+  // impossible or ypsrig cannot write there.
+  void folder(const std::string& dir, const std::string& option) {
+    std::error_code ec;
+    for (fs::path p = fs::absolute(dir, ec); !p.empty() && !fs::exists(p, ec);
+         p = p.parent_path()) {
+      folders_.push_back(p);  // deepest first
+      if (p == p.parent_path()) break;
+    }
+    if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+      throw rig::ConfigError({"command line", 0, 0}, option, dir, "a folder (it is a file)");
+    fs::create_directories(dir, ec);
+    if (ec)
+      throw rig::ConfigError({"command line", 0, 0}, option, dir,
+                             "a folder ypsrig can create (" + ec.message() + ")");
+    if (::access(dir.c_str(), W_OK | X_OK) != 0)
+      throw rig::ConfigError({"command line", 0, 0}, option, dir,
+                             "a folder ypsrig can write to (" + std::string(strerror(errno)) + ")");
+  }
+  // `file` is about to be created unless it exists.
+  void file(const std::string& file) {
+    std::error_code ec;
+    if (!fs::exists(file, ec)) files_.push_back(file);
+  }
+  // The run is recorded: everything stays.
+  void keep() {
+    folders_.clear();
+    files_.clear();
+  }
+  CreatedPaths() = default;
+  CreatedPaths(const CreatedPaths&) = delete;
+  CreatedPaths& operator=(const CreatedPaths&) = delete;
+  ~CreatedPaths() {
+    std::error_code ec;
+    for (const auto& f : files_)
+      for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(f + suffix, ec);
+    for (const auto& d : folders_) fs::remove(d, ec);  // only empty ones go
+  }
+
+ private:
+  std::vector<fs::path> folders_;
+  std::vector<std::string> files_;
 };
 
 // The lock a live run holds on DB.run-N.lock (flock: the kernel releases it
@@ -194,11 +281,109 @@ int exit_for(Outcome o) {
   }
 }
 
+// Operator text given on the command line: ConfigError (exit 2) unless it is
+// acceptable (operator_text.hpp).
+void check_operator_text(const std::string& option, const std::string& value) {
+  if (auto why = rig::operator_text_problem(value))
+    throw rig::ConfigError({"command line", 0, 0}, option, rig::printable(value),
+                           "printable UTF-8 text (" + *why + ")");
+}
+
+// How often an operator at a terminal is asked again for an answer it
+// refuses (a script feeding stdin is asked once).
+constexpr int kPromptAsks = 5;
+
+// The prompts of a procedure, in run order (groups included).
+void collect_prompts(const std::vector<rig::procedure::Step>& steps,
+                     std::vector<const rig::procedure::Step*>& out) {
+  for (const auto& s : steps) {
+    if (std::holds_alternative<rig::procedure::PromptStep>(s.body)) out.push_back(&s);
+    if (const auto* g = std::get_if<rig::procedure::GroupStep>(&s.body))
+      collect_prompts(g->steps, out);
+  }
+}
+
+// The command-line option that answers the prompt filling `key`, and how.
+std::string answer_option(const std::string& key) {
+  return key == "serial" ? "--serial" : key == "operator" ? "--operator" : "--answer " + key;
+}
+std::string answer_usage(const std::string& key) {
+  return key == "serial"     ? "--serial SN"
+         : key == "operator" ? "--operator NAME"
+                             : "--answer " + key + "=VALUE";
+}
+
+// Before anything is recorded: every prompt answered on the command line is
+// checked against its pattern (a mistyped --serial is bad input, exit 2, not
+// a unit that failed), a prompt with no answer in --batch is refused naming
+// the option that answers it, and in an interactive run the prompts that
+// fill the run's identity (serial, operator, station) are asked now, so the
+// record carries them from its start; on a terminal a refused answer is
+// asked again. Other prompts are asked by the sequencer at their place.
+void settle_answers(const rig::procedure::Procedure& proc,
+                    std::map<std::string, std::string>& answers, bool batch, bool terminal) {
+  std::vector<const rig::procedure::Step*> prompts;
+  for (const auto* sec : {&proc.setup, &proc.main, &proc.teardown}) collect_prompts(*sec, prompts);
+  for (const auto* step : prompts) {
+    const auto& p = std::get<rig::procedure::PromptStep>(step->body);
+    const std::string key = p.into.empty() ? step->name : p.into;
+    const std::string asked = "an answer to the prompt '" + p.text + "' at " + step->where.str();
+    if (auto it = answers.find(key); it != answers.end()) {
+      if (auto why = rig::answer_problem(it->second, p.pattern))
+        throw rig::ConfigError({"command line", 0, 0}, answer_option(key),
+                               rig::printable(it->second), asked + " (this one " + *why + ")");
+      continue;
+    }
+    if (batch)
+      throw rig::ConfigError({"command line", 0, 0}, answer_option(key), "",
+                             asked + " (--batch asks nothing: pass " + answer_usage(key) + ")");
+    if (key != "serial" && key != "operator" && key != "station") continue;
+    const auto typed = rig::ask_operator(std::cin, &std::cerr, p.text, p.pattern,
+                                         terminal ? kPromptAsks : 1, nullptr);
+    if (!typed)
+      throw rig::ConfigError({"standard input", 0, 0}, key, "", asked + " (end of input)");
+    if (auto why = rig::answer_problem(*typed, p.pattern))
+      throw rig::ConfigError({"standard input", 0, 0}, key, rig::printable(*typed),
+                             asked + " (this one " + *why + ")");
+    answers[key] = *typed;
+  }
+}
+
 int run_command(const RunArgs& a) {
-  // From the start, so that a Ctrl-C at any moment ends in the safe state.
+  // From the start, so that a stop at any moment is honoured: at once before
+  // the run is recorded, with the safe state after.
   rig::engine::RunControl control;
   StopSignals stop(control);
-  // 1. Everything is validated before any device is touched.
+  // A closed stdout or stderr (`ypsrig run ... | head -1`) must not stop a
+  // run half-way: writes to it fail quietly and the run goes on.
+  ::signal(SIGPIPE, SIG_IGN);
+  // 1. Everything is validated before anything is created or touched.
+  for (const auto& [option, value] :
+       {std::pair<const char*, const std::string&>{"--serial", a.serial},
+        {"--station", a.station},
+        {"--operator", a.operator_name}})
+    check_operator_text(option, value);
+  std::map<std::string, std::string> answers;
+  if (!a.serial.empty()) answers["serial"] = a.serial;
+  if (!a.operator_name.empty()) answers["operator"] = a.operator_name;
+  for (const auto& kv : a.answers) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw rig::ConfigError({"command line", 0, 0}, "--answer", rig::printable(kv), "KEY=VALUE");
+    check_operator_text("--answer " + rig::printable(kv.substr(0, eq)), kv);
+    answers[kv.substr(0, eq)] = kv.substr(eq + 1);
+  }
+  std::error_code ec;
+  if (fs::exists(a.out, ec) && !fs::is_directory(a.out, ec))
+    throw rig::ConfigError({"command line", 0, 0}, "--out", a.out, "a folder (it is a file)");
+  const std::string db = a.db.empty() ? (fs::path(a.out) / "journal.db").string() : a.db;
+  if (fs::is_directory(db, ec))
+    throw rig::ConfigError({"command line", 0, 0}, "--db", db, "a journal file (it is a folder)");
+  if (!a.resume.empty() && !fs::exists(db, ec))
+    throw rig::ConfigError(
+        {"command line", 0, 0}, "--resume", a.resume,
+        "a run of an existing journal (" + db + " does not exist: there is nothing to resume)");
+
   auto parsed = rig::procedure::parse_procedure_file(a.procedure);
   if (!parsed.errors.empty()) {
     for (const auto& e : parsed.errors) std::cerr << e.what() << "\n";
@@ -231,8 +416,6 @@ int run_command(const RunArgs& a) {
   for (const auto& l : desc.leds.leds) model.leds_world_mm.push_back(l.position_world_mm);
   model.T_flange_body = desc.mount.value_or(solver::Rigid{});
   model.T_world_base = desc.base.value_or(solver::Rigid{});
-  fs::create_directories(a.out);
-  const std::string db = a.db.empty() ? (fs::path(a.out) / "journal.db").string() : a.db;
   rig::engine::PathOptions path_opt;
   path_opt.output_dir = a.out;
   path_opt.source = db;
@@ -243,27 +426,30 @@ int run_command(const RunArgs& a) {
     for (const auto& e : problems) std::cerr << e.what() << "\n";
     return kExitBadInput;
   }
+  const bool terminal = ::isatty(STDIN_FILENO) != 0;
+  settle_answers(proc, answers, a.batch, terminal);
 
-  // 2. The journal and the run's identity.
-  std::map<std::string, std::string> answers;
-  if (!a.serial.empty()) answers["serial"] = a.serial;
-  if (!a.operator_name.empty()) answers["operator"] = a.operator_name;
-  for (const auto& kv : a.answers) {
-    const auto eq = kv.find('=');
-    if (eq == std::string::npos || eq == 0)
-      throw rig::ConfigError({"--answer", 0, 0}, "--answer", kv, "KEY=VALUE");
-    answers[kv.substr(0, eq)] = kv.substr(eq + 1);
-  }
+  // 2. The journal and the run's identity. A refusal from here to the run's
+  // first record still leaves nothing behind (CreatedPaths).
+  stop.recording();
+  CreatedPaths created;
+  created.folder(a.out, "--out");
+  if (!a.db.empty() && fs::path(db).has_parent_path())
+    created.folder(fs::path(db).parent_path().string(), "--db");
+  created.file(db);
   auto journal = rig::journal::Journal::open(db, a.journal_sync == "normal"
                                                      ? rig::journal::Durability::kProcessCrash
                                                      : rig::journal::Durability::kPowerLoss);
-  if (!journal) throw std::runtime_error(journal.error().describe());
+  if (!journal)
+    throw rig::ConfigError(
+        {"command line", 0, 0}, "--db", db,
+        "a ypsrig journal (SQLite) ypsrig can open and write (" + journal.error().describe() + ")");
   rig::journal::RunIdentity id;
   id.procedure_name = proc.name;
   id.procedure_version = proc.version;
-  id.serial = a.serial;
-  id.station = a.station;
-  id.operator_name = a.operator_name;
+  id.serial = answers.count("serial") ? answers["serial"] : "";
+  id.station = answers.count("station") ? answers["station"] : a.station;
+  id.operator_name = answers.count("operator") ? answers["operator"] : "";
   id.software_version = YPSRIG_VERSION;
   id.procedure_path = a.procedure;
   id.procedure_sha256 = sha_or_empty(a.procedure);
@@ -302,6 +488,7 @@ int run_command(const RunArgs& a) {
   }
   auto run_id = resume ? journal->begin_resumed_run(id, resume->from) : journal->begin_run(id);
   if (!run_id) throw std::runtime_error(run_id.error().describe());
+  created.keep();
   RunLock lock;
   lock.hold(RunLock::path(db, *run_id));
   if (auto r = journal_what_the_run_uses(*journal, *run_id, a, desc, calibration, calibration_path);
@@ -315,49 +502,30 @@ int run_command(const RunArgs& a) {
     std::cerr << "ypsrig: cannot bring the rig up: " << r.error().describe() << "\n";
     return kExitAborted;
   }
+  // Results on stdout, progress and prompts on stderr (console.hpp).
+  const bool simulated = dynamic_cast<const drivers::SimClock*>(devices.clock.get()) != nullptr;
+  RunConsole console(*devices.clock, simulated);
   rig::engine::SequencerOptions opt;
   opt.answers = answers;
   opt.batch = a.batch;
   opt.in = &std::cin;
-  opt.out = &std::cout;
-  const auto t0 = std::chrono::steady_clock::now();
-  std::size_t done = 0;
-  if (!a.batch)
-    opt.on_step = [&](const rig::engine::StepReport& s) {
-      const double el =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      std::cout << "[" << ++done << "] " << s.section << " " << s.step << " (" << s.kind
-                << ", attempt " << s.attempts << "): " << to_string(s.outcome)
-                << (s.marginal() ? " marginal" : "") << "  " << el << " s"
-                << (s.message.empty() ? "" : "  -- " + s.message) << "\n";
-    };
-  // Progress: pose k of n, elapsed and ETA of the step (real time).
-  const bool tty = ::isatty(STDOUT_FILENO) != 0;
-  std::string progress_step;
-  auto step_t0 = t0;
-  if (!a.batch)
+  opt.out = &std::cerr;
+  opt.prompt_asks = terminal ? kPromptAsks : 1;
+  if (!a.batch) {
+    opt.on_step_begin = [&](const std::string& step) { console.step_begins(step); };
+    opt.on_step = [&](const rig::engine::StepReport& s) { console.step(s); };
     opt.on_pose = [&](const std::string& step, std::int64_t k, std::int64_t n) {
-      const auto now = std::chrono::steady_clock::now();
-      if (step != progress_step) {
-        progress_step = step;
-        step_t0 = now;
-      }
-      const double el = std::chrono::duration<double>(now - step_t0).count();
-      const double eta = k > 0 ? el / double(k) * double(n - k) : 0.0;
-      if (tty || k == n)
-        std::cout << (tty ? "\r" : "") << "    " << step << ": pose " << k << " of " << n << ", "
-                  << fmt::format("{:.1f} s elapsed, ETA {:.1f} s", el, eta) << (k == n ? "\n" : "")
-                  << std::flush;
+      console.pose(step, k, n);
     };
+  }
   if (resume)
-    std::cout << "resuming run " << resume->from << " as run " << *run_id << ": " << resume->poses
+    std::cerr << "resuming run " << resume->from << " as run " << *run_id << ": " << resume->poses
               << " poses from the journal"
               << (resume->poses == 0 ? ""
                   : resume->tokens && devices.state
                       ? "; the rig's state is restored after them (exact resume)"
                       : "; the rig continues as it is (no state to restore)")
-              << "\n"
-              << std::flush;
+              << "\n";
   rig::engine::Sequencer seq(proc, exec, *devices.clock, control, &*journal, *run_id);
   const auto rep = seq.run(opt);
   if (auto r = journal->finish_run(*run_id, rep.outcome, rep.message); !r)
@@ -377,16 +545,23 @@ int run_command(const RunArgs& a) {
   } else {
     std::cerr << "ypsrig: cannot write the record: " << rec.error().describe() << "\n";
   }
+  // Why a run did not pass, for a batch run's log too.
+  if (rep.outcome != Outcome::kPass && !rep.message.empty())
+    std::cerr << "ypsrig: " << to_string(rep.outcome) << ": " << rep.message << "\n";
   if (a.batch) {
     std::cout << "outcome=" << to_string(rep.outcome) << " marginal=" << (rep.marginal() ? 1 : 0)
               << " run=" << *run_id << " journal=" << db << " record=" << record << "\n";
   } else {
+    const bool colour = colour_for(STDOUT_FILENO);
     std::cout << "\n"
-              << proc.name << " on " << desc.name << ": " << to_string(rep.outcome)
-              << (rep.marginal() ? " (marginal)" : "")
+              << proc.name << " on " << desc.name << ": "
+              << paint(std::string(to_string(rep.outcome)) + (rep.marginal() ? " (marginal)" : ""),
+                       rep.outcome, rep.marginal(), colour)
+              << "  (" << console.elapsed() << ")"
               << (rep.message.empty() ? "" : "  -- " + rep.message) << "\n"
               << "record:  " << record << "\njournal: " << db << " (run " << *run_id << ")\n";
   }
+  std::cout.flush();
   return exit_for(rep.outcome);
 }
 

@@ -164,7 +164,21 @@ void add_sim_command(CLI::App& app, int& exit_code) {
   auto* s = simc->add_subcommand(
       "serve",
       "Serve the rig's simulated stage (through a register map) and LEDs (coils) over Modbus; "
-      "simulator-only registers give the truth and inject faults (see modbus_sim_server.hpp)");
+      "simulator-only registers give the truth and inject faults (listed below)");
+  s->footer(
+      "Simulator-only registers (never on real hardware; requests at 9000 and above are exempt "
+      "from injected faults):\n"
+      "  holding 9000, 9001  late replies: delay in ms for the next N requests\n"
+      "  holding 9002, 9003  answer the next N requests with this exception code\n"
+      "  holding 9004        write 1: drop every client connection after this reply\n"
+      "  holding 9005-9007   alarm: axis + 1, after ms of the next move (0: at once), code\n"
+      "  holding 9008        stall: axis + 1, the next move stops short\n"
+      "  holding 9009        write 1: clear every pending fault (latched alarms stay)\n"
+      "  input 9100 + 2i     truth: axis i's true position, float32 high word first (mm or deg)\n"
+      "  input 9200-9213     truth: the sensor's true pose, 7 float32: x y z (mm), qw qx qy qz\n"
+      "  coils 0..n-1        the rig's LEDs, in rig-file order\n"
+      "--faults FILE: {late_replies: {delay_ms, count}, exceptions: {code, count}, "
+      "drop_connections: true, alarm: {axis, after_ms, code}, stall: {axis}}");
   s->add_option("--rig", args->rig, "Rig file whose simulated world is served")->required();
   s->add_option("--listen", args->listen, "127.0.0.1:PORT (0 = any free port, printed)")
       ->capture_default_str();

@@ -38,6 +38,13 @@ int main(int argc, char** argv) {
   add_report_command(app, exit_code);
   add_sim_command(app, exit_code);
   (void)exit_code;
+  // Every --help states the exit codes (cli.hpp), after its own footer.
+  std::function<void(CLI::App&)> state_exit_codes = [&](CLI::App& a) {
+    const std::string own = a.get_footer();
+    a.footer(own.empty() ? kExitCodesHelp : own + "\n\n" + kExitCodesHelp);
+    for (CLI::App* sub : a.get_subcommands({})) state_exit_codes(*sub);
+  };
+  state_exit_codes(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

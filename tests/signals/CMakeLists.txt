@@ -3,7 +3,9 @@
 # separate `ypsrig sim serve --events` (label `signals`; also `threads`: the
 # signal thread of `ypsrig run` and the server thread, for the TSan build).
 # bench/signal_to_safe.sh runs it N times and prints the distribution.
-add_executable(test_signals test_signals.cpp)
+# test_early_stops_and_pipes: closed pipes and stops before the run is
+# recorded, on the in-process simulated rig.
+add_executable(test_signals test_signals.cpp test_early_stops_and_pipes.cpp)
 target_include_directories(test_signals PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(test_signals PRIVATE ypsrig::rig GTest::gtest GTest::gtest_main
                                            ypsrig::build_flags)

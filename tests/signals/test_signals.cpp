@@ -24,6 +24,7 @@
 #include <thread>
 #include <vector>
 
+#include "support/child_process.hpp"
 #include "support/run_command.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
 
@@ -48,58 +49,7 @@ constexpr auto kExitTimeout = 20s;
 // Into the long move before the signal: the stage is mid-way (2.8 s move).
 constexpr auto kIntoMove = 300ms;
 
-// A process started with stdout and stderr in a file; SIGKILL when dropped.
-class Process {
- public:
-  Process(std::vector<std::string> argv, const fs::path& output) {
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const int fd = ::open(output.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      if (fd >= 0) {
-        ::dup2(fd, STDOUT_FILENO);
-        ::dup2(fd, STDERR_FILENO);
-        ::close(fd);
-      }
-      // The test runner's mask must not leak into the child: it is the
-      // child's own sigwait thread that takes SIGINT and SIGTERM.
-      sigset_t none;
-      sigemptyset(&none);
-      ::sigprocmask(SIG_SETMASK, &none, nullptr);
-      std::vector<char*> args;
-      for (auto& a : argv) args.push_back(a.data());
-      args.push_back(nullptr);
-      ::execv(args[0], args.data());
-      ::_exit(127);
-    }
-  }
-  ~Process() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-  }
-  Process(const Process&) = delete;
-  Process& operator=(const Process&) = delete;
-
-  pid_t pid() const { return pid_; }
-  // The exit code, or nullopt if it is still running after `timeout`.
-  std::optional<int> wait(std::chrono::milliseconds timeout) {
-    const auto end = Clock::now() + timeout;
-    while (pid_ > 0) {
-      int status = 0;
-      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      if (Clock::now() > end) return std::nullopt;
-      std::this_thread::sleep_for(5ms);
-    }
-    return std::nullopt;
-  }
-
- private:
-  pid_t pid_ = -1;
-};
+using Process = ypsrig::testing::ChildProcess;
 
 // One line of `ypsrig sim serve --events`.
 struct Event {
@@ -127,6 +77,21 @@ std::int64_t now_ns() {
 }
 
 enum class Phase { kMove, kCapture };
+
+const char* signal_name(int sig) {
+  switch (sig) {
+    case SIGINT:
+      return "SIGINT";
+    case SIGTERM:
+      return "SIGTERM";
+    case SIGHUP:
+      return "SIGHUP";
+    case SIGQUIT:
+      return "SIGQUIT";
+    default:
+      return "?";
+  }
+}
 
 // The procedure: home, then a measure step whose first two poses are near
 // home, the third at the end of a 280 mm x travel (2.8 s at the simulated
@@ -293,8 +258,8 @@ class Signals : public ::testing::Test {
     const double stop_ms = double(*t_stop - t_signal) / 1e6;
     const double dark_ms = double(*t_dark - t_signal) / 1e6;
     std::printf("signal_to_safe phase=%s signal=%s safe_ms=%.2f stop_ms=%.2f leds_off_ms=%.2f\n",
-                phase == Phase::kMove ? "move" : "capture", sig == SIGINT ? "SIGINT" : "SIGTERM",
-                safe_ms, stop_ms, dark_ms);
+                phase == Phase::kMove ? "move" : "capture", signal_name(sig), safe_ms, stop_ms,
+                dark_ms);
     std::fflush(stdout);
     EXPECT_LT(safe_ms, double(kSafeBound.count()));
 
@@ -312,6 +277,10 @@ class Signals : public ::testing::Test {
     ASSERT_EQ(poses->size(), pose - 1) << "every pose before the interrupted one is kept";
     for (std::size_t i = 0; i < poses->size(); ++i)
       EXPECT_EQ((*poses)[i].index, static_cast<std::int64_t>(i));
+    auto steps = journal->steps(id);
+    ASSERT_TRUE(steps) << steps.error().describe();
+    ASSERT_FALSE(steps->empty());
+    EXPECT_EQ(steps->back().step, "lights-out") << "teardown ran";
   }
 
   fs::path dir_;
@@ -329,6 +298,13 @@ TEST_F(Signals, SigintDuringACapture) {
 }
 TEST_F(Signals, SigtermDuringACapture) {
   trial(Phase::kCapture, SIGTERM);
+}
+// The operator's terminal hanging up, and Ctrl-\ (SIGQUIT): the same stop as SIGTERM.
+TEST_F(Signals, SighupDuringAMove) {
+  trial(Phase::kMove, SIGHUP);
+}
+TEST_F(Signals, SigquitDuringACapture) {
+  trial(Phase::kCapture, SIGQUIT);
 }
 
 }  // namespace

@@ -4,6 +4,8 @@
 #include <map>
 #include <vector>
 
+#include "ypsrig/rig/operator_text.hpp"
+
 namespace ypsrig::rig::engine {
 
 namespace {
@@ -57,6 +59,12 @@ Result<ResumePlan> plan_resume(journal::Journal& journal, const std::string& whi
   if (old->identity.sensor_sha256 != id.sensor_sha256)
     return fail(refused(what + ": the sensor file differs from the run's (sha256); resume needs "
                                "the same files"));
+  // Another unit's poses must never count for this one.
+  if (old->identity.serial != id.serial)
+    return fail(refused(fmt::format(
+        "{}: the serial differs from the run's ({}, now {}); a resume continues the same unit",
+        what, old->identity.serial.empty() ? "none" : printable(old->identity.serial),
+        id.serial.empty() ? "none" : printable(id.serial))));
   // The sensor model the run measured with from its start: a calibration
   // file's hash, or none (the rig's nominal sensor). A run journaled without
   // its models (an older ypsrig) has nothing to compare.

@@ -5,7 +5,8 @@
 #include <cmath>
 #include <istream>
 #include <ostream>
-#include <regex>
+
+#include "ypsrig/rig/operator_text.hpp"
 
 namespace ypsrig::rig::engine {
 
@@ -160,18 +161,25 @@ struct Sequencer::Impl {
       log("ERROR", step.name, attempt, "prompt '" + p.text + "': " + rep.message);
       return Outcome::kError;
     } else {
-      if (opt.out) *opt.out << p.text << ": " << std::flush;
-      if (!std::getline(*opt.in, answer)) {
+      from = "the operator";
+      auto typed = ask_operator(*opt.in, opt.out, p.text, p.pattern, opt.prompt_asks,
+                                [&](const std::string& refused, const std::string& why) {
+                                  log("WARNING", step.name, attempt,
+                                      fmt::format("prompt '{}': answer '{}' {}; asked again",
+                                                  p.text, printable(refused), why));
+                                });
+      if (!typed) {
         rep.message = "no answer (end of input)";
         log("ERROR", step.name, attempt, "prompt '" + p.text + "': " + rep.message);
         return Outcome::kError;
       }
-      from = "the operator";
+      answer = std::move(*typed);
     }
     log("INFO", step.name, attempt,
-        fmt::format("prompt '{}': answer '{}' ({}, into {})", p.text, answer, from, key));
-    if (!p.pattern.empty() && !std::regex_search(answer, std::regex(p.pattern))) {
-      rep.message = fmt::format("answer '{}' does not match {}", answer, p.pattern);
+        fmt::format("prompt '{}': answer '{}' ({}, into {})", p.text, printable(answer), from,
+                    key));
+    if (auto why = answer_problem(answer, p.pattern)) {
+      rep.message = fmt::format("answer '{}' {}", printable(answer), *why);
       return Outcome::kFail;
     }
     report.fields[key] = answer;
@@ -194,6 +202,7 @@ struct Sequencer::Impl {
           step.name, step.kind(), attempt, Outcome::kRunning, "", s.clock_.now().count(),
           0,         section,     group};
       if (s.journal_) journal_check(s.journal_->begin_step(s.run_, jr));
+      if (opt.on_step_begin) opt.on_step_begin(step.name);
 
       StepReport rep{step.name, step.kind(), section, k, Outcome::kRunning, true, "", {}};
       if (const auto* g = std::get_if<procedure::GroupStep>(&step.body)) {

@@ -2,8 +2,9 @@
 // poses a HardwareExecutor replays (HardwareExecutor::set_replay).
 //
 // Rules (`ypsrig run --resume RUN|last`):
-// - RUN must be in the journal, with the same procedure, rig and sensor
-//   files and the same calibration file, or none as before (SHA-256);
+// - RUN must be in the journal, with the same serial (the same unit), the
+//   same procedure, rig and sensor files and the same calibration file, or
+//   none as before (SHA-256);
 //   "last" is the journal's newest run.
 // - A run that finished PASS or FAIL is complete: refused. A run still
 //   RUNNING (the process died: kill -9, power cut), ABORTED (stopped, with

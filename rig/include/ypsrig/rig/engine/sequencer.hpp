@@ -137,12 +137,19 @@ struct RunReport {
 struct SequencerOptions {
   // Prompt answers by the prompt's `into` field or its step name. In batch
   // mode a prompt without an answer is an ERROR; otherwise it asks on `out`
-  // and reads a line from `in`.
+  // and reads a line from `in`. An answer that does not match the prompt's
+  // pattern, or is not acceptable operator text, is FAIL.
   std::map<std::string, std::string> answers;
   bool batch = true;
   std::istream* in = nullptr;
   std::ostream* out = nullptr;
-  // Called after every step attempt (progress display).
+  // Interactive prompts: an answer that does not match the pattern or is not
+  // acceptable operator text (operator_text.hpp) is asked again, up to this
+  // many times in all; the last one stands (a FAIL if it still does not).
+  int prompt_asks = 1;
+  // Called when a step attempt starts (with its name) and after it ends
+  // (progress display).
+  std::function<void(const std::string& step)> on_step_begin;
   std::function<void(const StepReport&)> on_step;
   // Called after every committed pose of a measure or register step.
   std::function<void(const std::string& step, std::int64_t done, std::int64_t total)> on_pose;
