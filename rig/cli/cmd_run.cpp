@@ -375,7 +375,8 @@ int run_command(const RunArgs& a) {
   }
   std::error_code ec;
   if (fs::exists(a.out, ec) && !fs::is_directory(a.out, ec))
-    throw rig::ConfigError({"command line", 0, 0}, "--out", a.out, "a folder (it is a file)");
+    throw rig::ConfigError({"command line", 0, 0}, "--out", rig::printable(a.out),
+                           "a folder (it is a file)");
   const std::string db = a.db.empty() ? (fs::path(a.out) / "journal.db").string() : a.db;
   if (fs::is_directory(db, ec))
     throw rig::ConfigError({"command line", 0, 0}, "--db", db, "a journal file (it is a folder)");

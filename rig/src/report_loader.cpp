@@ -246,6 +246,8 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
     p.message = s.message;
     p.start_ns = s.started_ns;
     p.end_ns = s.finished_ns;
+    p.start_time_millis = reports::parse_iso_utc(s.started_utc).value_or(0);
+    p.end_time_millis = reports::parse_iso_utc(s.finished_utc).value_or(0);
     for (const auto& m : *measurements) {
       if (m.step != s.step || m.attempt != s.attempt) continue;
       reports::Measurement out;

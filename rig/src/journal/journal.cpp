@@ -36,6 +36,7 @@ CREATE TABLE IF NOT EXISTS steps (
   kind TEXT NOT NULL, outcome TEXT NOT NULL, message TEXT NOT NULL,
   started_ns INTEGER NOT NULL, finished_ns INTEGER,
   section TEXT NOT NULL DEFAULT '', grp TEXT NOT NULL DEFAULT '',
+  started_utc TEXT NOT NULL DEFAULT '', finished_utc TEXT NOT NULL DEFAULT '',
   PRIMARY KEY (run_id, step, attempt));
 CREATE TABLE IF NOT EXISTS measurements (
   id INTEGER PRIMARY KEY, run_id INTEGER NOT NULL REFERENCES runs(id),
@@ -96,6 +97,9 @@ struct AddedColumn {
 constexpr AddedColumn kAddedColumns[] = {
     {"steps", "section", "ALTER TABLE steps ADD COLUMN section TEXT NOT NULL DEFAULT '';"},
     {"steps", "grp", "ALTER TABLE steps ADD COLUMN grp TEXT NOT NULL DEFAULT '';"},
+    {"steps", "started_utc", "ALTER TABLE steps ADD COLUMN started_utc TEXT NOT NULL DEFAULT '';"},
+    {"steps", "finished_utc",
+     "ALTER TABLE steps ADD COLUMN finished_utc TEXT NOT NULL DEFAULT '';"},
 };
 
 std::string hex(const unsigned char* d, unsigned n) {
@@ -470,19 +474,20 @@ Result<std::vector<RunSummary>> Journal::runs() {
 
 Result<void> Journal::begin_step(RunId run, const StepRecord& st) {
   auto& s = impl_->stmt(
-      "INSERT INTO steps (run_id, step, attempt, kind, outcome, message, started_ns, section, grp) "
-      "VALUES (?,?,?,?,?,?,?,?,?)");
+      "INSERT INTO steps (run_id, step, attempt, kind, outcome, message, started_ns, section, grp, "
+      "started_utc) VALUES (?,?,?,?,?,?,?,?,?,?)");
   s.bind(run).bind(st.step).bind(st.attempt).bind(st.kind);
   s.bind(std::string(to_string(Outcome::kRunning))).bind(st.message).bind(st.started_ns);
-  s.bind(st.section).bind(st.group);
+  s.bind(st.section).bind(st.group).bind(utc_now());
   return impl_->done(s);
 }
 
 Result<void> Journal::finish_step(RunId run, const StepRecord& st) {
   auto& s = impl_->stmt(
-      "UPDATE steps SET outcome=?, message=?, finished_ns=? WHERE run_id=? AND step=? AND "
-      "attempt=?");
+      "UPDATE steps SET outcome=?, message=?, finished_ns=?, finished_utc=? WHERE run_id=? AND "
+      "step=? AND attempt=?");
   s.bind(std::string(to_string(st.outcome))).bind(st.message).bind(st.finished_ns);
+  s.bind(utc_now());
   s.bind(run).bind(st.step).bind(st.attempt);
   if (auto r = impl_->done(s); !r) return r;
   if (sqlite3_changes(impl_->db) != 1)
@@ -494,8 +499,8 @@ Result<void> Journal::finish_step(RunId run, const StepRecord& st) {
 
 Result<std::vector<StepRecord>> Journal::steps(RunId run) {
   auto& s = impl_->stmt(
-      "SELECT step, kind, attempt, outcome, message, started_ns, finished_ns, section, grp FROM "
-      "steps WHERE run_id=? ORDER BY started_ns, rowid");
+      "SELECT step, kind, attempt, outcome, message, started_ns, finished_ns, section, grp, "
+      "started_utc, finished_utc FROM steps WHERE run_id=? ORDER BY started_ns, rowid");
   s.bind(run);
   std::vector<StepRecord> out;
   int rc;
@@ -510,6 +515,8 @@ Result<std::vector<StepRecord>> Journal::steps(RunId run) {
     r.finished_ns = s.i64(6);
     r.section = s.text(7);
     r.group = s.text(8);
+    r.started_utc = s.text(9);
+    r.finished_utc = s.text(10);
     out.push_back(r);
   }
   if (rc != SQLITE_DONE) return fail(s.error());

@@ -20,6 +20,7 @@
 
 #include "support/run_command.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
+#include "ypsrig/rig/report_loader.hpp"
 
 namespace {
 
@@ -271,6 +272,33 @@ TEST_F(RunCli, ResultsGoToStdoutAndLabelledProgressToStderr) {
       err, std::regex(R"(m: pose 2 of 2, [0-9.]+ (ms|s) elapsed \(station time [0-9.]+ (ms|s)\))")))
       << err;
   EXPECT_EQ((r.output + err).find('\033'), std::string::npos) << "no colour off a terminal";
+}
+
+// The record carries both clocks of every step: station time (the run's
+// clock: simulated here, seconds per move) and wall time (milliseconds here),
+// the figures every output shows.
+TEST_F(RunCli, EveryStepOfTheRecordCarriesStationAndWallTime) {
+  std::ofstream(dir_ / "two.yaml") << "procedure: two\nversion: 1\nsetup:\n  - home: all\n"
+                                      "main:\n  - measure: {name: m, poses: {list: [[0, 0, 60, 0], "
+                                      "[150, 0, 60, 0]]}}\n";
+  const auto r = ypsrig("run " + (dir_ / "two.yaml").string() + " --rig " + kSrc +
+                        "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  auto j = ypsrig::rig::journal::Journal::open((dir_ / "out" / "journal.db").string());
+  ASSERT_TRUE(j);
+  const auto rec = ypsrig::rig::load_record(*j, 1);
+  ASSERT_TRUE(rec) << rec.error().describe();
+  ASSERT_EQ(rec->phases.size(), 2u);
+  for (const auto& p : rec->phases) {
+    SCOPED_TRACE(p.name);
+    EXPECT_GE(p.start_time_millis, rec->start_time_millis);
+    EXPECT_LE(p.start_time_millis, p.end_time_millis);
+    EXPECT_LE(p.end_time_millis, rec->end_time_millis);
+    EXPECT_LT(p.start_ns, p.end_ns);
+  }
+  const auto& m = rec->phases[1];
+  EXPECT_GT(double(m.end_ns - m.start_ns) / 1e6, double(m.end_time_millis - m.start_time_millis))
+      << "a 150 mm move takes longer in station time than the simulation takes in wall time";
 }
 
 TEST_F(RunCli, EveryHelpStatesTheExitCodes) {

@@ -109,7 +109,9 @@ struct Phase {
   int attempt = 1;
   Outcome outcome = Outcome::kUnset;
   std::string message;
-  std::int64_t start_ns = 0, end_ns = 0;
+  std::int64_t start_ns = 0, end_ns = 0;  // station time: the run's clock (simulated on a sim rig)
+  // Wall time, Unix epoch ms (0 = unknown: journals before version 4).
+  std::int64_t start_time_millis = 0, end_time_millis = 0;
   std::vector<Measurement> measurements;
   std::vector<PoseSample> poses;
 };

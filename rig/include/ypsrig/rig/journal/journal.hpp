@@ -26,6 +26,7 @@
 //
 // Versions: 1 (no section/group, no models, logs, LEDs or attachments, no
 // rig states or resumes); 2 (development files with only one of the two);
+// 3 (steps without their wall-clock times: "" when read);
 // open() upgrades an older file in place (new tables, new columns with
 // defaults; nothing is lost) and refuses a newer one (kInvalidArgument).
 //
@@ -50,7 +51,7 @@ namespace ypsrig::rig::journal {
 
 using RunId = std::int64_t;
 
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 
 enum class Durability { kProcessCrash, kPowerLoss };
 
@@ -85,7 +86,10 @@ struct StepRecord {
   int attempt = 1;   // 1 = first try
   Outcome outcome = Outcome::kRunning;
   std::string message;
-  std::int64_t started_ns = 0, finished_ns = 0;
+  std::int64_t started_ns = 0, finished_ns = 0;  // the run's (station) clock
+  // Wall-clock times, stamped by begin_step() and finish_step() ("" in
+  // files before version 4, and while the step runs).
+  std::string started_utc, finished_utc;
   std::string section;  // "setup" | "main" | "teardown" ("" in version-1 files)
   // The section and the enclosing step groups, dot-separated, e.g.
   // "main.repeatability-group" ("" in version-1 files).
