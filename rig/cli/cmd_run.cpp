@@ -67,19 +67,10 @@ std::string sha_or_empty(const std::string& path) {
   return h ? *h : "";
 }
 
-const char* signal_name(int sig) {
-  switch (sig) {
-    case SIGINT:
-      return "SIGINT";
-    case SIGTERM:
-      return "SIGTERM";
-    case SIGHUP:
-      return "SIGHUP";
-    case SIGQUIT:
-      return "SIGQUIT";
-    default:
-      return "a signal";
-  }
+// "SIGINT", "SIGTERM", ... (glibc's abbreviation).
+std::string signal_name(int sig) {
+  const char* abbrev = sigabbrev_np(sig);
+  return abbrev ? std::string("SIG") + abbrev : "signal " + std::to_string(sig);
 }
 
 // Stop requests by signal: SIGINT (Ctrl-C), SIGTERM, SIGHUP (the operator's

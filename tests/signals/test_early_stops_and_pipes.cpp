@@ -16,13 +16,13 @@
 #include <thread>
 
 #include "support/child_process.hpp"
+#include "support/cli_fixture.hpp"
 #include "support/run_command.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 using ypsrig::testing::ChildProcess;
-using ypsrig::testing::slurp;
 
 namespace {
 
@@ -67,21 +67,11 @@ main:
       limits: {leds_seen: {min: 0}}
 )";
 
-class EarlyStopsAndPipes : public ::testing::Test {
+class EarlyStopsAndPipes : public ypsrig::testing::CliFixture {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("ypsrig_pipes_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(dir_);
-  }
   std::string file(const std::string& name, const std::string& text) {
-    std::ofstream(dir_ / name) << text;
-    return (dir_ / name).string();
+    write(name, text);
+    return path(name);
   }
   std::vector<std::string> run_args(const std::string& procedure) {
     return {YPSRIG_EXE,
@@ -96,19 +86,18 @@ class EarlyStopsAndPipes : public ::testing::Test {
   void expect_recorded_pass() {
     auto j = ypsrig::rig::journal::Journal::open((dir_ / "out" / "journal.db").string());
     ASSERT_TRUE(j) << j.error().describe();
-    auto run = j->run(1);
-    ASSERT_TRUE(run) << run.error().describe();
-    EXPECT_EQ(run->outcome, ypsrig::rig::journal::Outcome::kPass);
+    auto summary = j->run(1);
+    ASSERT_TRUE(summary) << summary.error().describe();
+    EXPECT_EQ(summary->outcome, ypsrig::rig::journal::Outcome::kPass);
     EXPECT_TRUE(fs::exists(dir_ / "out" / "run-1.json")) << "the record was written";
   }
-  fs::path dir_;
 };
 
 // `ypsrig run ... 2>&1 | head -1`: the reader goes away after the first line.
 TEST_F(EarlyStopsAndPipes, APipeClosedAfterTheFirstLineDoesNotStopTheRun) {
   int fds[2];
   ASSERT_EQ(::pipe(fds), 0);
-  ChildProcess run(run_args(kLongProcedure), [&] {
+  ChildProcess child(run_args(kLongProcedure), [&] {
     ::dup2(fds[1], STDOUT_FILENO);
     ::dup2(fds[1], STDERR_FILENO);
     ::close(fds[0]);
@@ -119,7 +108,7 @@ TEST_F(EarlyStopsAndPipes, APipeClosedAfterTheFirstLineDoesNotStopTheRun) {
   for (char c = 0; ::read(fds[0], &c, 1) == 1 && c != '\n';) first += c;
   ::close(fds[0]);
   EXPECT_FALSE(first.empty()) << "the run printed a line";
-  const auto code = run.wait(kRunTimeout);
+  const auto code = child.wait(kRunTimeout);
   ASSERT_TRUE(code.has_value()) << "the run did not end";
   EXPECT_EQ(*code, 0) << "the run's own exit code (PASS), not 141 (SIGPIPE)";
   expect_recorded_pass();
@@ -131,7 +120,7 @@ TEST_F(EarlyStopsAndPipes, AStdoutClosedFromTheStartDoesNotStopTheRun) {
   ASSERT_EQ(::pipe(fds), 0);
   ::close(fds[0]);
   const fs::path err = dir_ / "stderr";
-  ChildProcess run(run_args(kLongProcedure), [&] {
+  ChildProcess child(run_args(kLongProcedure), [&] {
     ::dup2(fds[1], STDOUT_FILENO);
     const int fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     ::dup2(fd, STDERR_FILENO);
@@ -139,12 +128,13 @@ TEST_F(EarlyStopsAndPipes, AStdoutClosedFromTheStartDoesNotStopTheRun) {
     ::close(fds[1]);
   });
   ::close(fds[1]);
-  const auto code = run.wait(kRunTimeout);
+  const auto code = child.wait(kRunTimeout);
   ASSERT_TRUE(code.has_value()) << "the run did not end";
-  EXPECT_EQ(*code, 0) << slurp(err);
+  EXPECT_EQ(*code, 0) << ypsrig::testing::slurp(err);
   expect_recorded_pass();
-  EXPECT_NE(slurp(err).find("lights-out"), std::string::npos) << "progress still went to stderr:\n"
-                                                              << slurp(err);
+  EXPECT_NE(ypsrig::testing::slurp(err).find("lights-out"), std::string::npos)
+      << "progress still went to stderr:\n"
+      << ypsrig::testing::slurp(err);
 }
 
 // A stop during the pre-run field-of-view check: at once, exit 3, nothing
@@ -154,18 +144,18 @@ TEST_F(EarlyStopsAndPipes, AStopDuringValidationEndsAtOnceAndCreatesNothing) {
     SCOPED_TRACE(sig == SIGINT ? "SIGINT" : "SIGTERM");
     auto args = run_args(kSlowValidation);
     args.insert(args.end(), {"--batch", "--serial", "YPS-000001"});
-    ChildProcess run(args, dir_ / "run.out");
+    ChildProcess child(args, dir_ / "run.out");
     std::this_thread::sleep_for(kSettle);
-    ASSERT_FALSE(run.wait(0ms).has_value())
-        << "validation ended before the signal: " << slurp(dir_ / "run.out");
+    ASSERT_FALSE(child.wait(0ms).has_value())
+        << "validation ended before the signal: " << ypsrig::testing::slurp(dir_ / "run.out");
     const auto t0 = std::chrono::steady_clock::now();
-    ::kill(run.pid(), sig);
-    const auto code = run.wait(kPromptExit);
+    ::kill(child.pid(), sig);
+    const auto code = child.wait(kPromptExit);
     ASSERT_TRUE(code.has_value()) << "still validating after the stop";
     std::printf(
         "stop during validation: exit after %.1f ms\n",
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-    const std::string out = slurp(dir_ / "run.out");
+    const std::string out = ypsrig::testing::slurp(dir_ / "run.out");
     EXPECT_EQ(*code, 3) << out;
     EXPECT_NE(out.find("stopped before the run started; nothing was recorded"), std::string::npos)
         << out;
@@ -179,24 +169,24 @@ TEST_F(EarlyStopsAndPipes, AStopAtTheSerialPromptEndsAtOnceAndCreatesNothing) {
   int fds[2];
   ASSERT_EQ(::pipe(fds), 0);  // stdin that never answers (the write end stays open)
   const fs::path output = dir_ / "run.out";
-  ChildProcess run({YPSRIG_EXE, "run", kSource + "/procedures/acceptance.yaml", "--rig", kSimRig,
-                    "--out", (dir_ / "out").string()},
-                   [&] {
-                     ::dup2(fds[0], STDIN_FILENO);
-                     const int fd = ::open(output.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-                     ::dup2(fd, STDOUT_FILENO);
-                     ::dup2(fd, STDERR_FILENO);
-                     ::close(fd);
-                     ::close(fds[0]);
-                     ::close(fds[1]);
-                   });
+  ChildProcess child({YPSRIG_EXE, "run", kSource + "/procedures/acceptance.yaml", "--rig", kSimRig,
+                      "--out", (dir_ / "out").string()},
+                     [&] {
+                       ::dup2(fds[0], STDIN_FILENO);
+                       const int fd = ::open(output.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+                       ::dup2(fd, STDOUT_FILENO);
+                       ::dup2(fd, STDERR_FILENO);
+                       ::close(fd);
+                       ::close(fds[0]);
+                       ::close(fds[1]);
+                     });
   ::close(fds[0]);
   std::this_thread::sleep_for(kSettle);
-  ::kill(run.pid(), SIGINT);
-  const auto code = run.wait(kPromptExit);
+  ::kill(child.pid(), SIGINT);
+  const auto code = child.wait(kPromptExit);
   ::close(fds[1]);
   ASSERT_TRUE(code.has_value()) << "still waiting for an answer after the stop";
-  const std::string out = slurp(output);
+  const std::string out = ypsrig::testing::slurp(output);
   EXPECT_EQ(*code, 3) << out;
   EXPECT_NE(out.find("serial number"), std::string::npos) << "it was asking: " << out;
   EXPECT_FALSE(fs::exists(dir_ / "out")) << "nothing is created";

@@ -15,6 +15,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -78,19 +79,9 @@ std::int64_t now_ns() {
 
 enum class Phase { kMove, kCapture };
 
-const char* signal_name(int sig) {
-  switch (sig) {
-    case SIGINT:
-      return "SIGINT";
-    case SIGTERM:
-      return "SIGTERM";
-    case SIGHUP:
-      return "SIGHUP";
-    case SIGQUIT:
-      return "SIGQUIT";
-    default:
-      return "?";
-  }
+// "SIGINT", "SIGTERM", ... (glibc's abbreviation).
+std::string signal_name(int sig) {
+  return std::string("SIG") + sigabbrev_np(sig);
 }
 
 // The procedure: home, then a measure step whose first two poses are near
@@ -258,8 +249,8 @@ class Signals : public ::testing::Test {
     const double stop_ms = double(*t_stop - t_signal) / 1e6;
     const double dark_ms = double(*t_dark - t_signal) / 1e6;
     std::printf("signal_to_safe phase=%s signal=%s safe_ms=%.2f stop_ms=%.2f leds_off_ms=%.2f\n",
-                phase == Phase::kMove ? "move" : "capture", signal_name(sig), safe_ms, stop_ms,
-                dark_ms);
+                phase == Phase::kMove ? "move" : "capture", signal_name(sig).c_str(), safe_ms,
+                stop_ms, dark_ms);
     std::fflush(stdout);
     EXPECT_LT(safe_ms, double(kSafeBound.count()));
 

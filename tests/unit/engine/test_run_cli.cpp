@@ -73,6 +73,11 @@ class RunCli : public ::testing::Test {
     path = path.substr(0, path.find_first_of(" \n"));
     return nlohmann::json::parse(slurp(path));
   }
+  // one.yaml: a single pose, the shortest run that measures.
+  void write_one_pose_procedure() {
+    std::ofstream(dir_ / "one.yaml") << "procedure: one\nversion: 1\nmain:\n"
+                                        "  - measure: {poses: {list: [[0, 0, 60, 0]]}}\n";
+  }
   fs::path dir_;
 };
 
@@ -162,8 +167,7 @@ TEST_F(RunCli, ASerialThatDoesNotMatchThePromptIsBadInput) {
 // Serial, station, operator and answers go into the journal, JSON, HTML and
 // CSV: not UTF-8 or with control characters, they are refused first.
 TEST_F(RunCli, OperatorTextThatIsNotUtf8OrHasControlCharactersIsRefused) {
-  std::ofstream(dir_ / "one.yaml") << "procedure: one\nversion: 1\nmain:\n"
-                                      "  - measure: {poses: {list: [[0, 0, 60, 0]]}}\n";
+  write_one_pose_procedure();
   const std::string base = "run " + (dir_ / "one.yaml").string() + " --rig " + kSrc +
                            "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string();
   struct Case {
@@ -211,8 +215,7 @@ TEST_F(RunCli, ResumeRefusesAnotherSerial) {
 
 // A bad --out or --db is bad input (exit 2) and leaves nothing behind.
 TEST_F(RunCli, ABadOutOrDbIsBadInputAndCreatesNothing) {
-  std::ofstream(dir_ / "one.yaml") << "procedure: one\nversion: 1\nmain:\n"
-                                      "  - measure: {poses: {list: [[0, 0, 60, 0]]}}\n";
+  write_one_pose_procedure();
   std::ofstream(dir_ / "a-file") << "not a folder\n";
   std::ofstream(dir_ / "text.db") << "not a database, but a text file long enough to be read\n";
   fs::create_directories(dir_ / "a-folder");
@@ -240,8 +243,7 @@ TEST_F(RunCli, ABadOutOrDbIsBadInputAndCreatesNothing) {
 }
 
 TEST_F(RunCli, ResumeLastOnAFreshFolderCreatesNothing) {
-  std::ofstream(dir_ / "one.yaml") << "procedure: one\nversion: 1\nmain:\n"
-                                      "  - measure: {poses: {list: [[0, 0, 60, 0]]}}\n";
+  write_one_pose_procedure();
   const auto r =
       ypsrig("run " + (dir_ / "one.yaml").string() + " --rig " + kSrc +
              "/fixtures/rigs/sim.yaml --batch --resume last --out " + (dir_ / "out").string());
@@ -317,8 +319,7 @@ TEST_F(RunCli, EveryHelpStatesTheExitCodes) {
 // current folder, where scripts/demo writes too), and `report last` is its
 // newest run.
 TEST_F(RunCli, ReportLastReadsTheDefaultJournalOfRun) {
-  std::ofstream(dir_ / "one.yaml") << "procedure: one\nversion: 1\nmain:\n"
-                                      "  - measure: {poses: {list: [[0, 0, 60, 0]]}}\n";
+  write_one_pose_procedure();
   const std::string in_dir = "cd " + dir_.string() + " && " + YPSRIG_EXE;
   const std::string run =
       in_dir + " run one.yaml --rig " + kSrc + "/fixtures/rigs/sim.yaml --batch";
