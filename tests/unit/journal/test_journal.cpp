@@ -91,7 +91,7 @@ TEST_F(JournalTest, RunIdentityRoundTrips) {
 TEST_F(JournalTest, StepsAndMeasurementsRoundTrip) {
   auto j = Journal::open(db());
   const RunId run = *j->begin_run(identity());
-  StepRecord st{"static", "measure", 1, Outcome::kRunning, "", 10, 0, "main", "main"};
+  StepRecord st{"static", "measure", 1, Outcome::kRunning, "", 10, 0, "main", "main", {}, {}};
   ASSERT_TRUE(j->begin_step(run, st));
   st.outcome = Outcome::kPass;
   st.finished_ns = 20;
@@ -127,7 +127,7 @@ TEST_F(JournalTest, StepsAndMeasurementsRoundTrip) {
   EXPECT_TRUE(std::isnan((*ms)[1].value)) << "NaN survives as NULL";
   EXPECT_EQ((*ms)[1].outcome, Outcome::kFail);
 
-  StepRecord never{"other", "home", 1, Outcome::kPass, "", 0, 1, "setup", "setup"};
+  StepRecord never{"other", "home", 1, Outcome::kPass, "", 0, 1, "setup", "setup", {}, {}};
   EXPECT_FALSE(j->finish_step(run, never)) << "finishing a step never begun is an error";
 }
 

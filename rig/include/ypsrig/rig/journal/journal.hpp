@@ -87,13 +87,13 @@ struct StepRecord {
   Outcome outcome = Outcome::kRunning;
   std::string message;
   std::int64_t started_ns = 0, finished_ns = 0;  // the run's (station) clock
-  // Wall-clock times, stamped by begin_step() and finish_step() ("" in
-  // files before version 4, and while the step runs).
-  std::string started_utc, finished_utc;
   std::string section;  // "setup" | "main" | "teardown" ("" in version-1 files)
   // The section and the enclosing step groups, dot-separated, e.g.
   // "main.repeatability-group" ("" in version-1 files).
   std::string group;
+  // Wall-clock times, stamped by begin_step() and finish_step() ("" in
+  // files before version 4, and while the step runs).
+  std::string started_utc, finished_utc;
 };
 
 struct MeasurementRecord {
