@@ -198,15 +198,13 @@ struct Sequencer::Impl {
       const int attempt = ++attempts[step.name];
       Nanoseconds deadline = outer_deadline;
       if (step.timeout) deadline = std::min(deadline, s.clock_.now() + Nanoseconds(*step.timeout));
-      journal::StepRecord jr{.step = step.name,
-                             .kind = step.kind(),
-                             .attempt = attempt,
-                             .outcome = Outcome::kRunning,
-                             .message = "",
-                             .started_ns = s.clock_.now().count(),
-                             .finished_ns = 0,
-                             .section = section,
-                             .group = group};
+      journal::StepRecord jr;  // outcome RUNNING until finish_step
+      jr.step = step.name;
+      jr.kind = step.kind();
+      jr.attempt = attempt;
+      jr.started_ns = s.clock_.now().count();
+      jr.section = section;
+      jr.group = group;
       if (s.journal_) journal_check(s.journal_->begin_step(s.run_, jr));
       if (opt.on_step_begin) opt.on_step_begin(step.name);
 
