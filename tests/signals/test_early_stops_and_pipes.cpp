@@ -47,7 +47,7 @@ setup:
 main:
   - measure:
       name: sweep
-      poses: {grid: {x: [-100, 100, 20], y: [-100, 100, 20], z: [60]}}
+      poses: {grid: {x: {from: -100, to: 100, count: 20}, y: {from: -100, to: 100, count: 20}, z: 60}}
       limits: {leds_seen: {min: 0}}
 teardown:
   - {name: lights-out, leds: off}

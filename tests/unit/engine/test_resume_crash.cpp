@@ -270,7 +270,9 @@ class ResumeCli : public ::testing::Test {
 TEST_F(ResumeCli, AFinishedRunOrAnEmptyJournalIsRefusedWithTheReason) {
   const auto none = ypsrig("--resume last");
   EXPECT_EQ(none.code, 2) << none.output;
-  EXPECT_NE(none.output.find("the journal has no run to resume"), std::string::npos) << none.output;
+  EXPECT_NE(none.output.find("does not exist: there is nothing to resume"), std::string::npos)
+      << none.output;
+  EXPECT_FALSE(fs::exists(dir_ / "out")) << "a refused resume creates no journal";
   const auto done = ypsrig("");
   ASSERT_EQ(done.code, 0) << done.output;
   const auto again = ypsrig("--resume 1");
