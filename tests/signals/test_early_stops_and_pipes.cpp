@@ -38,7 +38,7 @@ constexpr auto kPromptExit = 3s;
 // Time for the child to get into its validation or its prompt.
 constexpr auto kSettle = 500ms;
 
-// Home, a step of 400 poses (~1 s: the run is still going after its first
+// Home, a step of 100 poses (0.3-3 s: the run is still going after its first
 // output line), lights off: one line per step on stderr.
 constexpr const char* kLongProcedure = R"(procedure: long
 version: 1
@@ -47,7 +47,7 @@ setup:
 main:
   - measure:
       name: sweep
-      poses: {grid: {x: {from: -100, to: 100, count: 20}, y: {from: -100, to: 100, count: 20}, z: 60}}
+      poses: {grid: {x: {from: -100, to: 100, count: 10}, y: {from: -100, to: 100, count: 10}, z: 60}}
       limits: {leds_seen: {min: 0}}
 teardown:
   - {name: lights-out, leds: off}

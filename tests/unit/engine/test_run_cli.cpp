@@ -75,8 +75,8 @@ class RunCli : public ::testing::Test {
   }
   // one.yaml: a single pose, the shortest run that measures.
   void write_one_pose_procedure() {
-    std::ofstream(dir_ / "one.yaml") << "procedure: one\nversion: 1\nmain:\n"
-                                        "  - measure: {poses: {list: [[0, 0, 60, 0]]}}\n";
+    std::ofstream(dir_ / "one.yaml") << "procedure: one\nversion: 1\nsetup:\n  - home: all\n"
+                                        "main:\n  - measure: {poses: {list: [[0, 0, 60, 0]]}}\n";
   }
   fs::path dir_;
 };
@@ -193,8 +193,8 @@ TEST_F(RunCli, OperatorTextThatIsNotUtf8OrHasControlCharactersIsRefused) {
 TEST_F(RunCli, ResumeRefusesAnotherSerial) {
   std::ofstream(dir_ / "slow.yaml")
       << "procedure: slow\nversion: 1\nsetup:\n  - home: all\nmain:\n"
-         "  - measure: {name: m, timeout_s: 2, poses: {list: [[-150, 0, 60, 0], [150, 0, 60, 0], "
-         "[-150, 0, 60, 0], [150, 0, 60, 0]]}}\n";
+         "  - name: m\n    timeout_s: 2\n    measure: {poses: {list: [[-150, 0, 60, 0], "
+         "[150, 0, 60, 0], [-150, 0, 60, 0], [150, 0, 60, 0]]}}\n";
   const std::string base = "run " + (dir_ / "slow.yaml").string() + " --rig " + kSrc +
                            "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string();
   const auto first = ypsrig(base + " --serial YPS-111111");
@@ -432,7 +432,7 @@ TEST_F(RunCli, OnATerminalAMistypedSerialIsAskedAgainAndColourFollowsNoColor) {
   std::ofstream(dir_ / "ask.yaml")
       << "procedure: ask\nversion: 1\nsetup:\n"
          "  - prompt: {text: \"Scan the serial\", pattern: \"^YPS-[0-9]{6}$\", into: serial}\n"
-         "main:\n  - measure: {poses: {list: [[0, 0, 60, 0]]}}\n";
+         "  - home: all\nmain:\n  - measure: {poses: {list: [[0, 0, 60, 0]]}}\n";
   const std::string args = "run " + (dir_ / "ask.yaml").string() + " --rig " + kSrc +
                            "/fixtures/rigs/sim.yaml --out " + (dir_ / "out").string();
   const auto r = on_a_terminal(args, {{"Scan the serial: ", "YPS-12"}, {"again", "YPS-000123"}},
@@ -446,7 +446,8 @@ TEST_F(RunCli, OnATerminalAMistypedSerialIsAskedAgainAndColourFollowsNoColor) {
 
   const auto plain = on_a_terminal(args, {{"Scan the serial: ", "YPS-000124"}}, true);
   ASSERT_EQ(plain.code, 0) << plain.output;
-  EXPECT_EQ(plain.output.find("\033["), std::string::npos) << "NO_COLOR: " << plain.output;
+  EXPECT_FALSE(std::regex_search(plain.output, std::regex("\033\\[[0-9;]*m")))
+      << "NO_COLOR: no colour (SGR) sequence: " << plain.output;
 }
 
 // Not on a terminal (a script feeding stdin) a wrong answer is not asked
