@@ -539,7 +539,7 @@ int run_command(const RunArgs& a) {
   }
   // Why a run did not pass, for a batch run's log too.
   if (rep.outcome != Outcome::kPass && !rep.message.empty())
-    std::cerr << "ypsrig: " << to_string(rep.outcome) << ": " << rep.message << "\n";
+    std::cerr << "ypsrig: " << rep.message << "\n";
   if (a.batch) {
     std::cout << "outcome=" << to_string(rep.outcome) << " marginal=" << (rep.marginal() ? 1 : 0)
               << " run=" << *run_id << " journal=" << db << " record=" << record << "\n";

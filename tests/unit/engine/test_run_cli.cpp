@@ -199,6 +199,8 @@ TEST_F(RunCli, ResumeRefusesAnotherSerial) {
                            "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string();
   const auto first = ypsrig(base + " --serial YPS-111111");
   ASSERT_EQ(first.code, 3) << "ERROR (the step's timeout): " << first.output;
+  EXPECT_NE(first.output.find("ypsrig: ERROR 'm': "), std::string::npos)
+      << "a batch run says why it did not pass: " << first.output;
   const auto other = ypsrig(base + " --serial YPS-222222 --resume 1");
   EXPECT_EQ(other.code, 2) << other.output;
   EXPECT_NE(other.output.find(
