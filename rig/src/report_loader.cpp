@@ -306,9 +306,18 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
     p.message = s.message;
     p.start_ns = s.started_ns;
     p.end_ns = s.finished_ns;
-    p.start_time_millis = wall(s.started_ns);
-    p.end_time_millis = wall(std::max(s.finished_ns, s.started_ns));
-    p.wall_time_estimated = true;
+    // The step's own wall-clock times (journal 4); journals before them:
+    // the run's start plus the station-clock offset, marked estimated.
+    const auto started = reports::parse_iso_utc(s.started_utc);
+    const auto finished = reports::parse_iso_utc(s.finished_utc);
+    if (started && finished) {
+      p.start_time_millis = *started;
+      p.end_time_millis = *finished;
+    } else {
+      p.start_time_millis = wall(s.started_ns);
+      p.end_time_millis = wall(std::max(s.finished_ns, s.started_ns));
+      p.wall_time_estimated = true;
+    }
     for (const auto& m : *measurements) {
       if (m.step != s.step || m.attempt != s.attempt) continue;
       reports::Measurement out;

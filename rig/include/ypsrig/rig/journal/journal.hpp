@@ -26,7 +26,8 @@
 //
 // Versions: 1 (no section/group, no models, logs, LEDs or attachments, no
 // rig states or resumes); 2 (development files with only one of the two);
-// 3 (no uncertainty or decision of measurements, no pose uncertainty);
+// 3 (no uncertainty or decision of measurements, no pose uncertainty; steps
+// without their wall-clock times: "" when read);
 // open() upgrades an older file in place (new tables, new columns with
 // defaults; nothing is lost) and refuses a newer one (kInvalidArgument).
 //
@@ -87,11 +88,14 @@ struct StepRecord {
   int attempt = 1;   // 1 = first try
   Outcome outcome = Outcome::kRunning;
   std::string message;
-  std::int64_t started_ns = 0, finished_ns = 0;
+  std::int64_t started_ns = 0, finished_ns = 0;  // the run's (station) clock
   std::string section;  // "setup" | "main" | "teardown" ("" in version-1 files)
   // The section and the enclosing step groups, dot-separated, e.g.
   // "main.repeatability-group" ("" in version-1 files).
   std::string group;
+  // Wall-clock times, stamped by begin_step() and finish_step() ("" in
+  // files before version 4, and while the step runs).
+  std::string started_utc, finished_utc;
 };
 
 struct MeasurementRecord {
