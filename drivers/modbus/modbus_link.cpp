@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <thread>
+#include <utility>
 
 namespace ypsrig::drivers::modbus {
 
@@ -80,6 +81,7 @@ std::string LinkConfig::validate() const {
   if (response_timeout.count() <= 0) return "a positive response timeout";
   if (byte_timeout.count() < 0) return "a byte timeout >= 0";
   if (reconnect.attempts < 1) return "at least one connect attempt";
+  if (retries < 0 || retries > 10) return "retries from 0 to 10";
   if (limits.max_read_registers < 1 || limits.max_read_registers > MODBUS_MAX_READ_REGISTERS)
     return "max_read_registers from 1 to 125";
   if (limits.max_write_registers < 1 || limits.max_write_registers > MODBUS_MAX_WRITE_REGISTERS)
@@ -140,6 +142,30 @@ void ModbusLink::close() {
   }
 }
 
+std::vector<std::string> ModbusLink::take_recovered() {
+  std::lock_guard lock(mutex_);
+  return std::exchange(recovered_, {});
+}
+
+// After a timeout or a mismatched reply the stream may still carry a stale
+// reply, and libmodbus 3.1.6 cannot skip one (it takes the next frame as the
+// answer). TCP: drop the connection; the next request opens a fresh one, so
+// nothing stale can reach it. RTU: no connection to drop; let the late reply
+// land (up to one response timeout, capped) and flush it.
+void ModbusLink::resync_locked() {
+  ++stats_.resyncs;
+  if (std::holds_alternative<TcpEndpoint>(config_.endpoint)) {
+    close_locked();
+    resync_reconnect_ = true;
+    return;
+  }
+  modbus_t* ctx = as_ctx(ctx_);
+  constexpr auto kRtuSilenceCap = std::chrono::milliseconds(200);
+  std::this_thread::sleep_for(std::min(config_.response_timeout, kRtuSilenceCap));
+  modbus_flush(ctx);
+  ++stats_.flushes;
+}
+
 void ModbusLink::close_locked() {
   if (ctx_ && connected_) modbus_close(as_ctx(ctx_));
   connected_ = false;
@@ -178,7 +204,6 @@ Result<void> ModbusLink::connect_locked() {
   for (int attempt = 1; attempt <= config_.reconnect.attempts; ++attempt) {
     if (modbus_connect(as_ctx(ctx_)) == 0) {
       connected_ = true;
-      flush_pending_ = false;
       return {};
     }
     last = modbus_strerror(errno);
@@ -195,7 +220,9 @@ Result<void> ModbusLink::connect_locked() {
 
 Result<void> ModbusLink::transact(const Request& req, int (*call)(void*, const Request&)) {
   std::lock_guard lock(mutex_);
-  bool reconnected = false, resynced = false;
+  bool reconnected = false;
+  int attempt = 1;    // sends of this request
+  std::string fault;  // what the last failed attempt ran into
   for (;;) {
     if (!connected_) {
       const bool was_open = ctx_ != nullptr;
@@ -204,14 +231,10 @@ Result<void> ModbusLink::transact(const Request& req, int (*call)(void*, const R
         e.where = req.where() + " on " + config_.endpoint_text();
         return fail(e);
       }
-      if (was_open) ++stats_.reconnects;
+      // A resynchronisation's re-open is not a lost connection.
+      if (was_open && !std::exchange(resync_reconnect_, false)) ++stats_.reconnects;
     }
     modbus_t* ctx = as_ctx(ctx_);
-    if (flush_pending_) {
-      modbus_flush(ctx);
-      ++stats_.flushes;
-      flush_pending_ = false;
-    }
     if (config_.limits.inter_frame_delay.count() > 0) {
       const auto ready = last_end_ + config_.limits.inter_frame_delay;
       if (std::chrono::steady_clock::now() < ready) std::this_thread::sleep_until(ready);
@@ -222,34 +245,43 @@ Result<void> ModbusLink::transact(const Request& req, int (*call)(void*, const R
     const int rc = call(ctx_, req);
     const int err = errno;  // only meaningful because rc == -1 (HARDWARE.md, 3)
     last_end_ = std::chrono::steady_clock::now();
-    if (rc != -1) return {};
+    if (rc != -1) {
+      if (attempt > 1) {
+        ++stats_.recovered;
+        recovered_.push_back(
+            fmt::format("{} ({}): {}; resynchronised, answered on attempt {} of {}", config_.device,
+                        req.where(), fault, attempt, config_.retries + 1));
+      }
+      return {};
+    }
 
     const std::string lib = modbus_strerror(err);
     const auto error = [&](ErrorCode code, const std::string& what, bool retryable) {
       return fail(Error{code, what + ": " + lib, retryable, config_.device,
                         req.where() + " on " + config_.endpoint_text()});
     };
+    const auto attempts = [&] { return fmt::format(" ({} attempt(s))", attempt); };
     switch (classify(err)) {
       case Kind::kTimeout:
-        // The reply may still come: flush now and again before the next request.
         ++stats_.timeouts;
-        modbus_flush(ctx);
-        ++stats_.flushes;
-        flush_pending_ = true;
-        return error(ErrorCode::kTimeout,
-                     fmt::format("no reply within {} ms", config_.response_timeout.count()), true);
-      case Kind::kDesync:
-        ++stats_.desyncs;
-        modbus_flush(ctx);
-        ++stats_.flushes;
-        if (!resynced) {
-          resynced = true;
-          // Let a straggler land before the retry so the flush catches it.
-          std::this_thread::sleep_for(std::chrono::milliseconds(5));
-          modbus_flush(ctx);
+        fault = fmt::format("no reply within {} ms", config_.response_timeout.count());
+        resync_locked();
+        if (attempt <= config_.retries) {
+          ++attempt;
+          ++stats_.retries;
           continue;
         }
-        return error(ErrorCode::kProtocol, "reply does not match the request", true);
+        return error(ErrorCode::kTimeout, fault + attempts(), true);
+      case Kind::kDesync:
+        ++stats_.desyncs;
+        fault = "reply does not match the request";
+        resync_locked();
+        if (attempt <= config_.retries) {
+          ++attempt;
+          ++stats_.retries;
+          continue;
+        }
+        return error(ErrorCode::kProtocol, fault + attempts(), true);
       case Kind::kBusy:
         ++stats_.exceptions;
         return error(ErrorCode::kDevice, "exception reply (device busy)", true);

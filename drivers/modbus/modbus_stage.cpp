@@ -240,11 +240,7 @@ Result<ModbusStage::Snapshot> ModbusStage::read_axis(int axis) {
       ++j;
     }
     auto words = link_.read_registers(want[i].table, unit, want[i].addr, end - want[i].addr);
-    // A read is idempotent: one late reply (kTimeout; the link has flushed it)
-    // is retried once, so a single slow answer does not end a run. A drive
-    // that stays silent still fails after the retry.
-    if (!words && words.error().code == ErrorCode::kTimeout)
-      words = link_.read_registers(want[i].table, unit, want[i].addr, end - want[i].addr);
+    // A late reply was already resynchronised and retried by the link.
     if (!words) return fail(words.error());
     for (std::size_t k = i; k < j; ++k) {
       const Want& w = want[k];
@@ -518,13 +514,10 @@ Result<void> ModbusLedBank::cleanup() {
 }
 
 Result<void> ModbusLedBank::write_pattern(std::optional<std::size_t> on) {
-  // Coil writes set states (idempotent): one late reply (kTimeout) is retried
-  // once; a module that stays silent still fails after the retry.
+  // A late reply is resynchronised and retried by the link (coil states
+  // are idempotent); a module that stays silent fails after its retries.
   const auto write = [this](int address, const std::vector<bool>& bits) {
-    auto r = link_.write_bits(config_.unit, address, bits);
-    if (!r && r.error().code == ErrorCode::kTimeout)
-      r = link_.write_bits(config_.unit, address, bits);
-    return r;
+    return link_.write_bits(config_.unit, address, bits);
   };
   if (contiguous_) {
     std::vector<bool> bits(config_.coils.size(), false);

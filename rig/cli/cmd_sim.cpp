@@ -3,6 +3,8 @@
 // register map, until SIGINT or SIGTERM.
 #include <signal.h>
 
+#include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -30,6 +32,10 @@ struct ServeArgs {
   int baud = 19200;
   int unit = 1;
   double speedup = 1.0;
+  int max_clients = sim::ServerOptions{}.max_clients;
+  int partial_frame_timeout_ms =
+      static_cast<int>(sim::ServerOptions{}.partial_frame_timeout.count());
+  int idle_timeout_ms = static_cast<int>(sim::ServerOptions{}.idle_timeout.count());
 };
 
 int axis_index(const rig::YamlNode& n, const std::vector<drivers::AxisKind>& axes) {
@@ -83,22 +89,29 @@ int serve(const ServeArgs& a) {
   sim::ServerOptions options;
   if (a.rtu.empty()) {
     const auto colon = a.listen.rfind(':');
-    if (colon == std::string::npos)
-      throw rig::ConfigError({"--listen", 0, 0}, "--listen", a.listen, "HOST:PORT");
-    options.host = a.listen.substr(0, colon);
-    try {
-      options.port = std::stoi(a.listen.substr(colon + 1));
-    } catch (const std::exception&) {
-      throw rig::ConfigError({"--listen", 0, 0}, "--listen", a.listen, "HOST:PORT");
-    }
-    if (options.host != "127.0.0.1" || options.port < 0 || options.port > 65535)
+    const std::string port = colon == std::string::npos ? "" : a.listen.substr(colon + 1);
+    int value = -1;
+    const auto [end, ec] = std::from_chars(port.data(), port.data() + port.size(), value);
+    // Strict: digits only, all of them (no sign, no "1502junk", no spaces).
+    const bool digits =
+        !port.empty() && port.size() <= 5 &&
+        std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; });
+    if (colon == std::string::npos || !digits || ec != std::errc{} ||
+        end != port.data() + port.size() || a.listen.substr(0, colon) != "127.0.0.1" ||
+        value > 65535)
       throw rig::ConfigError({"--listen", 0, 0}, "--listen", a.listen,
-                             "127.0.0.1:PORT (the simulator binds loopback only)");
+                             "127.0.0.1:PORT, PORT 0 to 65535 in digits only (the simulator "
+                             "binds loopback only)");
+    options.host = "127.0.0.1";
+    options.port = value;
   } else {
     options.rtu_device = a.rtu;
     options.baud = a.baud;
   }
   options.first_unit = a.unit;
+  options.max_clients = a.max_clients;
+  options.partial_frame_timeout = std::chrono::milliseconds(a.partial_frame_timeout_ms);
+  options.idle_timeout = std::chrono::milliseconds(a.idle_timeout_ms);
   // --events: one line per command received, flushed at once so that a test
   // can follow it while the server runs.
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> events(nullptr, &std::fclose);
@@ -150,8 +163,13 @@ int serve(const ServeArgs& a) {
     if (sig == SIGINT || sig == SIGTERM) break;
   }
   server.stop();
-  std::printf("ypsrig sim serve: stopped after %llu requests\n",
-              static_cast<unsigned long long>(server.requests_served()));
+  const sim::ServerStats st = server.stats();
+  std::printf(
+      "ypsrig sim serve: stopped after %llu requests (%llu connections; %llu refused at "
+      "--max-clients, %llu closed by a timeout, %llu for a malformed frame)\n",
+      static_cast<unsigned long long>(server.requests_served()),
+      static_cast<unsigned long long>(st.accepted), static_cast<unsigned long long>(st.refused),
+      static_cast<unsigned long long>(st.timed_out), static_cast<unsigned long long>(st.malformed));
   return kExitPass;
 }
 
@@ -181,6 +199,18 @@ void add_sim_command(CLI::App& app, int& exit_code) {
   s->add_option("--speedup", args->speedup, "Simulated seconds per real second")
       ->capture_default_str()
       ->check(CLI::Range(0.01, 100.0));
+  s->add_option("--max-clients", args->max_clients,
+                "TCP connections served at once; more are accepted and closed at once")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 4096));
+  s->add_option("--partial-frame-timeout-ms", args->partial_frame_timeout_ms,
+                "A client that starts a request and does not finish it within this is closed")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 3600000));
+  s->add_option("--idle-timeout-ms", args->idle_timeout_ms,
+                "A client silent for this long is closed (0 = never)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 86400000));
   s->callback([args, &exit_code] { exit_code = guarded([&] { return serve(*args); }); });
 }
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <modbus/modbus.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -146,7 +147,9 @@ TEST(ModbusLink, InterFrameDelayIsKeptBetweenRequests) {
 TEST(ModbusLink, LateReplyTimesOutAndDoesNotDesyncLaterRequests) {
   Server s("sim");
   mb::ModbusLink control(link_to(s.port(), 2000ms));
-  mb::ModbusLink link(link_to(s.port(), 100ms));
+  mb::LinkConfig no_retry = link_to(s.port(), 100ms);
+  no_retry.retries = 0;  // the timeout itself is under test here
+  mb::ModbusLink link(no_retry);
   ASSERT_TRUE(link.connect());
   write_fault(control, 9000, {250, 1});  // the next request is answered after 250 ms
   auto r = link.read_registers(mb::Table::kHoldingRegister, 1, 600, 1);
@@ -163,6 +166,117 @@ TEST(ModbusLink, LateReplyTimesOutAndDoesNotDesyncLaterRequests) {
     EXPECT_EQ((*back)[0], k) << "a stale reply was taken for a fresh one";
   }
   EXPECT_EQ(link.stats().timeouts, 1u);
+}
+
+// Issue 13, item 18: one late reply must not end a run. At the shipped sim
+// map's own response timeout (500 ms), a reply just over it and well over it
+// is resynchronised and re-sent; the answer is the fresh one, never the stale
+// one, and the recovered fault is reported for the run's log.
+mb::LinkConfig sim_map_link(int port) {
+  return mb::link_config_for(load_map("sim"), mb::TcpEndpoint{"127.0.0.1", port}, "stage");
+}
+
+class LateReplyAtTheRealTimeout : public ::testing::TestWithParam<int> {};
+
+TEST_P(LateReplyAtTheRealTimeout, IsRetriedAndTheFreshAnswerTaken) {
+  const int delay_ms = GetParam();
+  Server s("sim");
+  mb::ModbusLink control(link_to(s.port(), 5000ms));
+  mb::ModbusLink link(sim_map_link(s.port()));
+  ASSERT_EQ(link.config().response_timeout, 500ms) << "the shipped map's timeout changed";
+  ASSERT_TRUE(link.connect());
+  const std::uint16_t first[1] = {111};
+  ASSERT_TRUE(control.write_registers(1, 600, first));
+  write_fault(control, 9000, {static_cast<std::uint16_t>(delay_ms), 1});
+  auto r = link.read_registers(mb::Table::kHoldingRegister, 1, 600, 1);
+  ASSERT_TRUE(r) << "a " << delay_ms
+                 << " ms late reply ended the request: " << r.error().describe();
+  EXPECT_EQ((*r)[0], 111);
+  EXPECT_EQ(link.stats().timeouts, 1u);
+  EXPECT_EQ(link.stats().recovered, 1u);
+  EXPECT_EQ(link.stats().reconnects, 0u) << "a resynchronisation is not a lost connection";
+  const auto notes = link.take_recovered();
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes[0].find("no reply within 500 ms"), std::string::npos) << notes[0];
+  EXPECT_NE(notes[0].find("fc03"), std::string::npos) << notes[0];
+  EXPECT_TRUE(link.take_recovered().empty()) << "taken once";
+  // The stale reply arrives meanwhile (or would): never taken for a later answer.
+  for (std::uint16_t k = 1; k <= 10; ++k) {
+    const std::uint16_t v[1] = {k};
+    ASSERT_TRUE(control.write_registers(1, 600, v));
+    auto back = link.read_registers(mb::Table::kHoldingRegister, 1, 600, 1);
+    ASSERT_TRUE(back) << "request " << k << ": " << back.error().describe();
+    EXPECT_EQ((*back)[0], k) << "a stale reply was taken for a fresh one";
+    if (k == 1) std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+  }
+  EXPECT_EQ(link.stats().recovered, 1u);
+}
+
+// Just over the timeout (the issue's 520-900 ms), and well over it.
+INSTANTIATE_TEST_SUITE_P(Delays, LateReplyAtTheRealTimeout, ::testing::Values(520, 900, 3000));
+
+TEST(ModbusLink, LateRepliesUnderLoadAreRecoveredAndNoneIsMisattributed) {
+  Server s("sim");
+  mb::ModbusLink control(link_to(s.port(), 5000ms));
+  // A busy neighbour: its own connection, reads and writes as fast as it can.
+  std::atomic<bool> done{false};
+  std::atomic<int> neighbour_errors{0};
+  std::atomic<std::uint64_t> neighbour_timeouts{0};
+  std::thread busy([&] {
+    mb::ModbusLink n(sim_map_link(s.port()));
+    for (std::uint16_t k = 0; !done; ++k) {
+      const std::uint16_t v[1] = {k};
+      if (!n.write_registers(1, 700, v)) ++neighbour_errors;
+      auto b = n.read_registers(mb::Table::kHoldingRegister, 1, 700, 1);
+      if (!b || (*b)[0] != k) ++neighbour_errors;
+    }
+    neighbour_timeouts = n.stats().timeouts;
+  });
+  // One link shared by three threads (requests queue on its mutex), each
+  // with its own register; three late replies land among their requests.
+  mb::ModbusLink shared(sim_map_link(s.port()));
+  write_fault(control, 9000, {700, 3});
+  std::atomic<int> wrong{0}, failed{0};
+  std::vector<std::thread> users;
+  for (int t = 0; t < 3; ++t)
+    users.emplace_back([&, t] {
+      for (std::uint16_t k = 1; k <= 15; ++k) {
+        const std::uint16_t v[1] = {static_cast<std::uint16_t>(1000 * t + k)};
+        if (!shared.write_registers(1, 610 + t, v)) ++failed;
+        auto b = shared.read_registers(mb::Table::kHoldingRegister, 1, 610 + t, 1);
+        if (!b)
+          ++failed;
+        else if ((*b)[0] != v[0])
+          ++wrong;
+      }
+    });
+  for (auto& u : users) u.join();
+  done = true;
+  busy.join();
+  EXPECT_EQ(failed.load(), 0) << "a late reply ended a request";
+  EXPECT_EQ(wrong.load(), 0) << "an answer was taken for another request's";
+  EXPECT_EQ(neighbour_errors.load(), 0);
+  // Every late reply was met (by whichever client it hit) and recovered from.
+  EXPECT_EQ(shared.stats().timeouts + neighbour_timeouts.load(), 3u);
+  EXPECT_EQ(shared.take_recovered().size(), shared.stats().recovered);
+}
+
+TEST(ModbusLink, APersistentLateReplyStillEndsTheRequestInBoundedTime) {
+  Server s("sim");
+  mb::ModbusLink control(link_to(s.port(), 5000ms));
+  mb::ModbusLink link(sim_map_link(s.port()));
+  write_fault(control, 9000, {900, 1000});
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = link.read_registers(mb::Table::kHoldingRegister, 1, 600, 1);
+  const auto took = std::chrono::steady_clock::now() - t0;
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::kTimeout) << r.error().describe();
+  EXPECT_NE(r.error().message.find("3 attempt(s)"), std::string::npos) << r.error().message;
+  // 3 attempts x 500 ms, plus reconnects on loopback; a loaded machine adds some.
+  constexpr auto kBound = 3 * 500ms + 1s;
+  EXPECT_LT(took, kBound);
+  EXPECT_TRUE(link.take_recovered().empty()) << "nothing was recovered";
+  write_fault(control, 9009, {1});
 }
 
 TEST(ModbusLink, ExceptionReplyIsATypedDeviceErrorWithContext) {

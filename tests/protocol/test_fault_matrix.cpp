@@ -15,10 +15,10 @@
 // Row                      Expected  Injected after pose 2, and why that outcome
 // NoFault                  PASS      nothing: the control row
 // ModbusTimeout            ERROR     the server answers the next 4 requests 500 ms late (timeout
-//                                    200 ms): a status read is retried once, then kTimeout ends
-//                                    the step; the drive still gets the stop once it answers
-// ModbusLateReply          PASS      one reply 250 ms late: the link flushes the straggler and
-//                                    the status read is retried once
+//                                    200 ms): the link re-sends twice, then kTimeout ends the
+//                                    step; the drive still gets the stop once it answers
+// ModbusLateReply          PASS      one reply 250 ms late: the link resynchronises (a fresh
+//                                    connection) and re-sends the request
 // ModbusDroppedConnection  PASS      the server drops every TCP connection: bounded reconnect,
 //                                    a move in progress is re-issued once
 // ModbusExceptionReply     ERROR     one exception reply (4, server device failure): the drive
@@ -49,8 +49,8 @@
 // procedures/README.md, "Faults", has the same table for operators.
 //
 // Fixes this matrix showed were needed (each row fails without its fix):
-//   ModbusLateReply - ModbusStage retries a timed-out status read once
-//                     (before: one late reply ended the run with ERROR);
+//   ModbusLateReply - ModbusLink resynchronises and re-sends a timed-out
+//                     request (before: one late reply ended the run with ERROR);
 //   UsbOneFrameLost - HardwareExecutor retries a retryable capture error once
 //                     (before: one lost frame ended the run with ERROR);
 //   UsbTimeout, UsbDisconnect - HardwareExecutor::safe_state() sends the stop
@@ -59,11 +59,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <set>
+#include <thread>
 
 #include "protocol_rig.hpp"
 #include "ypsrig/rig/engine/measurement_path.hpp"
@@ -325,6 +327,53 @@ TEST_F(FaultMatrix, ModbusLateReply) {
   expect_row(r, Outcome::kPass, kPoses);
   EXPECT_EQ(stage_->link().stats().timeouts, 1u) << "the late reply was not seen";
 }
+
+// Issue 13, item 18: at the shipped sim map's own response timeout (500 ms)
+// one reply just over it (520, 900 ms: before, `reply does not match the
+// request` ended the run) or well over it (3 s), while a busy neighbour
+// client keeps the server loaded: the run passes, and the recovered fault is
+// a WARNING in the run's log.
+class ModbusLateReplyAtTheMapsTimeout : public FaultMatrix,
+                                        public ::testing::WithParamInterface<int> {};
+
+TEST_P(ModbusLateReplyAtTheMapsTimeout, RunPassesAndTheRecoveredFaultIsLogged) {
+  auto stage = stage_config(*rig_, sims_->port());
+  stage.link.response_timeout = stage.map.transport.response_timeout;
+  ASSERT_EQ(stage.link.response_timeout, 500ms) << "the shipped map's timeout changed";
+  stage_ = std::make_unique<mb::ModbusStage>(stage, sims_->clock);
+  auto leds = led_config(kLeds, sims_->port());
+  leds.link.response_timeout = stage.link.response_timeout;
+  leds_ = std::make_unique<mb::ModbusLedBank>(leds);
+  // The neighbour reads the truth registers (exempt from faults), so the late
+  // reply is always the run's.
+  std::atomic<bool> done{false};
+  std::thread neighbour([&] {
+    mb::ModbusLink n(stage.link);
+    while (!done) (void)n.read_registers(mb::Table::kInputRegister, 1, 9100, 8);
+  });
+  const auto r = run([&] {
+    sim::FaultPlan f;
+    f.late_reply_ms = GetParam();
+    f.late_reply_count = 1;
+    sims_->server.inject(f);
+  });
+  done = true;
+  neighbour.join();
+  expect_row(r, Outcome::kPass, kPoses);
+  const auto link_stats = stage_->link().stats();
+  EXPECT_EQ(link_stats.timeouts + leds_->link().stats().timeouts, 1u)
+      << "the late reply was not seen";
+  auto logs = journal_->logs(r.id);
+  ASSERT_TRUE(logs) << logs.error().describe();
+  const auto recovered = std::count_if(logs->begin(), logs->end(), [](const journal::LogRecord& l) {
+    return l.level == "WARNING" && l.message.find("recovered fault") != std::string::npos &&
+           l.message.find("no reply within 500 ms") != std::string::npos;
+  });
+  EXPECT_EQ(recovered, 1) << "the recovered fault is not in the run's log";
+}
+
+INSTANTIATE_TEST_SUITE_P(Delays, ModbusLateReplyAtTheMapsTimeout,
+                         ::testing::Values(520, 900, 3000));
 
 TEST_F(FaultMatrix, ModbusDroppedConnection) {
   const auto r = run([&] {

@@ -160,6 +160,18 @@ void HardwareExecutor::safe_state() noexcept {
 }
 
 Result<std::vector<double>> HardwareExecutor::execute(StepContext& ctx) {
+  auto r = execute_step(ctx);
+  // Faults the devices recovered from by themselves (a late Modbus reply
+  // resynchronised and re-sent) reach the run's log, hence the record.
+  for (drivers::Device* d :
+       {static_cast<drivers::Device*>(&dev_.stage), static_cast<drivers::Device*>(&dev_.leds),
+        static_cast<drivers::Device*>(&dev_.ccd)})
+    for (const std::string& line : d->take_recovered_faults())
+      if (auto j = ctx.log("WARNING", "recovered fault: " + line); !j && r) return fail(j.error());
+  return r;
+}
+
+Result<std::vector<double>> HardwareExecutor::execute_step(StepContext& ctx) {
   const auto& body = ctx.step.body;
   if (const auto* h = std::get_if<procedure::HomeStep>(&body)) {
     if (auto r = home(ctx, *h); !r) return fail(r.error());

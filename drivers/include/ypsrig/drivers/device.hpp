@@ -22,6 +22,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "ypsrig/solver/result.hpp"
 
@@ -45,6 +46,11 @@ class Device {
   virtual Result<void> activate() = 0;
   virtual Result<void> deactivate() = 0;
   virtual Result<void> cleanup() = 0;
+
+  // Faults the device recovered from by itself since the last call (a late
+  // reply resynchronised and re-sent, ...), one line each, oldest first, for
+  // the run's log. The default has none.
+  virtual std::vector<std::string> take_recovered_faults() { return {}; }
 };
 
 // The kState error every implementation returns for a call in the wrong state.

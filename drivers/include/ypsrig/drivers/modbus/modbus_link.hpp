@@ -1,9 +1,15 @@
 // ModbusLink — the one client-side owner of a libmodbus context (TCP or RTU).
 //
 // What it adds over libmodbus 3.1.6 (HARDWARE.md, "pitfalls"):
-//   - a timeout flushes the stream, and a desync (a late reply read as the
-//     answer to the next request, EMBBADDATA) flushes and retries once, so a
-//     late reply never poisons later requests;
+//   - a timeout, or a reply that does not match the request (transaction id,
+//     unit or function: EMBBADDATA, a late reply read as the answer to the
+//     next request), resynchronises the link and re-sends the request, up to
+//     `retries` times: over TCP the connection is re-opened (a stale reply
+//     dies with the old connection, so it can never be taken for the answer
+//     to a later request); over RTU the line is left to fall silent and
+//     flushed. A request answered after a retry is a recovered fault, kept
+//     for the run's log (take_recovered()); only a fault that persists
+//     through every retry is returned;
 //   - a dropped connection is re-opened by a bounded reconnect (close,
 //     connect, back-off doubling up to a cap, give up after N attempts);
 //     MODBUS_ERROR_RECOVERY_LINK (which retries forever) is never used;
@@ -16,7 +22,9 @@
 //
 // Lifecycle: construct (no I/O) → connect() → requests → close()/destructor.
 // A request on a closed link connects first (bounded by the reconnect policy).
-// Time: every call is bounded by (attempts × response timeout + back-off sum).
+// Time: every request is bounded by (retries + 1) × (response timeout +
+// reconnect attempts × back-off), and a long read or write by that per split
+// request.
 // Thread safety: calls are serialised by an internal mutex, so a link may be
 // shared; libmodbus contexts are not thread-safe, so there is exactly one per
 // link — give each thread that needs parallelism its own link.
@@ -77,6 +85,9 @@ struct LinkConfig {
   std::chrono::milliseconds response_timeout{500};
   std::chrono::milliseconds byte_timeout{500};  // between bytes of one reply; 0 = disabled
   ReconnectPolicy reconnect;
+  // Re-sends of one request after a timeout or a mismatched reply (0..10).
+  // Modbus reads and writes are idempotent, so a re-sent write is safe.
+  int retries = 2;
   LinkLimits limits;
   std::string device = "modbus";  // names the device in errors, e.g. "stage"
 
@@ -92,6 +103,9 @@ struct LinkStats {
   std::uint64_t exceptions = 0;  // exception replies
   std::uint64_t reconnects = 0;  // successful re-connections after a drop
   std::uint64_t flushes = 0;
+  std::uint64_t resyncs = 0;    // resynchronisations after a timeout or desync
+  std::uint64_t retries = 0;    // requests re-sent after a resynchronisation
+  std::uint64_t recovered = 0;  // requests answered after at least one retry
 };
 
 class ModbusLink final {
@@ -108,8 +122,8 @@ class ModbusLink final {
   bool is_connected() const;
 
   // Reads `count` registers of the holding or input table. Errors: kTimeout
-  // (retryable), kProtocol (desync persisted), kDevice (exception reply;
-  // retryable for "busy"), kDisconnected (reconnect exhausted), kInvalidArgument.
+  // (retryable; no reply through every retry), kProtocol (desync persisted), kDevice (exception
+  // reply; retryable for "busy"), kDisconnected (reconnect exhausted), kInvalidArgument.
   Result<std::vector<std::uint16_t>> read_registers(Table table, int unit, int address, int count);
   // Reads `count` coils or discrete inputs.
   Result<std::vector<bool>> read_bits(Table table, int unit, int address, int count);
@@ -120,20 +134,26 @@ class ModbusLink final {
 
   LinkStats stats() const;
   const LinkConfig& config() const { return config_; }
+  // The faults recovered from since the last call, one line each (what
+  // failed, where, on which attempt it was answered), oldest first; for the
+  // run's log.
+  std::vector<std::string> take_recovered();
 
  private:
   struct Request;
   Result<void> transact(const Request& req, int (*call)(void* ctx, const Request& req));
   Result<void> connect_locked();
   void close_locked();
+  void resync_locked();
 
   LinkConfig config_;
   mutable std::mutex mutex_;
   void* ctx_ = nullptr;  // modbus_t*, kept opaque so libmodbus stays private to drivers
   bool connected_ = false;
-  bool flush_pending_ = false;
+  bool resync_reconnect_ = false;  // the next connect re-opens after a resync
   std::chrono::steady_clock::time_point last_end_{};
   LinkStats stats_;
+  std::vector<std::string> recovered_;
 };
 
 }  // namespace ypsrig::drivers::modbus

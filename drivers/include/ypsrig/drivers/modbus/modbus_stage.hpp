@@ -18,9 +18,11 @@
 // On `done`, the position must be within the map's tolerance of the target,
 // or poll() reports kDevice.
 //
-// Status reads are idempotent: a read that times out (one late reply, which
-// the link flushes) is retried once before poll() reports kTimeout. Command
-// writes are never retried (a trigger may not be idempotent).
+// A request that times out or gets a mismatched reply is resynchronised and
+// re-sent by the link (LinkConfig::retries) before poll() or a command reports
+// kTimeout. Re-sending is safe because every map writes absolute values: a
+// re-sent trigger repeats the same move to the same target. Recovered faults
+// are kept for the run's log (take_recovered_faults()).
 // Errors: as Stage; transport errors come from ModbusLink with unit, function,
 // address and libmodbus's message in Error::where / message.
 // Time: waits (pulse widths, wait/sleep steps) run on the injected Clock.
@@ -74,6 +76,7 @@ class ModbusStage final : public Stage {
   Result<void> stop() override;
   Result<void> quick_stop() override;
   Result<void> reset_alarm() override;
+  std::vector<std::string> take_recovered_faults() override { return link_.take_recovered(); }
 
   // The link, for statistics (reconnects, timeouts) in tests and benchmarks.
   const ModbusLink& link() const { return link_; }
@@ -120,8 +123,8 @@ struct ModbusLedBankConfig {
 // ModbusLedBank — LEDs on the coils of a digital-output module. set_only()
 // is one fc15 write when the coils are contiguous (the module switches them
 // together), else "others off, then this one on". A coil write that times out
-// is retried once (states are idempotent). Errors as LedBank, with the
-// link's context. Thread-compatible.
+// is resynchronised and retried by the link (states are idempotent). Errors as
+// LedBank, with the link's context. Thread-compatible.
 class ModbusLedBank final : public LedBank {
  public:
   // No I/O. Throws std::invalid_argument on an inconsistent config.
@@ -137,6 +140,8 @@ class ModbusLedBank final : public LedBank {
   Result<void> set_only(std::size_t index) override;
   Result<void> all_off() override;
   Result<std::vector<bool>> read_states() override;
+  std::vector<std::string> take_recovered_faults() override { return link_.take_recovered(); }
+  const ModbusLink& link() const { return link_; }
 
  private:
   Result<void> write_pattern(std::optional<std::size_t> on);

@@ -124,6 +124,8 @@ class HardwareExecutor final : public StepExecutor {
   // Soft limits and the field-of-view predictor for check_against_rig.
   procedure::StageEnvelope envelope() const;
 
+  // Runs the step, then logs every fault a device recovered from meanwhile
+  // (Device::take_recovered_faults) as a WARNING of the step.
   Result<std::vector<double>> execute(StepContext& ctx) override;
   void safe_state() noexcept override;
 
@@ -158,6 +160,7 @@ class HardwareExecutor final : public StepExecutor {
   std::int64_t restore_skipped() const { return restore_skipped_; }
 
  private:
+  Result<std::vector<double>> execute_step(StepContext& ctx);
   struct Samples;
   struct Acquired {
     drivers::StagePose actual;
