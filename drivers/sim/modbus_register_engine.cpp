@@ -324,9 +324,9 @@ void RegisterEngine::apply_write(Image& img, std::span<const std::uint8_t> pdu) 
   const auto a = static_cast<std::size_t>(addr);
   if (fc == 5) img.coils[a] = be16(pdu, 3) == 0xFF00 ? 1 : 0;
   if (fc == 6) img.holding[a] = static_cast<std::uint16_t>(be16(pdu, 3));
-  const int count = fc >= 15 ? be16(pdu, 3) : 0;
-  const std::span<const std::uint8_t> data = pdu.subspan(6);
-  const auto n = static_cast<std::size_t>(count);
+  if (fc < 15) return;
+  const auto n = static_cast<std::size_t>(be16(pdu, 3));
+  const std::span<const std::uint8_t> data = pdu.subspan(6);  // after the byte count
   if (fc == 15)
     for (std::size_t i = 0; i < n; ++i) img.coils[a + i] = (data[i / 8] >> (i % 8)) & 1;
   if (fc == 16)

@@ -44,6 +44,14 @@ if(YPSRIG_USB_EMULATION AND UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
       RESOURCE_LOCK ypsrig_protocol
       ENVIRONMENT_MODIFICATION "${YPSRIG_UMOCKDEV_SANITIZER_ENV}")
   endforeach()
+  # Issue 13, item 18: one late reply at the shipped map's 500 ms timeout, three delays.
+  add_test(NAME protocol.faults.ModbusLateReplyAtTheMapsTimeout
+           COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:test_protocol>
+                   --gtest_filter=Delays/ModbusLateReplyAtTheMapsTimeout.*)
+  set_tests_properties(protocol.faults.ModbusLateReplyAtTheMapsTimeout PROPERTIES
+    LABELS "protocol;nightly" SKIP_RETURN_CODE ${YPSRIG_PROTOCOL_SKIP_CODE} TIMEOUT 90
+    RESOURCE_LOCK ypsrig_protocol
+    ENVIRONMENT_MODIFICATION "${YPSRIG_UMOCKDEV_SANITIZER_ENV}")
   add_test(NAME protocol.nightly_regression
            COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:test_protocol>
                    --gtest_filter=NightlyRegression.*)
