@@ -260,28 +260,23 @@ Result<void> ModbusLink::transact(const Request& req, int (*call)(void*, const R
       return fail(Error{code, what + ": " + lib, retryable, config_.device,
                         req.where() + " on " + config_.endpoint_text()});
     };
-    const auto attempts = [&] { return fmt::format(" ({} attempt(s))", attempt); };
-    switch (classify(err)) {
+    const Kind kind = classify(err);
+    switch (kind) {
       case Kind::kTimeout:
-        ++stats_.timeouts;
-        fault = fmt::format("no reply within {} ms", config_.response_timeout.count());
+      case Kind::kDesync: {
+        const bool timeout = kind == Kind::kTimeout;
+        ++(timeout ? stats_.timeouts : stats_.desyncs);
+        fault = timeout ? fmt::format("no reply within {} ms", config_.response_timeout.count())
+                        : std::string("reply does not match the request");
         resync_locked();
         if (attempt <= config_.retries) {
           ++attempt;
           ++stats_.retries;
           continue;
         }
-        return error(ErrorCode::kTimeout, fault + attempts(), true);
-      case Kind::kDesync:
-        ++stats_.desyncs;
-        fault = "reply does not match the request";
-        resync_locked();
-        if (attempt <= config_.retries) {
-          ++attempt;
-          ++stats_.retries;
-          continue;
-        }
-        return error(ErrorCode::kProtocol, fault + attempts(), true);
+        return error(timeout ? ErrorCode::kTimeout : ErrorCode::kProtocol,
+                     fmt::format("{} ({} attempt(s))", fault, attempt), true);
+      }
       case Kind::kBusy:
         ++stats_.exceptions;
         return error(ErrorCode::kDevice, "exception reply (device busy)", true);

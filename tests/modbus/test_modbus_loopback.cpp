@@ -144,6 +144,21 @@ TEST(ModbusLink, InterFrameDelayIsKeptBetweenRequests) {
       << "5 requests, each 20 ms after the last";
 }
 
+// Writes 1..n to holding 600 through `control` and reads each back through
+// `link`, sleeping `pause` after the first: every answer must be the fresh
+// value, never a stale reply of an earlier request.
+void expect_fresh_answers(mb::ModbusLink& control, mb::ModbusLink& link, std::uint16_t n,
+                          std::chrono::milliseconds pause = 0ms) {
+  for (std::uint16_t k = 1; k <= n; ++k) {
+    const std::uint16_t v[1] = {k};
+    ASSERT_TRUE(control.write_registers(1, 600, v));
+    auto back = link.read_registers(mb::Table::kHoldingRegister, 1, 600, 1);
+    ASSERT_TRUE(back) << "request " << k << " after the late reply: " << back.error().describe();
+    EXPECT_EQ((*back)[0], k) << "a stale reply was taken for a fresh one";
+    if (k == 1) std::this_thread::sleep_for(pause);
+  }
+}
+
 TEST(ModbusLink, LateReplyTimesOutAndDoesNotDesyncLaterRequests) {
   Server s("sim");
   mb::ModbusLink control(link_to(s.port(), 2000ms));
@@ -158,13 +173,7 @@ TEST(ModbusLink, LateReplyTimesOutAndDoesNotDesyncLaterRequests) {
   EXPECT_TRUE(r.error().retryable);
   EXPECT_NE(r.error().where.find("fc03"), std::string::npos) << r.error().where;
   std::this_thread::sleep_for(200ms);  // the late reply lands in our socket now
-  for (std::uint16_t k = 1; k <= 20; ++k) {
-    const std::uint16_t v[1] = {k};
-    ASSERT_TRUE(control.write_registers(1, 600, v));
-    auto back = link.read_registers(mb::Table::kHoldingRegister, 1, 600, 1);
-    ASSERT_TRUE(back) << "request " << k << " after the late reply: " << back.error().describe();
-    EXPECT_EQ((*back)[0], k) << "a stale reply was taken for a fresh one";
-  }
+  expect_fresh_answers(control, link, 20);
   EXPECT_EQ(link.stats().timeouts, 1u);
 }
 
@@ -201,14 +210,7 @@ TEST_P(LateReplyAtTheRealTimeout, IsRetriedAndTheFreshAnswerTaken) {
   EXPECT_NE(notes[0].find("fc03"), std::string::npos) << notes[0];
   EXPECT_TRUE(link.take_recovered().empty()) << "taken once";
   // The stale reply arrives meanwhile (or would): never taken for a later answer.
-  for (std::uint16_t k = 1; k <= 10; ++k) {
-    const std::uint16_t v[1] = {k};
-    ASSERT_TRUE(control.write_registers(1, 600, v));
-    auto back = link.read_registers(mb::Table::kHoldingRegister, 1, 600, 1);
-    ASSERT_TRUE(back) << "request " << k << ": " << back.error().describe();
-    EXPECT_EQ((*back)[0], k) << "a stale reply was taken for a fresh one";
-    if (k == 1) std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
-  }
+  expect_fresh_answers(control, link, 10, std::chrono::milliseconds(delay_ms));
   EXPECT_EQ(link.stats().recovered, 1u);
 }
 
