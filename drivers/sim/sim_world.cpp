@@ -3,9 +3,12 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <stdexcept>
+#include <thread>
 
 namespace ypsrig::drivers::sim {
 
@@ -29,7 +32,88 @@ std::uint64_t mix(std::uint64_t x) {
 std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream, std::uint64_t counter) {
   return mix(mix(seed ^ mix(stream)) ^ counter);
 }
-enum Stream : std::uint64_t { kStageStream = 1, kFlickerStream = 2, kCcdStream = 3 };
+enum Stream : std::uint64_t { kStageStream = 1, kFlickerStream = 2 };
+// Unit u's CCD noise of a line set comes from stream kCcdUnitStream + u (its
+// own, so that the units render in any order, on any thread).
+constexpr std::uint64_t kCcdUnitStream = 0x100;
+
+// A small persistent pool for the per-unit work of one line set: jobs
+// 0..count-1 are taken by the workers and by the caller, run() returns when
+// all are done. One run() at a time (the world's mutex); the jobs must not
+// share mutable data.
+class RenderPool {
+ public:
+  explicit RenderPool(std::size_t workers) {
+    for (std::size_t i = 0; i < workers; ++i) threads_.emplace_back([this] { work(); });
+  }
+  ~RenderPool() {
+    {
+      std::lock_guard lock(m_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    for (auto& t : threads_) t.join();
+  }
+  RenderPool(const RenderPool&) = delete;
+  RenderPool& operator=(const RenderPool&) = delete;
+
+  void run(std::size_t count, const std::function<void(std::size_t)>& job) {
+    if (threads_.empty() || count < 2) {
+      for (std::size_t i = 0; i < count; ++i) job(i);
+      return;
+    }
+    {
+      std::lock_guard lock(m_);
+      job_ = &job;
+      count_ = count;
+      next_ = 0;
+      unfinished_ = count;
+      ++generation_;
+    }
+    wake_.notify_all();
+    drain();
+    std::unique_lock lock(m_);
+    done_.wait(lock, [this] { return unfinished_ == 0; });
+    job_ = nullptr;
+  }
+
+ private:
+  void drain() {
+    for (;;) {
+      const std::function<void(std::size_t)>* job;
+      std::size_t i;
+      {
+        std::lock_guard lock(m_);
+        if (next_ >= count_) return;
+        i = next_++;
+        job = job_;
+      }
+      (*job)(i);
+      std::lock_guard lock(m_);
+      if (--unfinished_ == 0) done_.notify_all();
+    }
+  }
+  void work() {
+    std::uint64_t seen = 0;
+    for (;;) {
+      {
+        std::unique_lock lock(m_);
+        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+      }
+      drain();
+    }
+  }
+
+  std::mutex m_;
+  std::condition_variable wake_, done_;
+  const std::function<void(std::size_t)>* job_ = nullptr;
+  std::size_t count_ = 0, next_ = 0, unfinished_ = 0;
+  std::uint64_t generation_ = 0;
+  bool stop_ = false;
+  std::vector<std::thread> threads_;  // last: started after the state above exists
+};
 
 std::string hex(std::uint32_t v) {
   char buf[16];
@@ -185,7 +269,9 @@ struct SimWorld::Impl {
   // index) and fixed pattern, computed once (constant after construction).
   std::vector<solver::Tcd1304Electronics> unit_electronics;
   std::vector<solver::FixedPattern> fixed_patterns;
-  std::vector<double> expected;  // render_lines' buffer of expected electrons
+  // render_lines' buffers of expected electrons, one per unit (reused).
+  std::vector<std::vector<double>> expected;
+  std::unique_ptr<RenderPool> pool;  // started at the first render
   bool stage_timeout = false, led_timeout = false, ccd_timeout = false;
 
   AxisState* find(AxisKind a) {
@@ -487,12 +573,16 @@ RenderedLines SimWorld::render_lines(Microseconds integration) {
   rc.optics = o.lens;
   rc.stray = impl_->lens_ghost;
 
-  RenderedLines out;
-  std::mt19937_64 rng(stream_seed(config_.seed, kCcdStream, n));
   const auto& ccd = sensor.ccd;
-  for (std::size_t u = 0; u < sensor.size(); ++u) {
+  const std::size_t units = sensor.size();
+  RenderedLines out;
+  out.lines.assign(units, std::vector<std::uint16_t>(static_cast<std::size_t>(ccd.raw_elements)));
+  impl_->expected.resize(units);
+  std::vector<char> saturated(units, 0);
+  // One job per unit, each on its own buffers and noise stream.
+  auto render_unit = [&](std::size_t u) {
     const solver::Tcd1304Electronics& el = impl_->unit_electronics[u];
-    std::vector<double>& e = impl_->expected;  // reused: no allocation per line
+    std::vector<double>& e = impl_->expected[u];  // reused: no allocation per line
     e.resize(static_cast<std::size_t>(ccd.effective_pixels));
     solver::expected_electrons(sensor.units[u], ccd, emitters, rc, el, impl_->fixed_patterns[u],
                                e);
@@ -503,11 +593,22 @@ RenderedLines SimWorld::render_lines(Microseconds integration) {
         e[j] += s.peak_e_per_px_per_s * rc.integration_s * std::exp(-0.5 * z * z);
       }
     }
-    std::vector<std::uint16_t> raw(ccd.raw_elements);
-    solver::render_raw_line_from_expected(e, ccd, rc, el, rng, raw);
-    for (double v : e) out.saturated = out.saturated || v >= el.full_well_e;
-    out.lines.push_back(std::move(raw));
+    std::mt19937_64 rng(stream_seed(config_.seed, kCcdUnitStream + u, n));
+    solver::render_raw_line_from_expected(e, ccd, rc, el, rng, out.lines[u]);
+    for (double v : e)
+      if (v >= el.full_well_e) {
+        saturated[u] = 1;
+        break;
+      }
+  };
+  if (!impl_->pool) {
+    const std::size_t cores = std::max(1u, std::thread::hardware_concurrency());
+    const std::size_t threads = std::min(
+        units, config_.render_threads > 0 ? config_.render_threads : cores);
+    impl_->pool = std::make_unique<RenderPool>(threads > 0 ? threads - 1 : 0);
   }
+  impl_->pool->run(units, render_unit);
+  out.saturated = std::any_of(saturated.begin(), saturated.end(), [](char c) { return c != 0; });
   return out;
 }
 

@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -241,11 +242,26 @@ int run_command(const RunArgs& a) {
   for (const auto& l : desc.leds.leds) model.leds_world_mm.push_back(l.position_world_mm);
   model.T_flange_body = desc.mount.value_or(solver::Rigid{});
   model.T_world_base = desc.base.value_or(solver::Rigid{});
+  model.motion = rig::stage_motion(desc);
+  model.readout = rig::line_set_readout(desc, devices);
   fs::create_directories(a.out);
   const std::string db = a.db.empty() ? (fs::path(a.out) / "journal.db").string() : a.db;
   rig::engine::PathOptions path_opt;
   path_opt.output_dir = a.out;
   path_opt.source = db;
+  // Station time per pose step on the rig's clock against its lower bound.
+  if (!a.batch)
+    path_opt.on_step_timing = [](const rig::engine::StepTiming& t) {
+      std::cout << fmt::format(
+          "    {}: station time {} s for {} poses, lower bound {:.2f} s (travel + settle {:.2f} "
+          "s, captures {:.2f} s){}; travel {:.2f} s in the {} order, {:.2f} s as drawn\n",
+          t.step, std::isnan(t.achieved_s) ? "n/a (resumed)" : fmt::format("{:.2f}", t.achieved_s),
+          t.poses, t.lower_bound_s, t.travel_bound_s, t.capture_s,
+          std::isnan(t.achieved_s) || t.lower_bound_s <= 0
+              ? ""
+              : fmt::format(", ratio {:.3f}", t.achieved_s / t.lower_bound_s),
+          t.planned_travel_s, t.ordered ? "visit" : "written", t.drawn_travel_s);
+    };
   rig::engine::HardwareExecutor exec({*devices.stage, *devices.leds, *devices.ccd, *devices.clock},
                                      model, path_opt);
   const auto problems = rig::procedure::check_against_rig(proc, exec.envelope());
@@ -392,6 +408,8 @@ int run_command(const RunArgs& a) {
               << " run=" << *run_id << " journal=" << db << " record=" << record << "\n";
   } else {
     std::cout << "\n"
+              << fmt::format("station time: {:.2f} s on the rig's clock\n",
+                             std::chrono::duration<double>(devices.clock->now()).count())
               << proc.name << " on " << desc.name << ": " << to_string(rep.outcome)
               << (rep.marginal() ? " (marginal)" : "")
               << (rep.message.empty() ? "" : "  -- " + rep.message) << "\n"

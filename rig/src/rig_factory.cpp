@@ -122,4 +122,27 @@ RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options
   return d;
 }
 
+solver::StageMotion stage_motion(const RigDescription& rig) {
+  solver::StageMotion m;
+  if (!rig.stage.sim) return m;
+  m.axes.resize(static_cast<std::size_t>(drivers::kAxisKindCount));  // absent axes never travel: no time
+  for (drivers::AxisKind a : rig.stage.axes) {
+    const auto& d = rig.stage.sim->dynamics[a];
+    auto& out = m.axes[static_cast<std::size_t>(drivers::index_of(a))];
+    out.max_velocity = d.max_velocity;
+    out.max_acceleration = d.max_acceleration;
+    out.settle_s = std::chrono::duration<double>(d.settle_time).count();
+    out.ringing_amplitude = d.ringing_amplitude;
+    out.ringing_reference = d.ringing_reference;
+    out.ringing_decay_s = std::chrono::duration<double>(d.ringing_decay).count();
+    out.in_position_window = d.in_position_window;
+  }
+  return m;
+}
+
+drivers::Nanoseconds line_set_readout(const RigDescription& rig, const RigDevices& devices) {
+  return rig.ccd.driver == "sim" && devices.world ? devices.world->readout_time()
+                                                  : drivers::Nanoseconds{0};
+}
+
 }  // namespace ypsrig::rig

@@ -3,8 +3,6 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <array>
-#include <boost/random/normal_distribution.hpp>
-#include <boost/random/taus88.hpp>
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
@@ -26,6 +24,30 @@ double psi(double x, double sigma) {
   const double pdf = std::exp(-0.5 * t * t) * 0.5 * std::numbers::inv_sqrtpi * std::numbers::sqrt2;
   return sigma * (t * phi_cdf(t) + pdf);
 }
+
+constexpr double kInvSqrt2Pi = 0.5 * std::numbers::inv_sqrtpi * std::numbers::sqrt2;
+// GaussianSteps runs while exp(-t²/2) stays above 1e-130 (far from the
+// 1e-308 underflow, from which a product could not climb back).
+constexpr double kSteppedExponentMax = 300.0;
+
+// exp(-t²/2) at t0, t0 + d, t0 + 2d, ... by two products per point:
+// exp(-(t+d)²/2) = exp(-t²/2) · exp(-t·d - d²/2), and that ratio shrinks by
+// exp(-d²) per step; three exp calls per sequence instead of one per point
+// (rounding grows by ~1e-16 per step: ~1e-15 over a line image's reach).
+class GaussianSteps {
+ public:
+  GaussianSteps(double t0, double d)
+      : value_(std::exp(-0.5 * t0 * t0)), ratio_(std::exp(-t0 * d - 0.5 * d * d)), shrink_(std::exp(-d * d)) {}
+  double next() {
+    const double v = value_;
+    value_ *= ratio_;
+    ratio_ *= shrink_;
+    return v;
+  }
+
+ private:
+  double value_, ratio_, shrink_;
+};
 
 double image_distance_mm(const UnitModel& unit, const LensOptics& optics) {
   if (optics.image_distance_mm) return *optics.image_distance_mm;
@@ -150,18 +172,34 @@ void add_line_profile_e(const LineImage& img, std::span<double> out) {
     const double ang = k * std::numbers::pi / (nodes + 1);
     const double w = std::sin(ang) * std::sin(ang) / wsum * img.electrons;
     const double centre = img.u_px + (re > 0 ? re * std::cos(ang) : 0.0);
-    // Pixel j spans [j - 0.5, j + 0.5]; F(x) is the kernel's cumulative.
-    auto cumulative = [&](double x) {
-      if (tiny_blur) return phi_cdf(x / sigma);
-      return (psi(x + 0.5 * b, sigma) - psi(x - 0.5 * b, sigma)) / b;
-    };
     // Beyond kernel_reach on either side this node's kernel is 0 (1) to
     // within 1e-9: only the pixels inside it change.
     const int jlo = std::max(lo, static_cast<int>(std::floor(centre - kernel_reach)));
     const int jhi = std::min(hi, static_cast<int>(std::ceil(centre + kernel_reach)));
-    double prev = cumulative(jlo - 0.5 - centre);
+    // Pixel j spans [j - 0.5, j + 0.5]; F(x) is the kernel's cumulative, at
+    // x_k = jlo - 0.5 - centre + k for k = 0, 1, ... in turn. With a blur
+    // box, F = (psi(x + b/2) - psi(x - b/2)) / b; the psi's Gaussian factor
+    // steps along both sequences by products (GaussianSteps) where its
+    // exponent stays far from underflow, else each point calls exp.
+    const double x0 = jlo - 0.5 - centre, dt = 1.0 / sigma;
+    const double tp0 = (x0 + 0.5 * b) / sigma, tm0 = (x0 - 0.5 * b) / sigma;
+    const double t_far = std::max({std::abs(tp0), std::abs(tm0), std::abs(tp0 + (jhi - jlo + 1) * dt),
+                                   std::abs(tm0 + (jhi - jlo + 1) * dt)});
+    const bool stepped = !tiny_blur && 0.5 * t_far * t_far < kSteppedExponentMax;
+    GaussianSteps gp(stepped ? tp0 : 0.0, dt), gm(stepped ? tm0 : 0.0, dt);
+    int step = 0;
+    auto cumulative = [&]() {
+      const double x = x0 + step++;
+      if (tiny_blur) return phi_cdf(x / sigma);
+      if (!stepped) return (psi(x + 0.5 * b, sigma) - psi(x - 0.5 * b, sigma)) / b;
+      const double tp = (x + 0.5 * b) / sigma, tm = (x - 0.5 * b) / sigma;
+      return sigma *
+             ((tp * phi_cdf(tp) + kInvSqrt2Pi * gp.next()) - (tm * phi_cdf(tm) + kInvSqrt2Pi * gm.next())) /
+             b;
+    };
+    double prev = cumulative();
     for (int j = jlo; j <= jhi; ++j) {
-      const double next = cumulative(j + 0.5 - centre);
+      const double next = cumulative();
       out[static_cast<std::size_t>(j)] += w * (next - prev);
       prev = next;
     }
@@ -179,34 +217,92 @@ std::vector<double> pattern(std::uint64_t seed, std::size_t n, double rms) {
   return g;
 }
 
-// splitmix64 (Steele, Lea and Flood's SplittableRandom output function): well
-// mixed words from a counter, to seed the noise engine from one draw.
-std::uint64_t splitmix64(std::uint64_t& state) {
-  std::uint64_t x = (state += 0x9E3779B97F4A7C15ull);
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
+// The pixel noise of one line: splitmix64 (Steele, Lea and Flood's
+// SplittableRandom: a Weyl sequence through a 64-bit mixer, period 2^64,
+// passes BigCrush) seeded from one draw of the caller's rng, so each line has
+// its own of 2^64 streams; its state is one word (seeding costs nothing).
+// Standard normals by Marsaglia and Tsang's ziggurat with 256 layers of equal
+// area under exp(-x²/2): ~99 % of the samples take one 64-bit draw (8 bits
+// choose the layer, 1 bit the sign, 53 bits the abscissa) and a compare;
+// the rest the exact wedge or tail test, so the distribution is exact.
+class NoiseStream {
+ public:
+  using result_type = std::uint64_t;
+  explicit NoiseStream(std::uint64_t seed) : state_(seed) {}
+  static constexpr result_type min() { return 0; }
+  static constexpr result_type max() { return ~result_type{0}; }
+  result_type operator()() {
+    std::uint64_t x = (state_ += 0x9E3779B97F4A7C15ull);
+    x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+    x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+    return x ^ (x >> 31);
+  }
+  double normal() { return normal(layers()); }
+  // out[k] = a standard normal each (the tables looked up once).
+  void normals(double* out, std::size_t n) {
+    const Layers& z = layers();
+    for (std::size_t k = 0; k < n; ++k) out[k] = normal(z);
+  }
 
-// The pixel noise engine: L'Ecuyer's taus88 (Boost.Random), a maximally
-// equidistributed combined Tausworthe generator, period 2^88. Under the
-// ziggurat it is twice as fast as std::mt19937_64 and as fast as libstdc++'s
-// SIMD Mersenne twister (bench/bench_lines.cpp), and its three-word state
-// seeds in nanoseconds (the SIMD twister's 624 words took a tenth of a line's
-// time). Its weakness, F2-linearity, is the Mersenne twister's too and is
-// invisible in pixel noise. Seeded from one draw of the caller's rng through
-// splitmix64, so each line has its own of 2^64 streams.
-boost::random::taus88 noise_engine(std::mt19937_64& rng) {
-  std::uint64_t state = rng();
-  const std::uint64_t a = splitmix64(state), b = splitmix64(state);
-  const std::array<std::uint32_t, 3> words{static_cast<std::uint32_t>(a),
-                                           static_cast<std::uint32_t>(a >> 32),
-                                           static_cast<std::uint32_t>(b)};
-  auto first = words.begin();
-  boost::random::taus88 eng;
-  eng.seed(first, words.end());
-  return eng;
-}
+ private:
+  static constexpr int kLayers = 256;
+  static constexpr double kR = 3.6541528853610088;  // right edge of the base layer
+  // Layer i covers abscissae [0, x[i]) between heights f[i] and f[i+1]
+  // (f = exp(-x²/2), x decreasing to x[256] = 0); every layer has area v,
+  // the base one (i = 0) including the tail beyond r: x[0] = v / f(r).
+  struct Layers {
+    std::array<double, kLayers + 1> x{}, f{};
+    Layers() {
+      const double fr = std::exp(-0.5 * kR * kR);
+      const double v = kR * fr + std::sqrt(std::numbers::pi / 2) * std::erfc(kR / std::numbers::sqrt2);
+      x[0] = v / fr;
+      x[1] = kR;
+      for (int i = 1; i + 1 < kLayers; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        x[k + 1] = std::sqrt(-2.0 * std::log(v / x[k] + std::exp(-0.5 * x[k] * x[k])));
+      }
+      x[kLayers] = 0;
+      for (std::size_t k = 0; k <= kLayers; ++k) f[k] = std::exp(-0.5 * x[k] * x[k]);
+      f[0] = 0;  // the base layer starts at the axis
+    }
+  };
+  static const Layers& layers() {
+    static const Layers kTables;
+    return kTables;
+  }
+  double normal(const Layers& z) {
+    const std::uint64_t b = (*this)();
+    const auto i = static_cast<std::size_t>(b & 0xFF);
+    const double x = static_cast<double>(b >> 11) * 0x1.0p-53 * z.x[i];
+    if (x < z.x[i + 1]) [[likely]]
+      return (b & 0x100) ? -x : x;  // inside the layer's rectangle
+    return edge(z, i, x, (b & 0x100) ? -1.0 : 1.0);
+  }
+  // The ~1 % outside the rectangles: the tail beyond r (Marsaglia 1964), the
+  // wedge between a rectangle and the curve, else a fresh draw.
+  [[gnu::noinline]] double edge(const Layers& z, std::size_t i, double x, double sign) {
+    for (;;) {
+      if (i == 0) {
+        double a, c;
+        do {
+          a = -std::log(open_unit()) / kR;
+          c = -std::log(open_unit());
+        } while (c + c < a * a);
+        return sign * (kR + a);
+      }
+      if (z.f[i] + unit() * (z.f[i + 1] - z.f[i]) < std::exp(-0.5 * x * x)) return sign * x;
+      const std::uint64_t b = (*this)();
+      i = static_cast<std::size_t>(b & 0xFF);
+      sign = (b & 0x100) ? -1.0 : 1.0;
+      x = static_cast<double>(b >> 11) * 0x1.0p-53 * z.x[i];
+      if (x < z.x[i + 1]) return sign * x;
+    }
+  }
+  double unit() { return static_cast<double>((*this)() >> 11) * 0x1.0p-53; }            // [0, 1)
+  double open_unit() { return static_cast<double>(((*this)() >> 11) + 1) * 0x1.0p-53; }  // (0, 1]
+
+  std::uint64_t state_;
+};
 
 // The means m for which one Gaussian N(m, m + r²) stands in for shot + read
 // noise: no clipping (m + kClipMarginSigmas·sqrt(m) < full well, no
@@ -293,12 +389,19 @@ void expected_electrons(const UnitModel& unit, const CcdGeometry& ccd,
     }
   }
   const double dark = e.dark_current_e_per_s * c.integration_s;
+  double* __restrict px = light.data();
+  if (!fp.prnu.empty() && !fp.dsnu.empty()) {  // one pass (the sim's chips have both)
+    const double* __restrict g = fp.prnu.data();
+    const double* __restrict d = fp.dsnu.data();
+    for (std::size_t j = 0; j < n; ++j) px[j] = px[j] * g[j] + dark * d[j];
+    return;
+  }
   if (!fp.prnu.empty())
-    for (std::size_t j = 0; j < n; ++j) light[j] *= fp.prnu[j];
+    for (std::size_t j = 0; j < n; ++j) px[j] *= fp.prnu[j];
   if (fp.dsnu.empty())
-    for (std::size_t j = 0; j < n; ++j) light[j] += dark;
+    for (std::size_t j = 0; j < n; ++j) px[j] += dark;
   else
-    for (std::size_t j = 0; j < n; ++j) light[j] += dark * fp.dsnu[j];
+    for (std::size_t j = 0; j < n; ++j) px[j] += dark * fp.dsnu[j];
 }
 
 double pixel_variance_e2(double mean_e, const Tcd1304Electronics& e) {
@@ -328,8 +431,7 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
     const auto k = static_cast<int>(i);
     return k >= ccd.shielded_first && k <= ccd.shielded_last ? dark : 0.0;
   };
-  auto noise = noise_engine(rng);
-  boost::random::normal_distribution<double> normal(0.0, 1.0);
+  NoiseStream noise(rng());
   const double r2 = e.read_noise_e * e.read_noise_e;
   const double inv_gain = 1.0 / e.gain_e_per_adu;
   const double adc_max = e.adc_max();
@@ -351,16 +453,17 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
   Block m, z, adu;
   for (std::size_t b0 = 0; b0 < n; b0 += kBlock) {
     const std::size_t len = std::min(kBlock, n - b0);
-    for (std::size_t k = 0; k < len; ++k) {
-      m[static_cast<Eigen::Index>(k)] = mean_of(b0 + k);
-      z[static_cast<Eigen::Index>(k)] = normal(noise);
-    }
+    noise.normals(z.data(), len);
+    for (std::size_t k = 0; k < len; ++k) m[static_cast<Eigen::Index>(k)] = mean_of(b0 + k);
     for (std::size_t k = len; k < kBlock; ++k)
       m[static_cast<Eigen::Index>(k)] = z[static_cast<Eigen::Index>(k)] = 0;
     adu = (e.dark_level_adu - (m + (m + r2).sqrt() * z) * inv_gain).max(0.0).min(adc_max) + 0.5;
+    for (std::size_t k = 0; k < len; ++k)
+      raw[b0 + k] = static_cast<std::uint16_t>(adu[static_cast<Eigen::Index>(k)]);
+    // Most blocks: every mean below the clip and no skewness gap.
+    if (ok.above >= ok.below && (m.head(static_cast<Eigen::Index>(len)) < ok.clip).all()) continue;
     for (std::size_t k = 0; k < len; ++k) {
       const auto ki = static_cast<Eigen::Index>(k);
-      raw[b0 + k] = static_cast<std::uint16_t>(adu[ki]);
       const double mk = m[ki];
       if (ok.contains(mk)) continue;
       // The signal alone: Poisson, or Gaussian where its skewness 1/sqrt(m)
@@ -368,7 +471,7 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
       // noise (this element's normal).
       double sig = 0;
       if (mk >= poisson_gaussian_from)
-        sig = std::max(0.0, mk + std::sqrt(mk) * normal(noise));
+        sig = std::max(0.0, mk + std::sqrt(mk) * noise.normal());
       else if (mk > 0)
         sig = static_cast<double>(std::poisson_distribution<long>(mk)(noise));
       sig = std::min(sig, e.full_well_e);

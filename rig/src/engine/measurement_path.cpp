@@ -16,6 +16,7 @@
 #include "ypsrig/solver/fov.hpp"
 #include "ypsrig/solver/pose.hpp"
 #include "ypsrig/solver/reconstruction.hpp"
+#include "ypsrig/solver/tour.hpp"
 
 namespace ypsrig::rig::engine {
 
@@ -184,6 +185,7 @@ Result<void> HardwareExecutor::home(StepContext& ctx, const procedure::HomeStep&
   // procedure is accepted (and documented) as "home all".
   if (auto r = dev_.leds.all_off(); !r) return r;
   if (auto r = rest_after_stop(ctx); !r) return r;
+  last_target_.reset();
   if (auto r = dev_.stage.home(); !r) return fail(with_step(r.error(), ctx.step.name));
   auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.home_timeout, kSettlePoll,
                                         [&ctx] { return ctx.interruption(); });
@@ -317,6 +319,7 @@ Result<HardwareExecutor::Acquired> HardwareExecutor::acquire(StepContext& ctx,
 
 Result<HardwareExecutor::Acquired> HardwareExecutor::acquire_or_replay(
     StepContext& ctx, const drivers::StagePose& target, bool keep_raw, std::int64_t index) {
+  last_target_ = to_target(target);
   const auto it = replay_.find({ctx.step.name, ctx.attempt});
   if (it == replay_.end() || index < 0 || index >= static_cast<std::int64_t>(it->second.size()) ||
       it->second[static_cast<std::size_t>(index)].index != index)
@@ -382,6 +385,84 @@ Result<HardwareExecutor::Acquired> HardwareExecutor::acquire_or_replay(
   return a;
 }
 
+Result<HardwareExecutor::Visits> HardwareExecutor::plan_visits(
+    StepContext& ctx, const std::vector<procedure::PlannedPose>& plan, bool as_written,
+    int repeat) {
+  Visits v;
+  v.started = dev_.clock.now();
+  v.replayed_before = replayed_;
+  v.order.resize(plan.size());
+  std::iota(v.order.begin(), v.order.end(), std::size_t{0});
+  StepTiming& t = v.timing;
+  t.step = ctx.step.name;
+  t.attempt = ctx.attempt;
+  t.poses = plan.size() * static_cast<std::size_t>(repeat);
+  // Line sets: the dark one and one per LED predicted visible, at every visit.
+  const double frame_s =
+      std::chrono::duration<double>(Nanoseconds(dev_.ccd.integration_time()) + model_.readout)
+          .count();
+  for (const auto& p : plan)
+    t.capture_s += frame_s * double(1 + solver::visible_leds(model_.sensor,
+                                                               model_.T_world_body(
+                                                                   to_stage_pose(p.target)),
+                                                               model_.leds_world_mm)
+                                            .size());
+  t.capture_s *= repeat;
+  if (model_.motion.axes.size() != procedure::kAxisCount || plan.empty() ||
+      plan.size() > kMaxOrderedPoses) {
+    t.lower_bound_s = t.capture_s;
+    return v;
+  }
+  procedure::StageTarget start;
+  if (last_target_) {
+    start = *last_target_;
+  } else {
+    auto st = dev_.stage.poll();
+    if (!st) return fail(with_step(st.error(), ctx.step.name));
+    start = to_target(st->actual);
+  }
+  std::vector<std::vector<double>> poses;
+  for (const auto& p : plan) poses.emplace_back(p.target.q.begin(), p.target.q.end());
+  const solver::TourProblem problem{plan.size(), model_.motion.travel_matrix(start.q, poses)};
+  if (!as_written) v.order = solver::order_tour(problem);
+  t.ordered = !as_written;
+  // Every pass after the first starts where the previous one ended; a
+  // spanning tree of the poses bounds each from below.
+  const solver::TourProblem poses_only{plan.size() - 1,
+                                       model_.motion.travel_matrix(poses.front(), {poses.begin() + 1,
+                                                                                   poses.end()})};
+  const double pass_bound = plan.size() > 1 ? solver::tour_lower_bound(poses_only) : 0.0;
+  auto passes = [&](const std::vector<std::size_t>& order) {
+    const double one = solver::path_cost(problem, order);
+    const double back = problem.at(order.back() + 1, order.front() + 1);
+    return one + double(repeat - 1) * (one - problem.at(0, order.front() + 1) + back);
+  };
+  std::vector<std::size_t> drawn(plan.size());
+  std::iota(drawn.begin(), drawn.end(), std::size_t{0});
+  t.drawn_travel_s = passes(drawn);
+  t.planned_travel_s = passes(v.order);
+  t.travel_bound_s = solver::tour_lower_bound(problem) + double(repeat - 1) * pass_bound;
+  t.lower_bound_s = t.travel_bound_s + t.capture_s;
+  std::string order;
+  for (std::size_t k : v.order) order += (order.empty() ? "" : " ") + std::to_string(k);
+  if (auto j = ctx.log("INFO", fmt::format("pose order ({}): {}; station time lower bound "
+                                           "{:.3f} s (travel + settle {:.3f} s, captures "
+                                           "{:.3f} s); travel {:.3f} s planned, {:.3f} s drawn",
+                                           as_written ? "as written" : "shortest travel", order,
+                                           t.lower_bound_s, t.travel_bound_s, t.capture_s,
+                                           t.planned_travel_s, t.drawn_travel_s));
+      !j)
+    return fail(j.error());
+  return v;
+}
+
+void HardwareExecutor::finish_visits(Visits& v) {
+  v.timing.achieved_s = replayed_ != v.replayed_before
+                            ? kNaN
+                            : std::chrono::duration<double>(dev_.clock.now() - v.started).count();
+  if (opt_.on_step_timing) opt_.on_step_timing(v.timing);
+}
+
 Result<void> HardwareExecutor::keep_state(Acquired& a) {
   if (!state_ || a.replayed) return {};
   auto token = state_->save_state();
@@ -403,10 +484,12 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
                   "a pose of the registration or calibration set cannot evaluate accuracy (" +
                       p.where.str() + ")",
                   false, "", ctx.step.name});
+  auto visits = plan_visits(ctx, plan, m.poses.as_written, m.repeat);
+  if (!visits) return fail(visits.error());
   Samples s;
   std::int64_t index = -1;
   for (int rep = 0; rep < m.repeat; ++rep) {
-    for (std::size_t pi = 0; pi < plan.size(); ++pi) {
+    for (const std::size_t pi : visits->order) {
       ++index;
       if (index < ctx.first_pose) continue;
       if (auto e = ctx.interruption()) return fail(*e);
@@ -458,6 +541,7 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
       ctx.pose_done(index + 1, static_cast<std::int64_t>(plan.size()) * m.repeat);
     }
   }
+  finish_visits(*visits);
   s.finish_repeatability();
   return s.values(m.measurements);
 }
@@ -541,11 +625,13 @@ double fit_mount_base(const std::vector<solver::Rigid>& K, const std::vector<sol
 Result<std::vector<double>> HardwareExecutor::register_xy(StepContext& ctx,
                                                           const procedure::RegisterStep& r) {
   const auto plan = procedure::expand(r.poses, envelope(), 0);
+  auto visits = plan_visits(ctx, plan, r.poses.as_written, 1);
+  if (!visits) return fail(visits.error());
   std::vector<solver::Rigid> K, S;
   Samples s;
   for (std::size_t pi = 0; pi < plan.size(); ++pi) {
     if (auto e = ctx.interruption()) return fail(*e);
-    auto a = acquire_or_replay(ctx, to_stage_pose(plan[pi].target), false,
+    auto a = acquire_or_replay(ctx, to_stage_pose(plan[visits->order[pi]].target), false,
                                static_cast<std::int64_t>(pi));
     if (!a) return fail(a.error());
     auto& rec = a->record;
@@ -566,6 +652,7 @@ Result<std::vector<double>> HardwareExecutor::register_xy(StepContext& ctx,
     }
     ctx.pose_done(static_cast<std::int64_t>(pi) + 1, static_cast<std::int64_t>(plan.size()));
   }
+  finish_visits(*visits);
   if (S.size() < 3)
     return fail(Error{ErrorCode::kIllConditioned,
                       fmt::format("registration needs >= 3 solved poses, got {}", S.size()), false,
@@ -625,10 +712,12 @@ Result<std::vector<double>> HardwareExecutor::calibrate(StepContext& ctx,
     solver::Rigid K;  // T_base_flange(q_actual)
     std::vector<solver::LedObservation> obs;
   };
+  auto visits = plan_visits(ctx, plan, c.poses.as_written, 1);
+  if (!visits) return fail(visits.error());
   std::vector<PoseData> data;
   for (std::size_t pi = 0; pi < plan.size(); ++pi) {
     if (auto e = ctx.interruption()) return fail(*e);
-    auto a = acquire_or_replay(ctx, to_stage_pose(plan[pi].target), false,
+    auto a = acquire_or_replay(ctx, to_stage_pose(plan[visits->order[pi]].target), false,
                                static_cast<std::int64_t>(pi));
     if (!a) return fail(a.error());
     a->record.index = static_cast<std::int64_t>(pi);
@@ -640,6 +729,7 @@ Result<std::vector<double>> HardwareExecutor::calibrate(StepContext& ctx,
     data.push_back({model_.kinematics.T_base_flange(a->actual), std::move(a->obs)});
     ctx.pose_done(static_cast<std::int64_t>(pi) + 1, static_cast<std::int64_t>(plan.size()));
   }
+  finish_visits(*visits);
   double diversity = 0;
   for (std::size_t i = 0; i < data.size(); ++i)
     for (std::size_t j = i + 1; j < data.size(); ++j)

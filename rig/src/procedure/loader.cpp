@@ -136,6 +136,16 @@ std::vector<PlannedPose> read_csv_poses(const YamlNode& where, const std::string
   return out;
 }
 
+// A step's `order:` of its poses: true for `as-written`, false for `shortest`
+// (the default: the engine orders them for the least travel time).
+bool parse_as_written(const YamlNode& step) {
+  const auto o = step.find("order");
+  if (!o) return false;
+  const std::string v = o->as_string();
+  if (v != "as-written" && v != "shortest") o->fail("'shortest' (the default) or 'as-written'");
+  return v == "as-written";
+}
+
 PosePlan parse_plan(const YamlNode& n, Context& ctx) {
   n.expect_keys({"list", "axes", "grid", "csv", "random"});
   PosePlan plan;
@@ -351,10 +361,11 @@ Step parse_step(const YamlNode& n, Context& ctx, const std::string& default_name
       b.fail("'off' (LEDs are lit only by measure steps)");
     s.body = LedsStep{false};
   } else if (kind == "measure") {
-    b.expect_keys({"name", "poses", "repeat", "limits", "raw_lines"});
+    b.expect_keys({"name", "poses", "order", "repeat", "limits", "raw_lines"});
     take_inner_name(b, s.name, n);
     MeasureStep m;
     m.poses = parse_plan(b.at("poses"), ctx);
+    m.poses.as_written = parse_as_written(b);
     if (auto r = b.find("repeat")) {
       const long long k = r->as_int("a repeat count from 1 to 1000");
       if (k < 1 || k > 1000) r->fail("a repeat count from 1 to 1000");
@@ -368,10 +379,11 @@ Step parse_step(const YamlNode& n, Context& ctx, const std::string& default_name
                           "'repeat' >= 2 for a repeatability measurement");
     s.body = std::move(m);
   } else if (kind == "calibrate") {
-    b.expect_keys({"name", "poses", "model", "output", "limits"});
+    b.expect_keys({"name", "poses", "order", "model", "output", "limits"});
     take_inner_name(b, s.name, n);
     CalibrateStep c;
     c.poses = parse_plan(b.at("poses"), ctx);
+    c.poses.as_written = parse_as_written(b);
     if (auto m = b.find("model")) {
       const std::string v = m->as_string();
       if (v == "physical")
@@ -391,10 +403,11 @@ Step parse_step(const YamlNode& n, Context& ctx, const std::string& default_name
     if (auto l = b.find("limits")) c.measurements = parse_limits(*l, kInCalibrate, "calibrate");
     s.body = std::move(c);
   } else if (kind == "register") {
-    b.expect_keys({"name", "poses", "min_rotation_deg", "limits"});
+    b.expect_keys({"name", "poses", "order", "min_rotation_deg", "limits"});
     take_inner_name(b, s.name, n);
     RegisterStep r;
     r.poses = parse_plan(b.at("poses"), ctx);
+    r.poses.as_written = parse_as_written(b);
     if (auto m = b.find("min_rotation_deg")) {
       r.min_rotation_deg = m->as_double("an angle in degrees in [0, 180]");
       if (r.min_rotation_deg < 0 || r.min_rotation_deg > 180)

@@ -73,6 +73,7 @@ inline engine::RigModel calibrated_model(const RigDescription& desc) {
   for (const auto& l : desc.leds.leds) model.leds_world_mm.push_back(l.position_world_mm);
   model.T_flange_body = desc.mount.value_or(solver::Rigid{});
   model.T_world_base = desc.base.value_or(solver::Rigid{});
+  model.motion = stage_motion(desc);  // as cmd_run: poses in shortest-travel order
   return model;
 }
 

@@ -21,6 +21,7 @@
 #include "ypsrig/drivers/sim/sim_world.hpp"
 #include "ypsrig/drivers/stage.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
+#include "ypsrig/solver/motion_time.hpp"
 
 namespace ypsrig::rig {
 
@@ -41,5 +42,14 @@ struct RigDevices {
 };
 
 RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options = {});
+
+// The stage's motion for ordering poses (engine::RigModel::motion), one entry
+// per procedure axis (x, y, z, yaw, pitch, roll): a sim stage's dynamics,
+// exactly as the simulator moves; empty for other drivers (their poses stay
+// in the drawn order).
+solver::StageMotion stage_motion(const RigDescription& rig);
+// One line set's time beyond its integration: the sim world's readout; 0 when
+// the rig has no simulated CCD.
+drivers::Nanoseconds line_set_readout(const RigDescription& rig, const RigDevices& devices);
 
 }  // namespace ypsrig::rig

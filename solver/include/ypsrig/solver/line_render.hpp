@@ -47,9 +47,10 @@
 // the signal alone (Poisson; a Gaussian where the Poisson's own skewness 1/√m
 // is within the same bound), clips it at full well, compresses it and adds the
 // read noise. Each line draws one value from the caller's rng to seed its own
-// noise engine (Boost.Random's taus88); Gaussians come from Boost.Random's
-// ziggurat (boost::random::normal_distribution): together ~5x faster per draw
-// than libstdc++'s polar method on std::mt19937_64 (bench/bench_lines.cpp).
+// noise stream (splitmix64, one word of state); Gaussians come from a
+// 256-layer Marsaglia–Tsang ziggurat on it (exact distribution; ~99 % of the
+// samples one 64-bit draw and a compare), ~2.5x fewer instructions per pixel
+// than Boost.Random's ziggurat on taus88 (bench/bench_lines.cpp, callgrind).
 //
 // Determinism: for the same inputs and the same rng state the output is
 // bit-identical, and the caller's rng advances by exactly one draw per line.

@@ -141,6 +141,11 @@ struct SimWorldConfig {
   solver::Rigid T_world_base;   // true base Y
   SimOptics optics;
   std::uint64_t seed = 1;
+  // Threads that render the units' lines of one set (the caller's included;
+  // a persistent pool, started at the first render): 0 = one per core, at
+  // most one per unit. The lines do not depend on it (each unit draws from
+  // its own stream).
+  std::size_t render_threads = 0;
 };
 
 // One rendered set: raw lines per unit (CcdGeometry::raw_elements each).

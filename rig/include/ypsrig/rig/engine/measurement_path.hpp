@@ -16,6 +16,20 @@
 //     one transaction before the next pose starts.
 // Step kinds: home, leds, measure, check, register, calibrate.
 //
+// Pose order (measure, register, calibrate): unless the step says
+// `order: as-written`, its poses are visited in the order of the least
+// travel time of RigModel::motion (solver/tour.hpp: exact up to
+// solver::kExactTourMax poses, else nearest neighbour + 2-opt + Or-opt;
+// never slower than the drawn order), starting where the stage was last
+// commanded (a home or a run's start: where the stage is). The order is a
+// pure function of the plan, that start and the model, so a resumed run
+// computes the same one; pose records are indexed by visit position and the
+// journal log names the drawn index of each ("order: ..."). Without a motion
+// model (RigModel::motion empty) or beyond kMaxOrderedPoses poses the drawn
+// order is kept. Every pose step logs its lower bound on station time
+// (optimal or spanning-tree travel + settle, plus each pose's captures) and
+// reports it with the achieved time to PathOptions::on_step_timing.
+//
 // calibrate: at every pose of its plan the body-frame LED coordinates come
 // from the stage, p_body = (Y · K(q_actual) · X)^-1 · A_world, and every
 // unit's reading of every LED is a calibration point; solver::calibrate_sensor
@@ -45,6 +59,7 @@
 // kTimeout from the step's interruption(). Thread-compatible.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -61,6 +76,7 @@
 #include "ypsrig/rig/procedure/pose_plan.hpp"
 #include "ypsrig/solver/calibration.hpp"
 #include "ypsrig/solver/line_peaks.hpp"
+#include "ypsrig/solver/motion_time.hpp"
 #include "ypsrig/solver/pose.hpp"
 #include "ypsrig/solver/sensor.hpp"
 
@@ -74,6 +90,12 @@ struct RigModel {
   solver::Rigid T_flange_body;              // X, mount
   solver::Rigid T_world_base;               // Y, base
   drivers::StageKinematics kinematics;      // nominal unless calibrated
+  // The stage's motion per procedure axis (x, y, z, yaw, pitch, roll: mm, rad;
+  // procedure::kAxisCount entries) for ordering poses; empty = unknown, the
+  // poses stay in their drawn order.
+  solver::StageMotion motion;
+  // One line set's time beyond its integration (readout), for the lower bound.
+  Nanoseconds readout{0};
 
   solver::Rigid T_world_body(const drivers::StagePose& q) const;
 };
@@ -85,6 +107,26 @@ struct Devices {
   drivers::Clock& clock;
 };
 
+// Station time of one attempt of a pose step (measure, register, calibrate),
+// seconds of the rig's clock. lower_bound_s = travel_bound_s + capture_s: the
+// optimal (or spanning-tree) travel + settle time of the step's poses from
+// its start, plus each pose's line sets (dark + every predicted LED, at
+// integration + readout). achieved_s: the step's poses, first move to last
+// commit (NaN when poses were replayed from a journal: not comparable).
+struct StepTiming {
+  std::string step;
+  int attempt = 0;
+  std::size_t poses = 0;  // visits (plan poses × repeats)
+  bool ordered = false;   // reordered for travel time (false: as written)
+  double drawn_travel_s = 0, planned_travel_s = 0;  // in drawn / in visit order
+  double travel_bound_s = 0, capture_s = 0, lower_bound_s = 0;
+  double achieved_s = 0;
+};
+
+// Poses of a step beyond which the order stays as drawn (the travel matrix
+// is quadratic in memory and the local search in time).
+inline constexpr std::size_t kMaxOrderedPoses = 500;
+
 struct PathOptions {
   Nanoseconds settle_timeout = std::chrono::seconds(30);
   Nanoseconds home_timeout = std::chrono::seconds(120);
@@ -95,6 +137,8 @@ struct PathOptions {
   solver::PeakOptions peaks;
   std::string output_dir;  // relative calibrate outputs go here ("" = current directory)
   std::string source;      // provenance written into calibration files, e.g. "journal.db run 3"
+  // Called at the end of every pose step attempt (same thread as execute()).
+  std::function<void(const StepTiming&)> on_step_timing;
 };
 
 // The result of the last calibrate step of a run.
@@ -174,6 +218,17 @@ class HardwareExecutor final : public StepExecutor {
   // else acquire().
   Result<Acquired> acquire_or_replay(StepContext& ctx, const drivers::StagePose& target,
                                      bool keep_raw, std::int64_t index);
+  // The visit order of a pose step (positions -> plan indices) and its bound.
+  struct Visits {
+    std::vector<std::size_t> order;
+    StepTiming timing;
+    Nanoseconds started{0};
+    std::int64_t replayed_before = 0;
+  };
+  Result<Visits> plan_visits(StepContext& ctx, const std::vector<procedure::PlannedPose>& plan,
+                             bool as_written, int repeat);
+  // The achieved time into `v`, logged and handed to on_step_timing.
+  void finish_visits(Visits& v);
   // Before a pose is committed: the rig's state token into its record.
   Result<void> keep_state(Acquired& a);
   Result<std::vector<double>> register_xy(StepContext& ctx, const procedure::RegisterStep& r);
@@ -190,6 +245,9 @@ class HardwareExecutor final : public StepExecutor {
   RigModel model_;
   PathOptions opt_;
   std::vector<procedure::StageTarget> registered_;  // the registration set
+  // Where the stage was last sent (a pose, measured or replayed); unset after
+  // a home and at the start: the stage is asked.
+  std::optional<procedure::StageTarget> last_target_;
   std::optional<CalibrationOutcome> calibration_;
   ReplayPoses replay_;
   std::int64_t replayed_ = 0;

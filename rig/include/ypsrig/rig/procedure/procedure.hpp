@@ -91,6 +91,9 @@ struct RandomPlan {
 struct PosePlan {
   std::variant<ListPlan, GridPlan, CsvPlan, RandomPlan> kind;
   SourceLocation where;
+  // The step's `order: as-written`: visit the poses in the drawn order; by
+  // default (`order: shortest`) the engine orders them for the least travel.
+  bool as_written = false;
 };
 
 // ---- measurements ---------------------------------------------------------
