@@ -19,7 +19,11 @@ namespace fs = std::filesystem;
 using drivers::sim::SimWorld;
 
 // The paper claims ~1-3 mm point accuracy at 2 m; the measure steps below
-// use its 3 mm bound.
+// use its 3 mm bound. point_repeatability_mm is the max over 4 poses x 9 LEDs
+// of a two-repeat spread (|d|/2 of a 3-D Gaussian difference): heavy-tailed,
+// 0.27 mm and 0.50 mm on two noise realisations of the same physics (the
+// renderer's per-unit streams of issue 19; line jitter unchanged, 0.026 px),
+// so its bound sits at 0.6 mm.
 const char* kProcedure =
     "procedure: sim-accuracy\nversion: 1\n"
     "setup:\n  - {name: home, home: all}\n"
@@ -33,7 +37,7 @@ const char* kProcedure =
     "        position_error_mm: {max: 5.0}\n"
     "        attitude_error_deg: {max: 0.2}\n"
     "        leds_seen: {min: 3}\n"
-    "        point_repeatability_mm: {max: 0.5}\n"
+    "        point_repeatability_mm: {max: 0.6}\n"
     "        valid_poses: {equals: 8}\n"
     "  - check: {name: dark, limits: {dark_level_counts: {max: 2000}, leds_seen: {min: 3}}}\n"
     "teardown:\n  - {name: off, leds: off}\n";
