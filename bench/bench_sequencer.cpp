@@ -24,6 +24,19 @@
 //   current RSS 14.3 MB at pose 1000, 15.5 MB at 5000, 14.7-15.6 MB at 10000:
 //   flat once SQLite's page cache (2 MB) is full (37-80 B/pose, noise).
 // Before the renderer's fast path: ~29 ms CPU per pose, 95 % rendering.
+// Issue 19 (2026-12-17): the three units' lines render in parallel on a
+// persistent pool (per-unit noise streams: the lines do not depend on the
+// thread count), the pixel noise is splitmix64 + a 256-layer ziggurat, the
+// line profile steps its Gaussian factors by products, the fixed pattern is
+// one fused pass. Callgrind on one acceptance run (same poses and captures):
+// rendering 806 M -> 477 M instructions (1.69x fewer), split 234 M / 243 M
+// between the caller and the pool's worker; the whole run 1041 M -> 730 M.
+// Wall time could not be measured unloaded: on 2026-12-17 the 2-vCPU VM ran
+// at load 13-18 (seven other builds), and SimRun10000/normal took 83.9 s
+// wall, 24.8 s CPU (controller 1.34 ms/pose, rendering 6.8 ms/pose, all
+// inflated by the load). Projected on an idle machine from the 2026-12-16
+// figures: rendering 18-23 s / 1.69 / 2 threads = 5.4-6.8 s + controller
+// ~5 s = ~10.5-12 s (target 10 s: close, not shown met).
 // Run (both durabilities, ~2 min):
 //   build/bench/bench_sequencer --benchmark_filter=SimRun10000
 // Everything: build/bench/bench_sequencer
