@@ -584,8 +584,7 @@ RenderedLines SimWorld::render_lines(Microseconds integration) {
     const solver::Tcd1304Electronics& el = impl_->unit_electronics[u];
     std::vector<double>& e = impl_->expected[u];  // reused: no allocation per line
     e.resize(static_cast<std::size_t>(ccd.effective_pixels));
-    solver::expected_electrons(sensor.units[u], ccd, emitters, rc, el, impl_->fixed_patterns[u],
-                               e);
+    solver::expected_electrons(sensor.units[u], ccd, emitters, rc, el, impl_->fixed_patterns[u], e);
     for (const auto& s : impl_->stray) {
       if (s.unit != u || s.sigma_px <= 0) continue;
       for (int j = 0; j < ccd.effective_pixels; ++j) {
@@ -603,8 +602,8 @@ RenderedLines SimWorld::render_lines(Microseconds integration) {
   };
   if (!impl_->pool) {
     const std::size_t cores = std::max(1u, std::thread::hardware_concurrency());
-    const std::size_t threads = std::min(
-        units, config_.render_threads > 0 ? config_.render_threads : cores);
+    const std::size_t threads =
+        std::min(units, config_.render_threads > 0 ? config_.render_threads : cores);
     impl_->pool = std::make_unique<RenderPool>(threads > 0 ? threads - 1 : 0);
   }
   impl_->pool->run(units, render_unit);

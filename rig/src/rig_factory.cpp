@@ -125,7 +125,8 @@ RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options
 solver::StageMotion stage_motion(const RigDescription& rig) {
   solver::StageMotion m;
   if (!rig.stage.sim) return m;
-  m.axes.resize(static_cast<std::size_t>(drivers::kAxisKindCount));  // absent axes never travel: no time
+  m.axes.resize(
+      static_cast<std::size_t>(drivers::kAxisKindCount));  // absent axes never travel: no time
   for (drivers::AxisKind a : rig.stage.axes) {
     const auto& d = rig.stage.sim->dynamics[a];
     auto& out = m.axes[static_cast<std::size_t>(drivers::index_of(a))];

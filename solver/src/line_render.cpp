@@ -37,7 +37,9 @@ constexpr double kSteppedExponentMax = 300.0;
 class GaussianSteps {
  public:
   GaussianSteps(double t0, double d)
-      : value_(std::exp(-0.5 * t0 * t0)), ratio_(std::exp(-t0 * d - 0.5 * d * d)), shrink_(std::exp(-d * d)) {}
+      : value_(std::exp(-0.5 * t0 * t0)),
+        ratio_(std::exp(-t0 * d - 0.5 * d * d)),
+        shrink_(std::exp(-d * d)) {}
   double next() {
     const double v = value_;
     value_ *= ratio_;
@@ -183,8 +185,9 @@ void add_line_profile_e(const LineImage& img, std::span<double> out) {
     // exponent stays far from underflow, else each point calls exp.
     const double x0 = jlo - 0.5 - centre, dt = 1.0 / sigma;
     const double tp0 = (x0 + 0.5 * b) / sigma, tm0 = (x0 - 0.5 * b) / sigma;
-    const double t_far = std::max({std::abs(tp0), std::abs(tm0), std::abs(tp0 + (jhi - jlo + 1) * dt),
-                                   std::abs(tm0 + (jhi - jlo + 1) * dt)});
+    const double t_far =
+        std::max({std::abs(tp0), std::abs(tm0), std::abs(tp0 + (jhi - jlo + 1) * dt),
+                  std::abs(tm0 + (jhi - jlo + 1) * dt)});
     const bool stepped = !tiny_blur && 0.5 * t_far * t_far < kSteppedExponentMax;
     GaussianSteps gp(stepped ? tp0 : 0.0, dt), gm(stepped ? tm0 : 0.0, dt);
     int step = 0;
@@ -194,7 +197,8 @@ void add_line_profile_e(const LineImage& img, std::span<double> out) {
       if (!stepped) return (psi(x + 0.5 * b, sigma) - psi(x - 0.5 * b, sigma)) / b;
       const double tp = (x + 0.5 * b) / sigma, tm = (x - 0.5 * b) / sigma;
       return sigma *
-             ((tp * phi_cdf(tp) + kInvSqrt2Pi * gp.next()) - (tm * phi_cdf(tm) + kInvSqrt2Pi * gm.next())) /
+             ((tp * phi_cdf(tp) + kInvSqrt2Pi * gp.next()) -
+              (tm * phi_cdf(tm) + kInvSqrt2Pi * gm.next())) /
              b;
     };
     double prev = cumulative();
@@ -254,7 +258,8 @@ class NoiseStream {
     std::array<double, kLayers + 1> x{}, f{};
     Layers() {
       const double fr = std::exp(-0.5 * kR * kR);
-      const double v = kR * fr + std::sqrt(std::numbers::pi / 2) * std::erfc(kR / std::numbers::sqrt2);
+      const double v =
+          kR * fr + std::sqrt(std::numbers::pi / 2) * std::erfc(kR / std::numbers::sqrt2);
       x[0] = v / fr;
       x[1] = kR;
       for (int i = 1; i + 1 < kLayers; ++i) {
@@ -298,7 +303,7 @@ class NoiseStream {
       if (x < z.x[i + 1]) return sign * x;
     }
   }
-  double unit() { return static_cast<double>((*this)() >> 11) * 0x1.0p-53; }            // [0, 1)
+  double unit() { return static_cast<double>((*this)() >> 11) * 0x1.0p-53; }             // [0, 1)
   double open_unit() { return static_cast<double>(((*this)() >> 11) + 1) * 0x1.0p-53; }  // (0, 1]
 
   std::uint64_t state_;

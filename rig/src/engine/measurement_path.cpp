@@ -402,11 +402,11 @@ Result<HardwareExecutor::Visits> HardwareExecutor::plan_visits(
       std::chrono::duration<double>(Nanoseconds(dev_.ccd.integration_time()) + model_.readout)
           .count();
   for (const auto& p : plan)
-    t.capture_s += frame_s * double(1 + solver::visible_leds(model_.sensor,
-                                                               model_.T_world_body(
-                                                                   to_stage_pose(p.target)),
-                                                               model_.leds_world_mm)
-                                            .size());
+    t.capture_s +=
+        frame_s *
+        double(1 + solver::visible_leds(model_.sensor, model_.T_world_body(to_stage_pose(p.target)),
+                                        model_.leds_world_mm)
+                       .size());
   t.capture_s *= repeat;
   if (model_.motion.axes.size() != procedure::kAxisCount || plan.empty() ||
       plan.size() > kMaxOrderedPoses) {
@@ -428,9 +428,9 @@ Result<HardwareExecutor::Visits> HardwareExecutor::plan_visits(
   t.ordered = !as_written;
   // Every pass after the first starts where the previous one ended; a
   // spanning tree of the poses bounds each from below.
-  const solver::TourProblem poses_only{plan.size() - 1,
-                                       model_.motion.travel_matrix(poses.front(), {poses.begin() + 1,
-                                                                                   poses.end()})};
+  const solver::TourProblem poses_only{
+      plan.size() - 1,
+      model_.motion.travel_matrix(poses.front(), {poses.begin() + 1, poses.end()})};
   const double pass_bound = plan.size() > 1 ? solver::tour_lower_bound(poses_only) : 0.0;
   auto passes = [&](const std::vector<std::size_t>& order) {
     const double one = solver::path_cost(problem, order);
@@ -445,12 +445,12 @@ Result<HardwareExecutor::Visits> HardwareExecutor::plan_visits(
   t.lower_bound_s = t.travel_bound_s + t.capture_s;
   std::string order;
   for (std::size_t k : v.order) order += (order.empty() ? "" : " ") + std::to_string(k);
-  if (auto j = ctx.log("INFO", fmt::format("pose order ({}): {}; station time lower bound "
-                                           "{:.3f} s (travel + settle {:.3f} s, captures "
-                                           "{:.3f} s); travel {:.3f} s planned, {:.3f} s drawn",
-                                           as_written ? "as written" : "shortest travel", order,
-                                           t.lower_bound_s, t.travel_bound_s, t.capture_s,
-                                           t.planned_travel_s, t.drawn_travel_s));
+  if (auto j = ctx.log(
+          "INFO", fmt::format("pose order ({}): {}; station time lower bound "
+                              "{:.3f} s (travel + settle {:.3f} s, captures "
+                              "{:.3f} s); travel {:.3f} s planned, {:.3f} s drawn",
+                              as_written ? "as written" : "shortest travel", order, t.lower_bound_s,
+                              t.travel_bound_s, t.capture_s, t.planned_travel_s, t.drawn_travel_s));
       !j)
     return fail(j.error());
   return v;

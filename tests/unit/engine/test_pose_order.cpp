@@ -49,8 +49,7 @@ Outcome run(const char* order) {
   Outcome out;
   PathOptions opt;
   opt.on_step_timing = [&](const StepTiming& t) { out.timing = t; };
-  HardwareExecutor exec({*devices.stage, *devices.leds, *devices.ccd, *devices.clock}, model,
-                        opt);
+  HardwareExecutor exec({*devices.stage, *devices.leds, *devices.ccd, *devices.clock}, model, opt);
   EXPECT_TRUE(exec.bring_up());
   const auto proc = procedure::load_procedure_string(procedure_text(order), "order.yaml");
   RunControl control;
@@ -73,8 +72,7 @@ std::vector<std::size_t> drawn_indices(const std::vector<procedure::StageTarget>
     double best_d = 1e300;
     for (std::size_t k = 0; k < drawn.size(); ++k) {
       double d = 0;
-      for (std::size_t a = 0; a < procedure::kAxisCount; ++a)
-        d += std::abs(v.q[a] - drawn[k].q[a]);
+      for (std::size_t a = 0; a < procedure::kAxisCount; ++a) d += std::abs(v.q[a] - drawn[k].q[a]);
       if (d < best_d) {
         best_d = d;
         best = k;

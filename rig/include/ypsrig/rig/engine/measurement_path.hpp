@@ -116,8 +116,8 @@ struct Devices {
 struct StepTiming {
   std::string step;
   int attempt = 0;
-  std::size_t poses = 0;  // visits (plan poses × repeats)
-  bool ordered = false;   // reordered for travel time (false: as written)
+  std::size_t poses = 0;                            // visits (plan poses × repeats)
+  bool ordered = false;                             // reordered for travel time (false: as written)
   double drawn_travel_s = 0, planned_travel_s = 0;  // in drawn / in visit order
   double travel_bound_s = 0, capture_s = 0, lower_bound_s = 0;
   double achieved_s = 0;
