@@ -36,8 +36,14 @@ Mat3 right_jacobian(const Vec3& phi) {
          (a - std::sin(a)) / (a * a * a) * K * K;
 }
 
+Quat exp_quat(const Vec3& phi) {
+  const double a = phi.norm();
+  if (a < 1e-300) return Quat::Identity();
+  return Quat(Eigen::AngleAxisd(a, phi / a));
+}
+
 bool finite_state(const TrackState& x) {
-  return x.T_world_body.R.allFinite() && x.T_world_body.t.allFinite() &&
+  return x.q_world_body.coeffs().allFinite() && x.t_world_mm.allFinite() &&
          x.v_world_mm_s.allFinite() && x.w_body_rad_s.allFinite() && x.a_world_mm_s2.allFinite();
 }
 
@@ -98,10 +104,9 @@ int state_dim(MotionModel m) {
 TrackState propagate(const TrackState& x, double dt, MotionModel m) {
   TrackState y = x;
   const bool ca = m == MotionModel::kConstantAcceleration;
-  y.T_world_body.t +=
-      x.v_world_mm_s * dt + (ca ? Vec3(0.5 * dt * dt * x.a_world_mm_s2) : Vec3::Zero());
+  y.t_world_mm += x.v_world_mm_s * dt + (ca ? Vec3(0.5 * dt * dt * x.a_world_mm_s2) : Vec3::Zero());
   if (ca) y.v_world_mm_s += x.a_world_mm_s2 * dt;
-  y.T_world_body.R = x.T_world_body.R * rotation_from_vector(x.w_body_rad_s * dt);
+  y.q_world_body = (x.q_world_body * exp_quat(x.w_body_rad_s * dt)).normalized();
   return y;
 }
 
@@ -122,8 +127,8 @@ StateMat transition_jacobian(const TrackState& x, double dt, MotionModel m) {
 
 TrackState retract(const TrackState& x, const StateVec& d, MotionModel m) {
   TrackState y = x;
-  y.T_world_body.R = x.T_world_body.R * rotation_from_vector(d.segment<3>(kITheta));
-  y.T_world_body.t += d.segment<3>(kIPos);
+  y.q_world_body = (x.q_world_body * exp_quat(d.segment<3>(kITheta))).normalized();
+  y.t_world_mm += d.segment<3>(kIPos);
   y.v_world_mm_s += d.segment<3>(kIVel);
   y.w_body_rad_s += d.segment<3>(kIOmega);
   if (m == MotionModel::kConstantAcceleration) y.a_world_mm_s2 += d.segment<3>(kIAcc);
@@ -246,10 +251,11 @@ void ScaatTracker::correct_readings(const Flash& flash, TrackUpdate& u, bool gat
 
   JacMat H(kMaxTrackedUnits, na);
   ObsVec r(kMaxTrackedUnits);
+  const Rigid T = x_.T_world_body();
   int m = 0, unpredictable = 0;
   for (std::size_t i = 0; i < sensor_.size(); ++i) {
     if (!seen(flash.y_mm[i])) continue;
-    const auto pred = predict_reading(sensor_.units[i], x_.T_world_body, A);
+    const auto pred = predict_reading(sensor_.units[i], T, A);
     if (!pred) {
       ++unpredictable;  // seen where the estimate puts the LED behind the lens
       continue;
@@ -338,7 +344,7 @@ void ScaatTracker::correct_readings(const Flash& flash, TrackUpdate& u, bool gat
 }
 
 void ScaatTracker::fill_estimate(TrackUpdate& u) const {
-  u.T_world_body = x_.T_world_body;
+  u.T_world_body = x_.T_world_body();
   u.pose_covariance = P_.topLeftCorner<6, 6>();
   u.sigma_position_mm = P_.block<3, 3>(kIPos, kIPos).diagonal().cwiseMax(0.0).cwiseSqrt();
 }
@@ -373,7 +379,8 @@ TrackUpdate ScaatTracker::acquire(const Flash& flash) {
     return u;
   }
   x_ = TrackState{};
-  x_.T_world_body = pose.T_world_body;
+  x_.q_world_body = Quat(pose.T_world_body.R).normalized();
+  x_.t_world_mm = pose.T_world_body.t;
   P_ = StateMat::Zero(n_, n_);
   P_.topLeftCorner<6, 6>() = pose.covariance;
   auto add_var = [&](int at, double sigma) {

@@ -29,8 +29,8 @@ Sensor as_built_sensor() {
 StateVec local(const TrackState& a, const TrackState& b, MotionModel m) {
   StateVec d = StateVec::Zero(state_dim(m));
   d.segment<3>(track_state::kAttitude) =
-      rotation_vector(b.T_world_body.R.transpose() * a.T_world_body.R);
-  d.segment<3>(track_state::kPosition) = a.T_world_body.t - b.T_world_body.t;
+      rotation_vector(b.T_world_body().R.transpose() * a.T_world_body().R);
+  d.segment<3>(track_state::kPosition) = a.t_world_mm - b.t_world_mm;
   d.segment<3>(track_state::kVelocity) = a.v_world_mm_s - b.v_world_mm_s;
   d.segment<3>(track_state::kAngularVelocity) = a.w_body_rad_s - b.w_body_rad_s;
   if (m == MotionModel::kConstantAcceleration)
@@ -40,7 +40,9 @@ StateVec local(const TrackState& a, const TrackState& b, MotionModel m) {
 
 TrackState moving_state() {
   TrackState x;
-  x.T_world_body = rigid_from_xyz_rpy(Vec3(40, -30, 50), {deg2rad(37), deg2rad(4), deg2rad(-6)});
+  const Rigid T = rigid_from_xyz_rpy(Vec3(40, -30, 50), {deg2rad(37), deg2rad(4), deg2rad(-6)});
+  x.q_world_body = Quat(T.R);
+  x.t_world_mm = T.t;
   x.v_world_mm_s = Vec3(190, -40, 10);
   x.w_body_rad_s = Vec3(0.05, -0.1, 0.5);
   x.a_world_mm_s2 = Vec3(-240, 100, 5);
@@ -49,7 +51,7 @@ TrackState moving_state() {
 
 TEST(Tracking, ReadingJacobianMatchesFiniteDifferences) {
   const Sensor s = as_built_sensor();
-  const Rigid T = moving_state().T_world_body;
+  const Rigid T = moving_state().T_world_body();
   const Vec3 led(250, 100, 2000);
   // Central differences: steps small against the curvature, large against round-off.
   const double h_rot = 1e-6, h_mm = 1e-3, tol = 1e-7;

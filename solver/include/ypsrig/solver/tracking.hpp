@@ -5,9 +5,9 @@
 // State (nominal): pose T_world_body (SENSOR_MODEL.md: p_W = R p_B + t, mm),
 // linear velocity v (world frame, mm/s), angular velocity w (BODY frame,
 // rad/s) and, for the constant-acceleration model, acceleration a (world,
-// mm/s^2). The attitude is a rotation matrix kept orthonormal; its error is
-// the minimal 3-vector of pose.hpp (R = R_hat Exp(dtheta), dtheta body rad),
-// so there is no Euler singularity anywhere.
+// mm/s^2). The attitude is a unit quaternion; its error is the minimal
+// 3-vector of pose.hpp (R = R_hat Exp(dtheta), dtheta body rad), so there is
+// no Euler singularity anywhere and no constraint inside the filter.
 //
 // Error state x = [dtheta (3), dt (3), dv (3), dw (3), (da (3))] — the first
 // six are pose.hpp's [omega, dt], so a PoseResult covariance seeds P
@@ -75,12 +75,16 @@ using StateMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::Co
                                kMaxStateDim, kMaxStateDim>;
 using StateVec = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kMaxStateDim, 1>;
 
-// Nominal state (see the header comment for frames and units).
+// Nominal state (see the header comment for frames and units). The attitude
+// is a unit Hamilton quaternion, renormalised at every composition.
 struct TrackState {
-  Rigid T_world_body;
+  Quat q_world_body = Quat::Identity();  // R_world_body = R(q)
+  Vec3 t_world_mm = Vec3::Zero();        // body origin in the world frame
   Vec3 v_world_mm_s = Vec3::Zero();
   Vec3 w_body_rad_s = Vec3::Zero();
   Vec3 a_world_mm_s2 = Vec3::Zero();  // stays zero for kConstantVelocity
+
+  Rigid T_world_body() const { return {q_world_body.toRotationMatrix(), t_world_mm}; }
 };
 
 int state_dim(MotionModel m);
