@@ -22,6 +22,7 @@ int guarded(const std::function<int()>& body);
 void add_calibrate_command(CLI::App& app, int& exit_code);
 void add_reconstruct_command(CLI::App& app, int& exit_code);
 void add_pose_command(CLI::App& app, int& exit_code);
+void add_track_command(CLI::App& app, int& exit_code);
 void add_fov_command(CLI::App& app, int& exit_code);
 void add_frames_command(CLI::App& app, int& exit_code);
 void add_validate_command(CLI::App& app, int& exit_code);

@@ -15,6 +15,8 @@
 #include "cli.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/csv.hpp"
+#include "ypsrig/rig/config/flash_table.hpp"
+#include "ypsrig/rig/config/led_table.hpp"
 #include "ypsrig/rig/config/sensor_file.hpp"
 #include "ypsrig/solver/pose.hpp"
 
@@ -43,19 +45,11 @@ int run_pose(const PoseCliOptions& o) {
     sensor = rig::load_sensor_file(o.sensor);
   }
 
-  const rig::CsvTable leds = rig::CsvTable::read_file(o.leds, {"led", "X", "Y", "Z"});
-  std::map<std::string, solver::Vec3> led_world;
-  for (std::size_t r = 0; r < leds.rows(); ++r) {
-    const std::string& id = leds.text(r, "led");
-    if (id.empty()) leds.fail(r, "led", "a non-empty LED id");
-    const solver::Vec3 p(leds.number(r, "X"), leds.number(r, "Y"), leds.number(r, "Z"));
-    if (!led_world.emplace(id, p).second) leds.fail(r, "led", "an LED id not listed before");
-  }
+  const rig::LedTable leds = rig::read_led_file(o.leds);
 
   std::vector<std::string> cols = {"pose", "led"};
   for (std::size_t i = 0; i < sensor.size(); ++i) cols.push_back("u" + std::to_string(i + 1));
   const rig::CsvTable t = rig::CsvTable::read_file(o.observations, cols);
-  const double u_max = sensor.ccd.effective_pixels - 0.5;
   std::vector<PoseInput> poses;
   std::map<std::string, std::size_t> pose_index;
   std::set<std::pair<std::string, std::string>> seen_pairs;
@@ -63,21 +57,12 @@ int run_pose(const PoseCliOptions& o) {
     const std::string& pid = t.text(r, "pose");
     const std::string& lid = t.text(r, "led");
     if (pid.empty()) t.fail(r, "pose", "a non-empty pose id");
-    const auto led = led_world.find(lid);
-    if (led == led_world.end()) t.fail(r, "led", "an LED id listed in " + o.leds);
+    const auto led = leds.index.find(lid);
+    if (led == leds.index.end()) t.fail(r, "led", "an LED id listed in " + o.leds);
     if (!seen_pairs.emplace(pid, lid).second) t.fail(r, "led", "each LED at most once per pose");
-    solver::LedObservation obs{led->second, {}};
-    for (std::size_t i = 0; i < sensor.size(); ++i) {
-      const double u = t.number(r, cols[2 + i], true);
-      if (std::isnan(u)) {
-        obs.y_mm.push_back(std::nullopt);
-        continue;
-      }
-      if (u < -0.5 || u > u_max)
-        t.fail(r, cols[2 + i],
-               "a pixel coordinate in [-0.5, " + rig::csv_number(u_max) + "], 'nan' or empty");
-      obs.y_mm.push_back(sensor.ccd.y_from_u(u));
-    }
+    solver::LedObservation obs{leds.positions_world[led->second], {}};
+    for (std::size_t i = 0; i < sensor.size(); ++i)
+      obs.y_mm.push_back(rig::read_reading_mm(t, r, cols[2 + i], sensor.ccd));
     const auto [it, added] = pose_index.emplace(pid, poses.size());
     if (added) poses.push_back({pid, {}});
     poses[it->second].leds.push_back(std::move(obs));

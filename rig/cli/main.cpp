@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   add_calibrate_command(app, exit_code);
   add_reconstruct_command(app, exit_code);
   add_pose_command(app, exit_code);
+  add_track_command(app, exit_code);
   add_fov_command(app, exit_code);
   add_frames_command(app, exit_code);
   add_report_command(app, exit_code);

@@ -208,20 +208,45 @@ Vec3 ScaatTracker::led_sigma_mm(std::size_t led) const {
   return led_cov_.at(led).diagonal().cwiseSqrt();
 }
 
+namespace {
+
+// M = F M for the transition_jacobian's F, by blocks (F is identity but for
+// four 3x3 blocks): the dense product costs 10x more on the hot path.
+void left_multiply_transition(StateMat& M, const Mat3& R_phi_t, const Mat3& J_dt, double dt,
+                              bool ca) {
+  Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::ColMajor, 3, kMaxStateDim> theta =
+      R_phi_t * M.middleRows<3>(kITheta) + J_dt * M.middleRows<3>(kIOmega);
+  M.middleRows<3>(kITheta) = theta;
+  M.middleRows<3>(kIPos) += dt * M.middleRows<3>(kIVel);
+  if (ca) {
+    M.middleRows<3>(kIPos) += (0.5 * dt * dt) * M.middleRows<3>(kIAcc);
+    M.middleRows<3>(kIVel) += dt * M.middleRows<3>(kIAcc);
+  }
+}
+
+}  // namespace
+
 void ScaatTracker::predict(double dt) {
   if (dt <= 0) return;
-  const StateMat F = transition_jacobian(x_, dt, options_.motion);
+  const bool ca = options_.motion == MotionModel::kConstantAcceleration;
+  const Vec3 phi = x_.w_body_rad_s * dt;
+  const Mat3 R_phi_t = rotation_from_vector(phi).transpose();
+  const Mat3 J_dt = right_jacobian(phi) * dt;
   x_ = propagate(x_, dt, options_.motion);
-  StateMat Q = StateMat::Zero(n_, n_);
+  // P = F (F P)^T = F P F^T (P symmetric).
+  StateMat A = P_;
+  left_multiply_transition(A, R_phi_t, J_dt, dt, ca);
+  P_ = A.transpose();
+  left_multiply_transition(P_, R_phi_t, J_dt, dt, ca);
   // Integrated white noise on the highest derivative (tracking.hpp).
   auto cv_block = [&](int a, int b, double q) {
-    Q.block<3, 3>(a, a).diagonal().array() += q * dt * dt * dt / 3;
-    Q.block<3, 3>(a, b).diagonal().array() += q * dt * dt / 2;
-    Q.block<3, 3>(b, a).diagonal().array() += q * dt * dt / 2;
-    Q.block<3, 3>(b, b).diagonal().array() += q * dt;
+    P_.block<3, 3>(a, a).diagonal().array() += q * dt * dt * dt / 3;
+    P_.block<3, 3>(a, b).diagonal().array() += q * dt * dt / 2;
+    P_.block<3, 3>(b, a).diagonal().array() += q * dt * dt / 2;
+    P_.block<3, 3>(b, b).diagonal().array() += q * dt;
   };
   cv_block(kITheta, kIOmega, options_.q_angular_rad2_s3);
-  if (options_.motion == MotionModel::kConstantVelocity) {
+  if (!ca) {
     cv_block(kIPos, kIVel, options_.q_accel_mm2_s3);
   } else {
     const double q = options_.q_jerk_mm2_s5;
@@ -230,9 +255,8 @@ void ScaatTracker::predict(double dt) {
     const double c[3][3] = {
         {d5 / 20, d4 / 8, d3 / 6}, {d4 / 8, d3 / 3, d2 / 2}, {d3 / 6, d2 / 2, dt}};
     for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) Q.block<3, 3>(idx[i], idx[j]).diagonal().array() += q * c[i][j];
+      for (int j = 0; j < 3; ++j) P_.block<3, 3>(idx[i], idx[j]).diagonal().array() += q * c[i][j];
   }
-  P_ = F * P_ * F.transpose() + Q;
 }
 
 void ScaatTracker::correct(const Flash& flash, TrackUpdate& u, bool gate) {
@@ -279,9 +303,20 @@ void ScaatTracker::correct_readings(const Flash& flash, TrackUpdate& u, bool gat
   if (aug) Pa.bottomRightCorner<3, 3>() = led_cov_[flash.led];
 
   // Only the first six columns (and the LED's) of H are non-zero.
-  const GainMat PHt = Pa * H.transpose();
-  ObsMat S = H * PHt;
-  S.diagonal().array() += var;
+  // Only the pose columns (and the LED's) of H are non-zero.
+  auto gain_input = [&](const JacMat& Hm) {
+    GainMat G = Pa.leftCols<6>() * Hm.leftCols<6>().transpose();
+    if (aug) G.noalias() += Pa.rightCols<3>() * Hm.rightCols<3>().transpose();
+    return G;
+  };
+  auto innovation_cov = [&](const JacMat& Hm, const GainMat& G) {
+    ObsMat Sm = Hm.leftCols<6>() * G.topRows<6>();
+    if (aug) Sm.noalias() += Hm.rightCols<3>() * G.bottomRows<3>();
+    Sm.diagonal().array() += var;
+    return Sm;
+  };
+  GainMat PHt = gain_input(H);
+  ObsMat S = innovation_cov(H, PHt);
 
   auto mahalanobis = [&](const ObsMat& Sm, const ObsVec& rm) {
     return rm.dot(Sm.ldlt().solve(rm));
@@ -301,14 +336,14 @@ void ScaatTracker::correct_readings(const Flash& flash, TrackUpdate& u, bool gat
         Hk.row(k) = H.row(keep[k]);
         rk(k) = r(keep[k]);
       }
-      const GainMat PHtk = Pa * Hk.transpose();
-      ObsMat Sk = Hk * PHtk;
-      Sk.diagonal().array() += var;
+      const GainMat PHtk = gain_input(Hk);
+      const ObsMat Sk = innovation_cov(Hk, PHtk);
       const double d2k = mahalanobis(Sk, rk);
       accepted = d2k <= gate_[mk];
       if (accepted) {
         u.readings_gated += m - mk;
         H = Hk;
+        PHt = PHtk;
         r = rk;
         S = Sk;
         d2 = d2k;
@@ -322,14 +357,12 @@ void ScaatTracker::correct_readings(const Flash& flash, TrackUpdate& u, bool gat
       return;
     }
   }
-  const GainMat PHt_used = Pa * H.transpose();
-  const GainMat K = PHt_used * S.ldlt().solve(ObsMat::Identity(m, m));
+  const GainMat K = PHt * S.ldlt().solve(ObsMat::Identity(m, m));
   const StateVec dx = K * r;
-  // Joseph form: keeps P symmetric positive with readings 1e5x sharper than the prior.
-  StateMat IKH = StateMat::Identity(na, na);
-  IKH.noalias() -= K * H;
-  StateMat Pn = IKH * Pa * IKH.transpose();
-  Pn.noalias() += var * K * K.transpose();
+  // P - K S K^T = P - K (P H^T)^T, symmetrised; its round-off is far below the
+  // LEDs' 1e-4 relative image noise (the Joseph form costs three n^3 products).
+  StateMat Pn = Pa;
+  Pn.noalias() -= K * PHt.transpose();
 
   x_ = retract(x_, dx.head(n_), options_.motion);
   P_ = 0.5 * (Pn.topLeftCorner(n_, n_) + Pn.topLeftCorner(n_, n_).transpose());
