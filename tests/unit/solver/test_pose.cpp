@@ -2,6 +2,7 @@
 
 #include <random>
 
+#include "as_built_sensor.hpp"
 #include "ypsrig/solver/pose.hpp"
 
 namespace ypsrig::solver {
@@ -41,15 +42,7 @@ Rigid random_pose(std::mt19937_64& rng) {
   return Rigid{R_tilt * rotation_from_vector(Vec3(0, 0, yaw(rng))), Vec3(xy(rng), xy(rng), z(rng))};
 }
 
-Sensor as_built_sensor() {
-  auto units = nominal_y_units(YLayout{});
-  units[0].alpha_rad = deg2rad(0.3);
-  units[1].beta_rad = deg2rad(-0.3);
-  units[2].f_mm *= 1.01;
-  units[2].y0_mm = 0.2;
-  units[1].k3_per_mm2 = 10e-3 / std::pow(14.592, 3);
-  return sensor_from_physical("as-built", CcdGeometry::tcd1304(), units);
-}
+using testing::as_built_sensor;
 
 double position_error(const Rigid& a, const Rigid& b) {
   return (a.t - b.t).norm();

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <random>
 
+#include "as_built_sensor.hpp"
 #include "ypsrig/solver/reconstruction.hpp"
 
 namespace ypsrig::solver {
@@ -14,15 +15,7 @@ std::vector<std::optional<double>> readings_of(const Sensor& s, const Vec3& p) {
   return r;
 }
 
-Sensor as_built_sensor() {
-  auto units = nominal_y_units(YLayout{});
-  units[0].alpha_rad = deg2rad(0.3);
-  units[1].beta_rad = deg2rad(-0.3);
-  units[2].f_mm *= 1.01;
-  units[2].y0_mm = 0.2;
-  units[1].k3_per_mm2 = 10e-3 / std::pow(14.592, 3);
-  return sensor_from_physical("as-built", CcdGeometry::tcd1304(), units);
-}
+using testing::as_built_sensor;
 
 // Reconstruction must invert projection up to round-off of a 3x3 solve.
 constexpr double kInverseTolMm = 1e-9;

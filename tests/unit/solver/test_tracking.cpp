@@ -8,22 +8,14 @@
 #include <limits>
 #include <random>
 
+#include "as_built_sensor.hpp"
 #include "ypsrig/solver/tracking.hpp"
 #include "ypsrig/solver/tracking_study.hpp"
 
 namespace ypsrig::solver {
 namespace {
 
-// The as-built sensor of test_pose.cpp (tilts, focal error, offset, distortion).
-Sensor as_built_sensor() {
-  auto units = nominal_y_units(YLayout{});
-  units[0].alpha_rad = deg2rad(0.3);
-  units[1].beta_rad = deg2rad(-0.3);
-  units[2].f_mm *= 1.01;
-  units[2].y0_mm = 0.2;
-  units[1].k3_per_mm2 = 10e-3 / std::pow(14.592, 3);
-  return sensor_from_physical("as-built", CcdGeometry::tcd1304(), units);
-}
+using testing::as_built_sensor;
 
 // Error-state difference a ⊟ b with tracking.hpp's layout.
 StateVec local(const TrackState& a, const TrackState& b, MotionModel m) {
