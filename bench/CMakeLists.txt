@@ -9,3 +9,15 @@ foreach(src ${YPSRIG_BENCH_SOURCES})
   # fixtures/ are read from the source tree (the benches run from anywhere).
   target_compile_definitions(${name} PRIVATE YPSRIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
+# The fleet bench: the results client and the tests' throwaway PostgreSQL cluster.
+if(TARGET bench_fleet)
+  target_link_libraries(bench_fleet PRIVATE ypsrig::results)
+  target_include_directories(bench_fleet PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  file(GLOB _pg_initdb /usr/lib/postgresql/*/bin/initdb)
+  if(_pg_initdb)
+    list(GET _pg_initdb 0 _pg_initdb)
+    get_filename_component(_pg_bin ${_pg_initdb} DIRECTORY)
+    target_compile_definitions(bench_fleet PRIVATE YPSRIG_PG_BIN="${_pg_bin}"
+                                                   YPSRIG_EXE="$<TARGET_FILE:ypsrig>")
+  endif()
+endif()

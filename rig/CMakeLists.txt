@@ -13,7 +13,10 @@ if(TARGET ypsrig::reports)
   target_link_libraries(ypsrig_rig PUBLIC ypsrig::reports)
 endif()
 
+# Fleet results (rig/results): uses the journal and the record, used by the CLI.
+add_subdirectory(results)
+
 file(GLOB YPSRIG_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(ypsrig ${YPSRIG_CLI_SOURCES})
-target_link_libraries(ypsrig PRIVATE ypsrig::rig CLI11::CLI11 ypsrig::build_flags)
+target_link_libraries(ypsrig PRIVATE ypsrig::rig ypsrig::results CLI11::CLI11 ypsrig::build_flags)
 target_compile_definitions(ypsrig PRIVATE YPSRIG_VERSION="${PROJECT_VERSION}")

@@ -4,6 +4,12 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <optional>
+#include <string>
+
+namespace ypsrig::rig::journal {
+class Journal;
+}
 
 namespace ypsrig::cli {
 
@@ -28,5 +34,14 @@ void add_validate_command(CLI::App& app, int& exit_code);
 void add_run_command(CLI::App& app, int& exit_code);
 void add_report_command(CLI::App& app, int& exit_code);
 void add_sim_command(CLI::App& app, int& exit_code);
+void add_results_command(CLI::App& app, int& exit_code);
+
+// `ypsrig run --push URL` (cmd_results.cpp): the URL is checked before the
+// run (nullopt: good; else the message, exit 2) and after the run every
+// finished run the server has not acknowledged is pushed. A failed push is
+// reported and never fails the run: the journal's outbox keeps the rest for
+// the next push.
+std::optional<std::string> check_push_url(const std::string& url);
+void push_after_run(rig::journal::Journal& journal, const std::string& url);
 
 }  // namespace ypsrig::cli

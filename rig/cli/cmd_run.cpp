@@ -54,6 +54,7 @@ struct RunArgs {
   bool batch = false;
   std::string resume;                 // RUN or "last"; "" = a new run
   std::string journal_sync = "full";  // full: power-loss durable; normal: process crash only
+  std::string push;                   // results server to forward to after the run ("" = none)
 };
 
 std::string sha_or_empty(const std::string& path) {
@@ -214,6 +215,11 @@ int run_command(const RunArgs& a) {
     for (const auto& e : parsed.errors) std::cerr << e.what() << "\n";
     return kExitBadInput;
   }
+  if (!a.push.empty())
+    if (auto bad = check_push_url(a.push)) {
+      std::cerr << "ypsrig: " << *bad << "\n";
+      return kExitBadInput;
+    }
   const auto& proc = parsed.procedure;
   const rig::RigDescription desc = rig::load_rig_file(a.rig);
   rig::RigDevices devices = rig::build_rig(desc);
@@ -397,6 +403,7 @@ int run_command(const RunArgs& a) {
               << (rep.message.empty() ? "" : "  -- " + rep.message) << "\n"
               << "record:  " << record << "\njournal: " << db << " (run " << *run_id << ")\n";
   }
+  if (!a.push.empty()) push_after_run(*journal, a.push);
   return exit_for(rep.outcome);
 }
 
@@ -431,6 +438,9 @@ void add_run_command(CLI::App& app, int& exit_code) {
                   "fsync per pose) or normal (survives a crash of ypsrig only, faster)")
       ->check(CLI::IsMember({"full", "normal"}))
       ->capture_default_str();
+  cmd->add_option("--push", a->push,
+                  "after the run, forward the journal's finished runs to this results server "
+                  "(postgresql://USER@HOST:PORT/DB); a failed push never fails the run");
   cmd->callback([a, &exit_code] { exit_code = guarded([&] { return run_command(*a); }); });
 }
 

@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
   add_frames_command(app, exit_code);
   add_report_command(app, exit_code);
   add_sim_command(app, exit_code);
+  add_results_command(app, exit_code);
   (void)exit_code;
   try {
     app.parse(argc, argv);

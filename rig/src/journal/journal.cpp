@@ -30,7 +30,7 @@ CREATE TABLE IF NOT EXISTS runs (
   sensor_path TEXT NOT NULL, sensor_sha256 TEXT NOT NULL,
   calibration_date TEXT NOT NULL, command_line TEXT NOT NULL,
   started_utc TEXT NOT NULL, finished_utc TEXT,
-  outcome TEXT NOT NULL DEFAULT 'RUNNING', message TEXT NOT NULL DEFAULT '');
+  outcome TEXT NOT NULL DEFAULT 'RUNNING', message TEXT NOT NULL DEFAULT '', uuid TEXT);
 CREATE TABLE IF NOT EXISTS steps (
   run_id INTEGER NOT NULL REFERENCES runs(id), step TEXT NOT NULL, attempt INTEGER NOT NULL,
   kind TEXT NOT NULL, outcome TEXT NOT NULL, message TEXT NOT NULL,
@@ -81,6 +81,9 @@ CREATE TABLE IF NOT EXISTS log_records (
   message TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS pose_rig_state (
   pose_id INTEGER PRIMARY KEY REFERENCES poses(id), state BLOB NOT NULL);
+CREATE TABLE IF NOT EXISTS outbox (
+  run_id INTEGER NOT NULL REFERENCES runs(id), server TEXT NOT NULL, acked_utc TEXT NOT NULL,
+  PRIMARY KEY (run_id, server)) WITHOUT ROWID;
 CREATE TABLE IF NOT EXISTS resumes (
   run_id INTEGER PRIMARY KEY REFERENCES runs(id),
   resumed_from INTEGER NOT NULL UNIQUE REFERENCES runs(id));
@@ -96,7 +99,22 @@ struct AddedColumn {
 constexpr AddedColumn kAddedColumns[] = {
     {"steps", "section", "ALTER TABLE steps ADD COLUMN section TEXT NOT NULL DEFAULT '';"},
     {"steps", "grp", "ALTER TABLE steps ADD COLUMN grp TEXT NOT NULL DEFAULT '';"},
+    {"runs", "uuid", "ALTER TABLE runs ADD COLUMN uuid TEXT;"},
 };
+
+// A random (version 4) UUID, evaluated per row by SQLite (randomblob is seeded
+// from the OS): a run's stable identity across stations and servers.
+constexpr const char* kUuidSql =
+    "lower(hex(randomblob(4)) || '-' || hex(randomblob(2)) || '-4' ||"
+    " substr(hex(randomblob(2)), 2) || '-' || substr('89ab', 1 + (abs(random()) % 4), 1) ||"
+    " substr(hex(randomblob(2)), 2) || '-' || hex(randomblob(6)))";
+// Runs of older files get their UUID on upgrade (after the added columns).
+std::string after_columns_sql() {
+  return fmt::format(
+      "UPDATE runs SET uuid = {} WHERE uuid IS NULL;"
+      "CREATE UNIQUE INDEX IF NOT EXISTS runs_uuid ON runs(uuid);",
+      kUuidSql);
+}
 
 std::string hex(const unsigned char* d, unsigned n) {
   static const char* k = "0123456789abcdef";
@@ -268,6 +286,7 @@ struct Journal::Impl {
         if (info.i64(0) == 0)
           if (auto r = exec(c.ddl); !r) return r;
       }
+      if (auto r = exec(after_columns_sql().c_str()); !r) return r;
       Stmt set(db,
                "INSERT INTO meta VALUES ('schema_version', ?) ON CONFLICT(key) DO UPDATE SET "
                "value=excluded.value");
@@ -346,11 +365,13 @@ Result<std::string> Journal::journal_mode() {
 }
 
 Result<RunId> Journal::begin_run(const RunIdentity& id) {
-  auto& s = impl_->stmt(
+  static const std::string sql = fmt::format(
       "INSERT INTO runs (procedure_name, procedure_version, serial, station, operator, "
       "software_version, procedure_path, procedure_sha256, rig_path, rig_sha256, sensor_path, "
-      "sensor_sha256, calibration_date, command_line, started_utc) "
-      "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+      "sensor_sha256, calibration_date, command_line, started_utc, uuid) "
+      "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,{})",
+      kUuidSql);
+  auto& s = impl_->stmt(sql.c_str());
   s.bind(id.procedure_name).bind(id.procedure_version).bind(id.serial).bind(id.station);
   s.bind(id.operator_name).bind(id.software_version).bind(id.procedure_path);
   s.bind(id.procedure_sha256).bind(id.rig_path).bind(id.rig_sha256).bind(id.sensor_path);
@@ -419,7 +440,7 @@ namespace {
 constexpr const char* kRunColumns =
     "SELECT id, procedure_name, procedure_version, serial, station, operator, software_version, "
     "procedure_path, procedure_sha256, rig_path, rig_sha256, sensor_path, sensor_sha256, "
-    "calibration_date, command_line, started_utc, finished_utc, outcome, message FROM runs";
+    "calibration_date, command_line, started_utc, finished_utc, outcome, message, uuid FROM runs";
 
 RunSummary read_run(const Stmt& s) {
   RunSummary r;
@@ -443,6 +464,7 @@ RunSummary read_run(const Stmt& s) {
   r.finished_utc = s.text(16);
   r.outcome = outcome_from_string(s.text(17)).value_or(Outcome::kError);
   r.message = s.text(18);
+  r.uuid = s.text(19);
   return r;
 }
 }  // namespace
@@ -847,6 +869,25 @@ Result<std::vector<LogRecord>> Journal::logs(RunId run) {
         {s.text(0), s.i64(1), s.text(2), s.text(3), static_cast<int>(s.i64(4)), s.text(5)});
   if (rc != SQLITE_DONE) return fail(s.error());
   return out;
+}
+
+Result<std::vector<RunId>> Journal::not_acknowledged(const std::string& server) {
+  auto& s = impl_->stmt(
+      "SELECT id FROM runs WHERE outcome <> 'RUNNING' AND id NOT IN (SELECT run_id FROM outbox "
+      "WHERE server=?) ORDER BY id");
+  s.bind(server);
+  std::vector<RunId> out;
+  int rc;
+  while ((rc = s.step()) == SQLITE_ROW) out.push_back(s.i64(0));
+  if (rc != SQLITE_DONE) return fail(s.error());
+  return out;
+}
+
+Result<void> Journal::acknowledge(RunId run, const std::string& server) {
+  auto& s = impl_->stmt(
+      "INSERT INTO outbox (run_id, server, acked_utc) VALUES (?,?,?) ON CONFLICT DO NOTHING");
+  s.bind(run).bind(server).bind(utc_now());
+  return impl_->done(s);
 }
 
 Result<int> Journal::schema_version() {

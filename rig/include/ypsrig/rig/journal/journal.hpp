@@ -26,6 +26,7 @@
 //
 // Versions: 1 (no section/group, no models, logs, LEDs or attachments, no
 // rig states or resumes); 2 (development files with only one of the two);
+// 3 (no run UUID, no outbox: an upgrade gives every run a random UUID);
 // open() upgrades an older file in place (new tables, new columns with
 // defaults; nothing is lost) and refuses a newer one (kInvalidArgument).
 //
@@ -50,7 +51,7 @@ namespace ypsrig::rig::journal {
 
 using RunId = std::int64_t;
 
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 
 enum class Durability { kProcessCrash, kPowerLoss };
 
@@ -77,6 +78,9 @@ struct RunSummary {
   Outcome outcome = Outcome::kRunning;
   std::string finished_utc;
   std::string message;
+  // The run's stable identity (random UUID v4, lower-case, set by
+  // begin_run()): the same run on every server it is pushed to.
+  std::string uuid;
 };
 
 struct StepRecord {
@@ -262,6 +266,13 @@ class Journal {
   Result<std::vector<AttachmentRecord>> attachments(RunId run);
   Result<void> add_log(RunId run, const LogRecord& l);
   Result<std::vector<LogRecord>> logs(RunId run);
+  // The outbox (rig/results): which finished runs (outcome not RUNNING) the
+  // results server `server` (an opaque key, e.g. "host:port/db") has not yet
+  // acknowledged, in run order; acknowledge() records that it has (again:
+  // no-op).
+  Result<std::vector<RunId>> not_acknowledged(const std::string& server);
+  Result<void> acknowledge(RunId run, const std::string& server);
+
   // The file's schema version (kSchemaVersion after open()).
   Result<int> schema_version();
 
