@@ -52,11 +52,16 @@ int main(int argc, char** argv) {
   int stations = 4, runs = 100, measurements = 25, poses = 40, queries = 50;
   for (int i = 1; i + 1 < argc; i += 2) {
     const int v = std::atoi(argv[i + 1]);
-    if (!std::strcmp(argv[i], "--stations")) stations = v;
-    else if (!std::strcmp(argv[i], "--runs")) runs = v;
-    else if (!std::strcmp(argv[i], "--measurements")) measurements = v;
-    else if (!std::strcmp(argv[i], "--poses")) poses = v;
-    else if (!std::strcmp(argv[i], "--queries")) queries = v;
+    if (!std::strcmp(argv[i], "--stations"))
+      stations = v;
+    else if (!std::strcmp(argv[i], "--runs"))
+      runs = v;
+    else if (!std::strcmp(argv[i], "--measurements"))
+      measurements = v;
+    else if (!std::strcmp(argv[i], "--poses"))
+      poses = v;
+    else if (!std::strcmp(argv[i], "--queries"))
+      queries = v;
     else {
       std::fprintf(stderr, "bench_fleet: unknown option %s\n", argv[i]);
       return 2;
@@ -70,12 +75,15 @@ int main(int argc, char** argv) {
   cluster.admin(
       "CREATE ROLE ypsrig_owner LOGIN; CREATE ROLE ypsrig_station NOLOGIN; "
       "CREATE ROLE ypsrig_reader NOLOGIN; CREATE ROLE station LOGIN IN ROLE ypsrig_station; "
-      "CREATE ROLE quality LOGIN IN ROLE ypsrig_reader; CREATE DATABASE fleet OWNER ypsrig_owner");
+      "CREATE ROLE quality LOGIN IN ROLE ypsrig_reader");
+  cluster.admin("CREATE DATABASE fleet OWNER ypsrig_owner");
   {
-    auto c = results::Connection::open(*results::parse_server_url(cluster.url("ypsrig_owner", "fleet")));
+    auto c =
+        results::Connection::open(*results::parse_server_url(cluster.url("ypsrig_owner", "fleet")));
     if (!c || !results::migrate(*c)) return 3;
   }
-  const fs::path dir = fs::temp_directory_path() / ("ypsrig-bench-fleet-" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("ypsrig-bench-fleet-" + std::to_string(::getpid()));
   fs::create_directories(dir);
 
   // 1. Journals: station s, run k starts at base + k * (30 days / R).
@@ -91,8 +99,11 @@ int main(int argc, char** argv) {
         std::mt19937 rng(static_cast<unsigned>(1000 + s));  // seeded per station
         std::normal_distribution<double> noise(1.0, 0.1);
         for (int k = 0; k < runs; ++k) {
-          testing::SyntheticRun r{fmt::format("YPS-{:02}{:05}", s, k), fmt::format("st{:02}", s),
-                                  reports::iso_utc(base + k * step_ms), {}, poses};
+          testing::SyntheticRun r{fmt::format("YPS-{:02}{:05}", s, k),
+                                  fmt::format("st{:02}", s),
+                                  reports::iso_utc(base + k * step_ms),
+                                  {},
+                                  poses};
           for (int m = 0; m < measurements; ++m)
             r.measurements.push_back({fmt::format("m{:02}", m), noise(rng), 1.5});
           testing::journal_run(*j, r);
@@ -151,8 +162,8 @@ int main(int argc, char** argv) {
     const auto sn = fmt::format("YPS-{:02}{:05}", rng() % static_cast<unsigned>(stations),
                                 rng() % static_cast<unsigned>(runs));
     auto t = Clock::now();
-    if (std::system((std::string(YPSRIG_EXE) + " results query --from " + reader + " --serial " + sn +
-                     " --format json >/dev/null")
+    if (std::system((std::string(YPSRIG_EXE) + " results query --from " + reader + " --serial " +
+                     sn + " --format json >/dev/null")
                         .c_str()) != 0)
       std::fprintf(stderr, "query CLI failed\n");
     q_cli.push_back(ms_since(t));
@@ -176,10 +187,11 @@ int main(int argc, char** argv) {
   std::printf("spc, one measurand over a month, %zu samples (library): p50 %.1f ms, p95 %.1f ms\n",
               spc_n, percentile(spc_lib, 0.5), percentile(spc_lib, 0.95));
   if (!q_cli.empty()) {
-    std::printf("ypsrig results query --serial (process, connect included): p50 %.1f ms, p95 %.1f ms\n",
-                percentile(q_cli, 0.5), percentile(q_cli, 0.95));
-    std::printf("ypsrig results spc (process): p50 %.1f ms, p95 %.1f ms\n", percentile(spc_cli, 0.5),
-                percentile(spc_cli, 0.95));
+    std::printf(
+        "ypsrig results query --serial (process, connect included): p50 %.1f ms, p95 %.1f ms\n",
+        percentile(q_cli, 0.5), percentile(q_cli, 0.95));
+    std::printf("ypsrig results spc (process): p50 %.1f ms, p95 %.1f ms\n",
+                percentile(spc_cli, 0.5), percentile(spc_cli, 0.95));
   }
   std::printf("targets: query p95 <= 50 ms, spc p95 <= 500 ms\n");
   return pushed == stations * runs ? 0 : 1;

@@ -154,7 +154,8 @@ void add_results_command(CLI::App& app, int& exit_code) {
   auto* results = app.add_subcommand(
       "results", "Fleet results on a PostgreSQL server: push a journal's runs, query, SPC");
   results->require_subcommand(1);
-  const char* url_help = "server: postgresql://USER@HOST:PORT/DB (password: ~/.pgpass or PGPASSWORD)";
+  const char* url_help =
+      "server: postgresql://USER@HOST:PORT/DB (password: ~/.pgpass or PGPASSWORD)";
 
   auto* push = results->add_subcommand(
       "push", "Upload every finished run the server has not acknowledged (idempotent)");
@@ -178,7 +179,8 @@ void add_results_command(CLI::App& app, int& exit_code) {
       ->check(CLI::IsMember({"json", "csv", "table"}))
       ->capture_default_str();
   query->add_option("-o,--output", q->out, "output file (default stdout)");
-  query->callback([q, &exit_code] { exit_code = with_bad_input([&] { return query_command(*q); }); });
+  query->callback(
+      [q, &exit_code] { exit_code = with_bad_input([&] { return query_command(*q); }); });
 
   auto* spc = results->add_subcommand(
       "spc", "Mean, sigma, Cp/Cpk, yield and Western Electric run rules of one measurand");
@@ -188,7 +190,8 @@ void add_results_command(CLI::App& app, int& exit_code) {
       ->required();
   spc->add_option("--station", s->station, "only this station");
   spc->add_option("--step", s->step, "only this procedure step");
-  spc->add_option("--since", s->since, "samples of runs started at or after: YYYY-MM-DD or ISO-8601 UTC");
+  spc->add_option("--since", s->since,
+                  "samples of runs started at or after: YYYY-MM-DD or ISO-8601 UTC");
   spc->add_option("--baseline", s->baseline,
                   "centre line, control limits and run rules from the first N samples (a period "
                   "in control); 0 = all")

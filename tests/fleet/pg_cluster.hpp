@@ -39,7 +39,9 @@ class PgCluster {
     return "";
 #endif
   }
-  static bool available() { return !bin_dir().empty() && std::filesystem::exists(bin_dir() + "/initdb"); }
+  static bool available() {
+    return !bin_dir().empty() && std::filesystem::exists(bin_dir() + "/initdb");
+  }
 
   PgCluster() {
     char tmpl[] = "/tmp/ypsrig-pg-XXXXXX";
@@ -59,7 +61,8 @@ class PgCluster {
     start();
   }
   ~PgCluster() {
-    if (running_) (void)std::system((as_user_ + pg_ctl() + " -m immediate -w stop >/dev/null 2>&1").c_str());
+    if (running_)
+      (void)std::system((as_user_ + pg_ctl() + " -m immediate -w stop >/dev/null 2>&1").c_str());
     std::error_code ec;
     std::filesystem::remove_all(dir_, ec);
   }
@@ -67,8 +70,9 @@ class PgCluster {
   PgCluster& operator=(const PgCluster&) = delete;
 
   void start() {
-    sh(as_user_ + pg_ctl() + " -l " + dir_ + "/server.log -w -t 60 -o \"-p " + std::to_string(port_) +
-           " -k " + dir_ + " -c listen_addresses=127.0.0.1 -c fsync=off -c max_connections=60\" start" +
+    sh(as_user_ + pg_ctl() + " -l " + dir_ + "/server.log -w -t 60 -o \"-p " +
+           std::to_string(port_) + " -k " + dir_ +
+           " -c listen_addresses=127.0.0.1 -c fsync=off -c max_connections=60\" start" +
            " >/dev/null 2>&1",
        "pg_ctl start");
     running_ = true;
@@ -76,12 +80,15 @@ class PgCluster {
   // immediate: the postmaster and every backend die at once (SIGQUIT), as
   // in a crash; open transactions are lost, committed ones are not.
   void stop(bool immediate) {
-    sh(as_user_ + pg_ctl() + (immediate ? " -m immediate" : " -m fast") + " -w stop >/dev/null 2>&1",
+    sh(as_user_ + pg_ctl() + (immediate ? " -m immediate" : " -m fast") +
+           " -w stop >/dev/null 2>&1",
        "pg_ctl stop");
     running_ = false;
   }
 
-  int port() const { return port_; }
+  int port() const {
+    return port_;
+  }
   std::string url(const std::string& user, const std::string& db, int port = 0) const {
     return "postgresql://" + user + "@127.0.0.1:" + std::to_string(port ? port : port_) + "/" + db;
   }
@@ -115,8 +122,12 @@ class PgCluster {
   }
 
  private:
-  std::string data() const { return dir_ + "/data"; }
-  std::string pg_ctl() const { return bin_dir() + "/pg_ctl -D " + data(); }
+  std::string data() const {
+    return dir_ + "/data";
+  }
+  std::string pg_ctl() const {
+    return bin_dir() + "/pg_ctl -D " + data();
+  }
   void sh(const std::string& cmd, const std::string& what) const {
     if (std::system(cmd.c_str()) != 0)
       throw std::runtime_error(what + " failed (see " + dir_ + "): " + cmd);

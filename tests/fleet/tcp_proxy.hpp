@@ -103,6 +103,7 @@ class TcpProxy {
   std::mutex mutex_;
   std::vector<int> open_;
   std::vector<std::thread> pipes_;
+  std::thread accept_thread_;
 };
 
 }  // namespace ypsrig::testing

@@ -11,6 +11,9 @@
 #include <cmath>
 #include <filesystem>
 #include <random>
+#include <set>
+
+#include <fmt/format.h>
 
 #include "fleet/pg_cluster.hpp"
 #include "fleet/synthetic_runs.hpp"
@@ -98,7 +101,8 @@ class Fleet : public ::testing::Test {
                                     const std::string& serial_prefix = "YPS-") {
     std::vector<std::string> uuids;
     for (int k = 0; k < n; ++k) {
-      SyntheticRun r{serial_prefix + std::to_string(100000 + k), station,
+      SyntheticRun r{serial_prefix + std::to_string(100000 + k),
+                     station,
                      fmt::format("2026-12-{:02}T08:{:02}:00.000Z", 1 + k % 28, k % 60),
                      {{"point_error_mm", 0.1 * k}, {"position_error_mm", 0.2}, {"repeat_mm", 0.01}},
                      kPoses};
@@ -156,9 +160,9 @@ TEST_F(Fleet, TheStationRoleMayInsertAndReadButNotChangeOrDelete) {
   ASSERT_TRUE(results::push(j, url("station1")).complete()) << "INSERT and SELECT suffice";
   auto c = results::Connection::open(url("station1"));
   ASSERT_TRUE(c);
-  for (const char* sql : {"UPDATE ypsrig.runs SET outcome='PASS'", "DELETE FROM ypsrig.poses",
-                          "TRUNCATE ypsrig.runs", "DROP TABLE ypsrig.steps",
-                          "CREATE TABLE ypsrig.x (a int)"}) {
+  for (const char* sql :
+       {"UPDATE ypsrig.runs SET outcome='PASS'", "DELETE FROM ypsrig.poses", "TRUNCATE ypsrig.runs",
+        "DROP TABLE ypsrig.steps", "CREATE TABLE ypsrig.x (a int)"}) {
     auto r = c->exec(sql);
     ASSERT_FALSE(r) << sql;
     EXPECT_NE(r.error().message.find("SQLSTATE 42501"), std::string::npos) << r.error().message;
@@ -307,14 +311,18 @@ TEST_F(Fleet, QueryAndSpcOnKnownData) {
   auto st2 = open_journal("st2");
   for (int k = 0; k < 30; ++k) {
     values.push_back(noise(rng) + (k >= 20 ? 0.4 : 0.0));
-    journal_run(st1, {fmt::format("YPS-{:06}", k), "st1",
+    journal_run(st1, {fmt::format("YPS-{:06}", k),
+                      "st1",
                       fmt::format("2026-11-{:02}T10:00:00.000Z", 1 + k),
-                      {{"position_error_mm", values.back(), 1.3}}, 1});
+                      {{"position_error_mm", values.back(), 1.3}},
+                      1});
   }
   for (int k = 0; k < 5; ++k)
-    journal_run(st2, {fmt::format("YPS-9{:05}", k), "st2",
+    journal_run(st2, {fmt::format("YPS-9{:05}", k),
+                      "st2",
                       fmt::format("2026-11-{:02}T11:00:00.000Z", 1 + k),
-                      {{"position_error_mm", 9.0, 1.3}}, 1});
+                      {{"position_error_mm", 9.0, 1.3}},
+                      1});
   ASSERT_TRUE(results::push(st1, url("station1")).complete());
   ASSERT_TRUE(results::push(st2, url("station2")).complete());
 
@@ -343,8 +351,10 @@ TEST_F(Fleet, QueryAndSpcOnKnownData) {
   EXPECT_NEAR(j["cp"].get<double>(), 1.3 / (6 * sigma_w), kPrinted);
   EXPECT_NEAR(j["yield"].get<double>(), passed / 30.0, kPrinted);
   // Limits from all values: the drift moves the centre, the in-control
-  // part below it is flagged too. With the in-control period as baseline,
-  // the drift is flagged, and only after it began.
+  // part below it is flagged too. With the in-control period as baseline
+  // the drift (8 sigma of the noise) puts every drifted sample beyond 3
+  // sigma (rule 1), and no sample before it. (Rules 2-4 may raise a false
+  // alarm in control: their in-control run length is finite.)
   bool early = false;
   for (const auto& v : j["violations"]) early = early || v["sample"].get<int>() < 20;
   EXPECT_TRUE(early) << r.output;
@@ -352,16 +362,20 @@ TEST_F(Fleet, QueryAndSpcOnKnownData) {
                             " --measurement position_error_mm --station st1 --baseline 20");
   ASSERT_EQ(b.code, 0) << b.output;
   const auto jb = nlohmann::json::parse(b.output);
-  ASSERT_FALSE(jb["violations"].empty()) << b.output;
+  std::set<int> beyond_3_sigma;
   for (const auto& v : jb["violations"])
-    EXPECT_GE(v["sample"].get<int>(), 20) << v.dump();
+    if (v["rule"] == 1) beyond_3_sigma.insert(v["sample"].get<int>());
+  std::set<int> drifted;
+  for (int k = 20; k < 30; ++k) drifted.insert(k);
+  EXPECT_EQ(beyond_3_sigma, drifted) << b.output;
   EXPECT_EQ(jb["baseline"], 20);
 
   const auto all = run_ypsrig("results spc --from " + g_cluster->url("quality", db_) +
                               " --measurement position_error_mm --format json");
   EXPECT_EQ(nlohmann::json::parse(all.output)["samples"], 35) << "both stations";
-  const auto since = run_ypsrig("results spc --from " + g_cluster->url("quality", db_) +
-                                " --measurement position_error_mm --station st1 --since 2026-11-21");
+  const auto since =
+      run_ypsrig("results spc --from " + g_cluster->url("quality", db_) +
+                 " --measurement position_error_mm --station st1 --since 2026-11-21");
   EXPECT_EQ(nlohmann::json::parse(since.output)["samples"], 10);
   const auto html = run_ypsrig("results spc --from " + g_cluster->url("quality", db_) +
                                " --measurement position_error_mm --format html");

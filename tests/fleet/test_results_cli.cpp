@@ -2,8 +2,8 @@
 // says what is wrong, and never the password; an unreachable server: exit 3.
 #include <gtest/gtest.h>
 
-#include "support/run_command.hpp"
 #include "fleet/pg_cluster.hpp"
+#include "support/run_command.hpp"
 
 namespace ypsrig::testing {
 namespace {
@@ -11,7 +11,7 @@ namespace {
 const std::string kSecret = "hunter2pw";
 
 TEST(ResultsCli, ABadUrlIsExit2WithoutThePassword) {
-  for (const std::string args :
+  for (const std::string& args :
        {"results query --from 'mysql://st:" + kSecret + "@h/db'",
         "results query --from 'postgresql://st:" + kSecret + "@h:99999/db'",
         "results spc --measurement x --from 'postgresql://st:" + kSecret + "@h/db?bad=1'",
@@ -31,8 +31,8 @@ TEST(ResultsCli, ABadSinceIsExit2) {
 
 TEST(ResultsCli, AnUnreachableServerIsExit3WithoutThePassword) {
   const int port = PgCluster::free_port();  // nobody listens there
-  const auto r = run_ypsrig("results query --from 'postgresql://st:" + kSecret + "@127.0.0.1:" +
-                            std::to_string(port) + "/db?connect_timeout=2'");
+  const auto r = run_ypsrig("results query --from 'postgresql://st:" + kSecret +
+                            "@127.0.0.1:" + std::to_string(port) + "/db?connect_timeout=2'");
   EXPECT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("postgresql://st@127.0.0.1:" + std::to_string(port) + "/db"),
             std::string::npos)

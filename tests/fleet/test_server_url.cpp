@@ -57,14 +57,17 @@ TEST(ServerUrl, BadUrlsNameWhatIsWrong) {
       {"postgresql://@h/db", "empty USER"},
       {"postgresql://u@h:0/db", "PORT '0'"},
       {"postgresql://u@h:65536/db", "PORT '65536'"},
-      {"postgresql://u@h:54x/db", "PORT '54x'"},
-      {"postgresql://u@h:/db", "PORT ''"},
-      {"postgresql://u@h/", "DB ''"},
-      {"postgresql://u@h/a/b", "DB 'a/b'"},
-      {"postgresql://u@h/db%zz", "DB"},
-      {"postgresql://u@ho$t/db", "HOST 'ho$t'"},
+      {"postgresql://u@h:54x/db", "PORT is not a number"},
+      {"postgresql://u@h:/db", "PORT is not a number"},
+      {"postgresql://u@h:x1/db", "PORT is not a number"},
+      {"postgresql://u@h/", "an empty DB"},
+      {"postgresql://u@h/a/b", "a '/' in DB"},
+      {"postgresql://u@h/db%zz", "bad %-escape in DB"},
+      {"postgresql://u@ho$t/db", "HOST is not a host name"},
       {"postgresql://u@h/db?foo=1", "unknown parameter 'foo'"},
       {"postgresql://u@h/db?sslmode", "not KEY=VALUE"},
+      {"postgresql://u@h/db?Secret=1", "unknown parameter (accepted"},
+      {"st:pw@h/db://x", "no postgresql:// scheme"},
       {"postgresql://u@h/db?password=x", "a password parameter"},
       {"postgresql://u@/db", "empty HOST"},
       {"postgresql://u@h/d b", "space or control"},
@@ -90,7 +93,9 @@ TEST(ServerUrl, MutatedUrlsNeverLeakThePassword) {
       "postgresql://st:" + kSecret + "@@h/db?sslmode=disable",
       "postgres://st:" + kSecret + "@[::1]:1/x?host=/tmp",
   };
-  const std::string alphabet = ":/@?&=%[]#$ \t\n\x01\xff" "09azAZ.-_";
+  const std::string alphabet =
+      ":/@?&=%[]#$ \t\n\x01\xff"
+      "09azAZ.-_";
   std::mt19937 rng(17);  // seeded: the same hostile set every run
   constexpr int kCases = 20000;
   int refused = 0;

@@ -64,8 +64,9 @@ TEST(Spc, FewerThanTwoValuesLeaveSigmaUndefined) {
   EXPECT_TRUE(s.violations.empty());
 }
 
-// A base series alternating around 0 (mean ~0, moving ranges 2 -> within
-// sigma 2/1.128 ~ 1.77) with a pattern written over it.
+// A base series alternating around 0 (moving ranges 2 -> within sigma
+// 2/1.128 ~ 1.77) with a pattern written over it after the baseline.
+constexpr std::size_t kBaseline = 20;
 std::vector<double> alternating(std::size_t n) {
   std::vector<double> v;
   for (std::size_t i = 0; i < n; ++i) v.push_back(i % 2 ? 1.0 : -1.0);
@@ -75,7 +76,8 @@ std::vector<double> alternating(std::size_t n) {
 TEST(Spc, Rule1OnePointBeyondThreeSigma) {
   auto v = alternating(40);
   v[30] = 40;
-  const auto s = spc_summary(series(v, -100, 100));
+  const auto s = spc_summary(series(v, -100, 100), kBaseline);
+  EXPECT_NEAR(s.center, 0, kExact);
   EXPECT_NE(rules_at(s, 30), std::vector<int>{}) << "sigma_within " << s.sigma_within;
   EXPECT_EQ(rules_at(s, 30).front(), 1);
   EXPECT_TRUE(rules_at(s, 29).empty());
@@ -83,11 +85,14 @@ TEST(Spc, Rule1OnePointBeyondThreeSigma) {
 
 TEST(Spc, Rule4EightOnOneSide) {
   auto v = alternating(40);
-  for (int i = 20; i < 28; ++i) v[static_cast<std::size_t>(i)] = 0.5;  // small, all above the mean
-  const auto s = spc_summary(series(v, -100, 100));
-  EXPECT_TRUE(rules_at(s, 26).empty()) << "7 in a row is not yet a run";
-  const auto at27 = rules_at(s, 27);
-  EXPECT_NE(std::find(at27.begin(), at27.end(), 4), at27.end());
+  // Small values, all above the centre, after v[20] = -1.
+  for (std::size_t i = 21; i < 29; ++i) v[i] = 0.5;
+  const auto s = spc_summary(series(v, -100, 100), kBaseline);
+  EXPECT_TRUE(rules_at(s, 27).empty()) << "7 in a row is not yet a run";
+  const auto at28 = rules_at(s, 28);
+  EXPECT_NE(std::find(at28.begin(), at28.end(), 4), at28.end());
+  // Without a baseline the run moves the centre it is judged against.
+  EXPECT_GT(spc_summary(series(v, -100, 100)).center, s.center);
 }
 
 TEST(Spc, Rules2And3ShiftsOfTwoAndOneSigma) {
@@ -96,7 +101,8 @@ TEST(Spc, Rules2And3ShiftsOfTwoAndOneSigma) {
   // Two of three beyond 2 sigma (below), then four of five beyond 1 sigma (above).
   v[30] = -2.6 * sw, v[31] = -1.0, v[32] = -2.6 * sw;
   v[45] = 1.6 * sw, v[46] = 1.6 * sw, v[47] = -1.0, v[48] = 1.6 * sw, v[49] = 1.6 * sw;
-  const auto s = spc_summary(series(v, -100, 100));
+  const auto s = spc_summary(series(v, -100, 100), kBaseline);
+  EXPECT_TRUE(rules_at(s, 31).empty());
   const auto at32 = rules_at(s, 32), at49 = rules_at(s, 49);
   EXPECT_NE(std::find(at32.begin(), at32.end(), 2), at32.end());
   EXPECT_NE(std::find(at49.begin(), at49.end(), 3), at49.end());

@@ -59,15 +59,12 @@ Result<Connection> Connection::open(const ServerUrl& url) {
   impl->url = url;
   // Keywords, not a conninfo string: no quoting of user-supplied values.
   std::vector<std::pair<std::string, std::string>> kv = {
-      {"user", url.user},
-      {"dbname", url.dbname},
-      {"port", std::to_string(url.port)},
-      {"connect_timeout", "5"},
-      {"application_name", "ypsrig"},
+      {"user", url.user},       {"dbname", url.dbname},         {"port", std::to_string(url.port)},
+      {"connect_timeout", "5"}, {"application_name", "ypsrig"},
   };
-  if (!url.host.empty()) kv.emplace_back("host", url.host.front() == '['
-                                                     ? url.host.substr(1, url.host.size() - 2)
-                                                     : url.host);
+  if (!url.host.empty())
+    kv.emplace_back("host",
+                    url.host.front() == '[' ? url.host.substr(1, url.host.size() - 2) : url.host);
   if (!url.password.empty()) kv.emplace_back("password", url.password);
   for (const auto& [k, v] : url.params) kv.emplace_back(k, v);  // later keywords win
   std::vector<const char*> keys, values;
@@ -92,8 +89,12 @@ Result<Connection> Connection::open(const ServerUrl& url) {
 Result<Rows> Connection::exec(const std::string& sql, const std::vector<Param>& params) {
   std::vector<const char*> values;
   for (const auto& p : params) values.push_back(p ? p->c_str() : nullptr);
-  PgResult r(PQexecParams(impl_->conn, sql.c_str(), static_cast<int>(values.size()), nullptr,
-                          values.data(), nullptr, nullptr, 0));
+  // Without parameters: the simple protocol, which also takes several
+  // statements at once (the migrations).
+  PgResult r(params.empty()
+                 ? PQexec(impl_->conn, sql.c_str())
+                 : PQexecParams(impl_->conn, sql.c_str(), static_cast<int>(values.size()), nullptr,
+                                values.data(), nullptr, nullptr, 0));
   const auto status = r ? PQresultStatus(r.get()) : PGRES_FATAL_ERROR;
   if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK)
     return fail(impl_->error(r.get(), sql.substr(0, 80)));
@@ -105,8 +106,9 @@ Result<Rows> Connection::exec(const std::string& sql, const std::vector<Param>& 
     auto& row = out.rows[static_cast<std::size_t>(i)];
     row.reserve(static_cast<std::size_t>(nc));
     for (int c = 0; c < nc; ++c)
-      row.push_back(PQgetisnull(r.get(), i, c) ? std::nullopt
-                                               : std::optional<std::string>(PQgetvalue(r.get(), i, c)));
+      row.push_back(PQgetisnull(r.get(), i, c)
+                        ? std::nullopt
+                        : std::optional<std::string>(PQgetvalue(r.get(), i, c)));
   }
   return out;
 }

@@ -61,24 +61,37 @@ struct RunRows {
 nlohmann::json traceability(const jr::RunSummary& s, const reports::Record& rec) {
   nlohmann::json t;
   t["metadata"] = rec.metadata;
-  t["files"] = {{"procedure", {{"path", s.identity.procedure_path}, {"sha256", s.identity.procedure_sha256}}},
-                {"rig", {{"path", s.identity.rig_path}, {"sha256", s.identity.rig_sha256}}},
-                {"sensor", {{"path", s.identity.sensor_path}, {"sha256", s.identity.sensor_sha256}}}};
+  t["files"] = {
+      {"procedure", {{"path", s.identity.procedure_path}, {"sha256", s.identity.procedure_sha256}}},
+      {"rig", {{"path", s.identity.rig_path}, {"sha256", s.identity.rig_sha256}}},
+      {"sensor", {{"path", s.identity.sensor_path}, {"sha256", s.identity.sensor_sha256}}}};
   t["attachments"] = nlohmann::json::array();
   for (const auto& a : rec.attachments)
-    t["attachments"].push_back(
-        {{"name", a.name}, {"path", a.path}, {"mimetype", a.mimetype}, {"sha256", a.sha256}, {"size", a.size}});
+    t["attachments"].push_back({{"name", a.name},
+                                {"path", a.path},
+                                {"mimetype", a.mimetype},
+                                {"sha256", a.sha256},
+                                {"size", a.size}});
   t["sensor_models"] = nlohmann::json::array();
   for (const auto& m : rec.sensor_models)
-    t["sensor_models"].push_back({{"source", m.source}, {"step", m.step}, {"attempt", m.attempt},
-                                  {"path", m.path}, {"sha256", m.sha256},
-                                  {"created_utc", m.created_utc}, {"model", m.model},
-                                  {"points", m.points}, {"design_verdict", m.design_verdict}});
+    t["sensor_models"].push_back({{"source", m.source},
+                                  {"step", m.step},
+                                  {"attempt", m.attempt},
+                                  {"path", m.path},
+                                  {"sha256", m.sha256},
+                                  {"created_utc", m.created_utc},
+                                  {"model", m.model},
+                                  {"points", m.points},
+                                  {"design_verdict", m.design_verdict}});
   t["placements"] = nlohmann::json::array();
   for (const auto& p : rec.placements)
-    t["placements"].push_back({{"source", p.source}, {"step", p.step}, {"attempt", p.attempt},
-                               {"mount", p.mount}, {"base", p.base},
-                               {"rms_mm", std::isnan(p.rms_mm) ? nlohmann::json() : nlohmann::json(p.rms_mm)}});
+    t["placements"].push_back(
+        {{"source", p.source},
+         {"step", p.step},
+         {"attempt", p.attempt},
+         {"mount", p.mount},
+         {"base", p.base},
+         {"rms_mm", std::isnan(p.rms_mm) ? nlohmann::json() : nlohmann::json(p.rms_mm)}});
   return t;
 }
 
@@ -119,9 +132,10 @@ Result<RunRows> rows_of(jr::Journal& j, jr::RunId id) {
                 number(m.limits.tolerance), number(m.limits.marginal), m.statistic,
                 reports::to_string(m.outcome), m.marginal ? "t" : "f", i.station, i.started_utc});
     for (const auto& p : ph.poses)
-      copy_row(r.poses, {s->uuid, ph.name, attempt, std::to_string(p.index), std::to_string(p.repeat),
-                         array_literal(p.commanded), array_literal(p.actual), array_literal(p.truth),
-                         array_literal(p.solved), p.status, std::to_string(p.t_ns)});
+      copy_row(r.poses,
+               {s->uuid, ph.name, attempt, std::to_string(p.index), std::to_string(p.repeat),
+                array_literal(p.commanded), array_literal(p.actual), array_literal(p.truth),
+                array_literal(p.solved), p.status, std::to_string(p.t_ns)});
   }
   return r;
 }

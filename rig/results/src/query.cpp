@@ -83,8 +83,8 @@ Result<std::vector<RunRow>> query_runs(Connection& c, const RunQuery& q) {
   std::vector<RunRow> out;
   std::map<std::string, std::size_t> by_uuid;
   for (const auto& r : rows->rows) {
-    RunRow run{str(r[0]), str(r[1]), str(r[2]), str(r[3]), str(r[4]), str(r[5]), str(r[6]),
-               str(r[7]), str(r[8]), {}};
+    RunRow run{str(r[0]), str(r[1]), str(r[2]), str(r[3]), str(r[4]),
+               str(r[5]), str(r[6]), str(r[7]), str(r[8]), {}};
     by_uuid[run.run_uuid] = out.size();
     out.push_back(std::move(run));
   }
@@ -99,8 +99,11 @@ Result<std::vector<RunRow>> query_runs(Connection& c, const RunQuery& q) {
       {uuids});
   if (!ms) return fail(ms.error());
   for (const auto& r : ms->rows) {
-    MeasurementRow m{str(r[1]), std::atoi(str(r[2]).c_str()), str(r[3]), num(r[4]), str(r[5]),
-                     opt(r[6]), opt(r[7]), str(r[8]), str(r[9]) == "t"};
+    MeasurementRow m{str(r[1]),       std::atoi(str(r[2]).c_str()),
+                     str(r[3]),       num(r[4]),
+                     str(r[5]),       opt(r[6]),
+                     opt(r[7]),       str(r[8]),
+                     str(r[9]) == "t"};
     out[by_uuid.at(str(r[0]))].measurements.push_back(std::move(m));
   }
   return out;
@@ -109,10 +112,13 @@ Result<std::vector<RunRow>> query_runs(Connection& c, const RunQuery& q) {
 std::string runs_json(const std::vector<RunRow>& runs, bool with_measurements) {
   auto j = nlohmann::json::array();
   for (const auto& r : runs) {
-    nlohmann::json o = {{"run_uuid", r.run_uuid},     {"serial", r.serial},
-                        {"station", r.station},       {"procedure", r.procedure},
+    nlohmann::json o = {{"run_uuid", r.run_uuid},
+                        {"serial", r.serial},
+                        {"station", r.station},
+                        {"procedure", r.procedure},
                         {"procedure_version", r.procedure_version},
-                        {"operator", r.operator_name}, {"outcome", r.outcome},
+                        {"operator", r.operator_name},
+                        {"outcome", r.outcome},
                         {"started_utc", r.started_utc},
                         {"finished_utc", r.finished_utc.empty() ? nlohmann::json()
                                                                 : nlohmann::json(r.finished_utc)}};
@@ -123,10 +129,15 @@ std::string runs_json(const std::vector<RunRow>& runs, bool with_measurements) {
           return v ? nlohmann::json(*v) : nlohmann::json();
         };
         o["measurements"].push_back(
-            {{"step", m.step}, {"attempt", m.attempt}, {"name", m.name},
+            {{"step", m.step},
+             {"attempt", m.attempt},
+             {"name", m.name},
              {"value", std::isfinite(m.value) ? nlohmann::json(m.value) : nlohmann::json()},
-             {"unit", m.unit}, {"min", lim(m.min)}, {"max", lim(m.max)},
-             {"outcome", m.outcome}, {"marginal", m.marginal}});
+             {"unit", m.unit},
+             {"min", lim(m.min)},
+             {"max", lim(m.max)},
+             {"outcome", m.outcome},
+             {"marginal", m.marginal}});
       }
     }
     j.push_back(std::move(o));
@@ -141,10 +152,10 @@ std::string runs_csv(const std::vector<RunRow>& runs, bool with_measurements) {
   if (with_measurements) o << ",step,attempt,name,value,unit,min,max,measurement_outcome,marginal";
   o << "\n";
   for (const auto& r : runs) {
-    const std::string run = fmt::format(
-        "{},{},{},{},{},{},{},{},{}", r.run_uuid, csv_cell(r.serial), csv_cell(r.station),
-        csv_cell(r.procedure), csv_cell(r.procedure_version), csv_cell(r.operator_name), r.outcome,
-        r.started_utc, r.finished_utc);
+    const std::string run =
+        fmt::format("{},{},{},{},{},{},{},{},{}", r.run_uuid, csv_cell(r.serial),
+                    csv_cell(r.station), csv_cell(r.procedure), csv_cell(r.procedure_version),
+                    csv_cell(r.operator_name), r.outcome, r.started_utc, r.finished_utc);
     if (!with_measurements) {
       o << run << "\n";
       continue;
@@ -152,8 +163,8 @@ std::string runs_csv(const std::vector<RunRow>& runs, bool with_measurements) {
     for (const auto& m : r.measurements)
       o << run << "," << csv_cell(m.step) << "," << m.attempt << "," << csv_cell(m.name) << ","
         << (std::isfinite(m.value) ? reports::format_double(m.value) : "nan") << ","
-        << csv_cell(m.unit) << "," << opt_text(m.min) << "," << opt_text(m.max) << ","
-        << m.outcome << "," << (m.marginal ? "true" : "false") << "\n";
+        << csv_cell(m.unit) << "," << opt_text(m.min) << "," << opt_text(m.max) << "," << m.outcome
+        << "," << (m.marginal ? "true" : "false") << "\n";
   }
   return o.str();
 }
@@ -190,8 +201,8 @@ Result<std::vector<SpcSample>> spc_samples(Connection& c, const SpcQuery& q) {
   std::vector<SpcSample> out;
   out.reserve(rows->rows.size());
   for (const auto& r : rows->rows)
-    out.push_back({num(r[0]), opt(r[1]), opt(r[2]), str(r[3]) == "PASS", str(r[4]), str(r[5]),
-                   str(r[6])});
+    out.push_back(
+        {num(r[0]), opt(r[1]), opt(r[2]), str(r[3]) == "PASS", str(r[4]), str(r[5]), str(r[6])});
   return out;
 }
 

@@ -80,7 +80,6 @@ int as_int(const Rows& r) {
   return r.rows.empty() || !r.rows[0][0] ? 0 : std::stoi(*r.rows[0][0]);
 }
 
-
 }  // namespace
 
 Result<int> server_schema_version(Connection& c) {
@@ -115,9 +114,9 @@ Result<int> migrate(Connection& c, int target) {
               *v, target, c.url().user, e.message);
         return fail(e);
       }
-      if (auto r = c.exec(
-              "INSERT INTO ypsrig.schema_migrations (version, description) VALUES ($1, $2)",
-              {std::to_string(m.version), std::string(m.description)});
+      if (auto r =
+              c.exec("INSERT INTO ypsrig.schema_migrations (version, description) VALUES ($1, $2)",
+                     {std::to_string(m.version), std::string(m.description)});
           !r)
         return fail(r.error());
       if (auto r = c.exec(kGrants); !r) return fail(r.error());

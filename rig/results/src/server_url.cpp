@@ -16,8 +16,9 @@ constexpr std::array<std::string_view, 5> kParams = {"sslmode", "connect_timeout
 constexpr std::size_t kMaxUrl = 4096;  // far above any real address; bounds every message
 
 Unexpected<Error> bad(const std::string& what) {
-  return fail(Error{ErrorCode::kInvalidArgument, fmt::format("bad server URL: {} ({})", what, kExpected),
-                    false, "results server", "URL"});
+  return fail(Error{ErrorCode::kInvalidArgument,
+                    fmt::format("bad server URL: {} ({})", what, kExpected), false,
+                    "results server", "URL"});
 }
 
 int hex_digit(char c) {
@@ -44,11 +45,22 @@ bool percent_decode(std::string_view in, std::string& out) {
   return out.find('\0') == std::string::npos;
 }
 
+// Only text that cannot be (part of) a password is quoted in a message: a
+// scheme token, a port's digits, a parameter keyword. A misplaced password
+// (an unescaped '@', ':' or '/') may land in any other part.
+bool only(std::string_view s, std::string_view extra, bool digits_only = false) {
+  return !s.empty() && s.size() <= 16 && std::all_of(s.begin(), s.end(), [&](char c) {
+    const auto u = static_cast<unsigned char>(c);
+    return digits_only
+               ? std::isdigit(u) != 0
+               : std::islower(u) || std::isdigit(u) || extra.find(c) != std::string_view::npos;
+  });
+}
+
 // Printable text of a non-secret field for messages, bounded.
 std::string shown(std::string_view s) {
   std::string out;
-  for (char c : s.substr(0, 64))
-    out += std::isprint(static_cast<unsigned char>(c)) ? c : '?';
+  for (char c : s.substr(0, 64)) out += std::isprint(static_cast<unsigned char>(c)) ? c : '?';
   if (s.size() > 64) out += "...";
   return "'" + out + "'";
 }
@@ -77,15 +89,16 @@ std::string ServerUrl::outbox_key() const {
 }
 
 Result<ServerUrl> parse_server_url(std::string_view text) {
-  if (text.size() > kMaxUrl) return bad(fmt::format("{} characters, at most {}", text.size(), kMaxUrl));
+  if (text.size() > kMaxUrl)
+    return bad(fmt::format("{} characters, at most {}", text.size(), kMaxUrl));
   std::string_view rest;
   for (std::string_view scheme : {"postgresql://", "postgres://"})
     if (text.substr(0, scheme.size()) == scheme) rest = text.substr(scheme.size());
   if (rest.data() == nullptr) {
     const auto colon = text.find("://");
-    return bad(colon == std::string_view::npos || colon > 32
-                   ? std::string("no postgresql:// scheme")
-                   : fmt::format("scheme {}", shown(text.substr(0, colon))));
+    return bad(colon != std::string_view::npos && only(text.substr(0, colon), "+.-")
+                   ? fmt::format("scheme {}", shown(text.substr(0, colon)))
+                   : std::string("no postgresql:// scheme"));
   }
   for (char c : rest)
     if (static_cast<unsigned char>(c) < 0x21 || static_cast<unsigned char>(c) == 0x7f)
@@ -114,25 +127,27 @@ Result<ServerUrl> parse_server_url(std::string_view text) {
 
   std::string_view host = hostport, port;
   const auto close = hostport.find(']');
-  const auto port_colon =
-      hostport.find(':', close == std::string_view::npos ? 0 : close);
+  const auto port_colon = hostport.find(':', close == std::string_view::npos ? 0 : close);
   if (port_colon != std::string_view::npos) {
     host = hostport.substr(0, port_colon);
     port = hostport.substr(port_colon + 1);
   }
   if (!percent_decode(host, u.host) || !valid_host(u.host))
-    return bad(fmt::format("HOST {} is not a host name or address", shown(host)));
+    return bad(
+        "HOST is not a host name or address (a password with '@', ':' or '/' must be "
+        "percent-encoded)");
   if (port_colon != std::string_view::npos) {
-    if (port.empty() || port.size() > 5 ||
-        !std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; }))
-      return bad(fmt::format("PORT {} is not a number 1..65535", shown(port)));
+    if (!only(port, "", true) || port.size() > 5)
+      return bad(port.empty() || !only(port, "", true)
+                     ? std::string("PORT is not a number 1..65535")
+                     : fmt::format("PORT {} is not a number 1..65535", shown(port)));
     u.port = std::stoi(std::string(port));
     if (u.port < 1 || u.port > 65535)
       return bad(fmt::format("PORT {} is not a number 1..65535", shown(port)));
   }
-  if (!percent_decode(path, u.dbname) || u.dbname.empty() ||
-      u.dbname.find('/') != std::string::npos)
-    return bad(fmt::format("DB {} is not a database name", shown(path)));
+  if (!percent_decode(path, u.dbname)) return bad("a bad %-escape in DB");
+  if (u.dbname.empty()) return bad("an empty DB");
+  if (u.dbname.find('/') != std::string::npos) return bad("a '/' in DB");
 
   while (!query.empty()) {
     const auto amp = query.find('&');
@@ -142,12 +157,13 @@ Result<ServerUrl> parse_server_url(std::string_view text) {
     std::string key, value;
     if (eq == std::string_view::npos || !percent_decode(pair.substr(0, eq), key) ||
         !percent_decode(pair.substr(eq + 1), value))
-      return bad(fmt::format("parameter {} is not KEY=VALUE", shown(pair.substr(0, eq))));
+      return bad("a parameter that is not KEY=VALUE");
     if (key == "password") return bad("a password parameter (use ~/.pgpass or PGPASSWORD)");
     if (std::find(kParams.begin(), kParams.end(), key) == kParams.end())
-      return bad(fmt::format("unknown parameter {} (accepted: sslmode, connect_timeout, "
-                             "application_name, host, passfile)",
-                             shown(key)));
+      return bad(
+          fmt::format("unknown parameter {}(accepted: sslmode, connect_timeout, "
+                      "application_name, host, passfile)",
+                      only(key, "_") ? shown(key) + " " : std::string()));
     u.params[key] = value;
   }
   if (u.host.empty() && !u.params.count("host"))

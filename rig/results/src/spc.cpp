@@ -86,7 +86,8 @@ SpcSummary spc_summary(const std::vector<SpcSample>& samples, std::size_t baseli
     }
   }
   s.measured = x.size();
-  s.yield = samples.empty() ? kNaN : static_cast<double>(passed) / static_cast<double>(samples.size());
+  s.yield =
+      samples.empty() ? kNaN : static_cast<double>(passed) / static_cast<double>(samples.size());
   s.lsl = samples.empty() || !samples.back().lsl ? kNaN : *samples.back().lsl;
   s.usl = samples.empty() || !samples.back().usl ? kNaN : *samples.back().usl;
   const double n = static_cast<double>(x.size());
@@ -169,9 +170,12 @@ std::string spc_json(const SpcQuery& q, const std::vector<SpcSample>& samples,
   j["violations"] = nlohmann::json::array();
   for (const auto& v : s.violations) {
     const auto& smp = samples[v.sample];
-    j["violations"].push_back({{"rule", v.rule}, {"description", rule_text(v.rule)},
-                               {"sample", v.sample}, {"value", num(smp.value)},
-                               {"run_uuid", smp.run_uuid}, {"station", smp.station},
+    j["violations"].push_back({{"rule", v.rule},
+                               {"description", rule_text(v.rule)},
+                               {"sample", v.sample},
+                               {"value", num(smp.value)},
+                               {"run_uuid", smp.run_uuid},
+                               {"station", smp.station},
                                {"started_utc", smp.started_utc}});
   }
   return j.dump(2) + "\n";
@@ -200,12 +204,14 @@ std::string spc_html(const SpcQuery& q, const std::vector<SpcSample>& samples,
   std::ostringstream svg;
   svg << fmt::format(
       "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"chart\" viewBox=\"0 0 {0} {1}\" "
-      "width=\"{0}\" height=\"{1}\" role=\"img\"><rect width=\"{0}\" height=\"{1}\" fill=\"#fff\"/>",
+      "width=\"{0}\" height=\"{1}\" role=\"img\"><rect width=\"{0}\" height=\"{1}\" "
+      "fill=\"#fff\"/>",
       kW, kH);
   auto hline = [&](double v, const char* label, const char* style) {
     if (!std::isfinite(v)) return;
     svg << fmt::format(
-        "<line x1=\"{0:.1f}\" x2=\"{1:.1f}\" y1=\"{2:.1f}\" y2=\"{2:.1f}\" {3}/><text x=\"{4:.1f}\" "
+        "<line x1=\"{0:.1f}\" x2=\"{1:.1f}\" y1=\"{2:.1f}\" y2=\"{2:.1f}\" {3}/><text "
+        "x=\"{4:.1f}\" "
         "y=\"{5:.1f}\" font-size=\"11\">{6} {7}</text>",
         kL, kW - kR, Y(v), style, kW - kR + 4, Y(v) + 4, label, g(v));
   };
@@ -228,7 +234,8 @@ std::string spc_html(const SpcQuery& q, const std::vector<SpcSample>& samples,
   for (std::size_t i = 0; i < samples.size(); ++i)
     if (std::isfinite(samples[i].value))
       svg << fmt::format(
-          "<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"{}\" fill=\"{}\"><title>{} {} {}</title></circle>",
+          "<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"{}\" fill=\"{}\"><title>{} {} "
+          "{}</title></circle>",
           X(i), Y(samples[i].value), flagged[i] ? 3.5 : 2, flagged[i] ? "#c00" : "#36c",
           esc(samples[i].started_utc), esc(samples[i].station), g(samples[i].value));
   svg << fmt::format(
@@ -253,16 +260,20 @@ std::string spc_html(const SpcQuery& q, const std::vector<SpcSample>& samples,
            "<th>Pp / Ppk</th><td>{} / {}</td></tr><tr><th>LSL</th><td>{}</td><th>USL</th><td>{}"
            "</td><th>yield</th><td>{}</td></tr>",
            g(s.mean), g(s.sigma_within), g(s.sigma_overall), g(s.cp), g(s.cpk), g(s.pp), g(s.ppk),
-           g(s.lsl), g(s.usl), std::isfinite(s.yield) ? fmt::format("{:.2f} %", 100 * s.yield) : "&ndash;")
+           g(s.lsl), g(s.usl),
+           std::isfinite(s.yield) ? fmt::format("{:.2f} %", 100 * s.yield) : "&ndash;")
     << "</table>\n<h2>Run rules</h2>\n";
-  if (s.violations.empty()) o << "<p>No run rule violated.</p>\n";
+  if (s.violations.empty())
+    o << "<p>No run rule violated.</p>\n";
   else {
-    o << "<table><tr><th>time (UTC)</th><th>station</th><th>value</th><th>rule</th><th>run</th></tr>";
+    o << "<table><tr><th>time "
+         "(UTC)</th><th>station</th><th>value</th><th>rule</th><th>run</th></tr>";
     for (const auto& v : s.violations) {
       const auto& smp = samples[v.sample];
-      o << fmt::format("<tr class=\"bad\"><td>{}</td><td>{}</td><td>{}</td><td>{}: {}</td><td>{}</td></tr>",
-                       esc(smp.started_utc), esc(smp.station), g(smp.value), v.rule,
-                       rule_text(v.rule), esc(smp.run_uuid));
+      o << fmt::format(
+          "<tr class=\"bad\"><td>{}</td><td>{}</td><td>{}</td><td>{}: {}</td><td>{}</td></tr>",
+          esc(smp.started_utc), esc(smp.station), g(smp.value), v.rule, rule_text(v.rule),
+          esc(smp.run_uuid));
     }
     o << "</table>\n";
   }

@@ -41,7 +41,9 @@ class Connection {
   Connection(const Connection&) = delete;
   Connection& operator=(const Connection&) = delete;
 
-  // One statement ($1, $2, ... for params); rows for a query, none otherwise.
+  // One statement with params ($1, $2, ...), or without params one or more
+  // statements separated by ';' (the last one's rows). Rows for a query,
+  // none otherwise.
   Result<Rows> exec(const std::string& sql, const std::vector<Param>& params = {});
   // `COPY table (columns) FROM STDIN` with `data` in COPY's text format
   // (copy_field() escapes a field).

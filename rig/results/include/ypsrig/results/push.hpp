@@ -36,12 +36,12 @@
 namespace ypsrig::results {
 
 struct PushOptions {
-  int attempts = 4;  // per run, the first included
+  int attempts = 4;                        // per run, the first included
   std::chrono::milliseconds backoff{250};  // before attempt k: k-1 times this
   // Test seams, called with the run's UUID: inside the run's transaction just
   // before COMMIT, and right after COMMIT before the outbox is written. An
   // error returned stops the push there, as a crash would.
-  std::function<Result<void>(const std::string& run_uuid)> before_commit, after_commit;
+  std::function<Result<void>(const std::string&run_uuid)> before_commit, after_commit;
 };
 
 struct PushSummary {

@@ -39,7 +39,7 @@ struct MeasurementRow {
 
 struct RunRow {
   std::string run_uuid, serial, station, procedure, procedure_version, operator_name, outcome;
-  std::string started_utc, finished_utc;  // finished "" while unknown
+  std::string started_utc, finished_utc;     // finished "" while unknown
   std::vector<MeasurementRow> measurements;  // filled with RunQuery::with_measurements
 };
 
@@ -58,8 +58,8 @@ std::string runs_csv(const std::vector<RunRow>& runs, bool with_measurements);
 std::string runs_table(const std::vector<RunRow>& runs, bool with_measurements);
 
 struct SpcQuery {
-  std::string measurement;     // the measurement's name, e.g. "position_error_mm"
-  std::string station, step;   // "" = any
+  std::string measurement;    // the measurement's name, e.g. "position_error_mm"
+  std::string station, step;  // "" = any
   std::optional<std::int64_t> since_millis;
 };
 

@@ -38,11 +38,11 @@ struct RuleViolation {
 struct SpcSummary {
   std::size_t samples = 0, measured = 0;
   double mean = 0, sigma_overall = 0, sigma_within = 0;  // of all measured values
-  std::size_t baseline = 0;                               // values the chart's limits come from
-  double center = 0, ucl = 0, lcl = 0;                    // centre line, control limits
+  std::size_t baseline = 0;                              // values the chart's limits come from
+  double center = 0, ucl = 0, lcl = 0;                   // centre line, control limits
   double lsl = 0, usl = 0;  // specification limits (the latest sample's), NaN when none
   double cp = 0, cpk = 0, pp = 0, ppk = 0;
-  double yield = 0;  // 0..1
+  double yield = 0;                       // 0..1
   std::vector<RuleViolation> violations;  // by sample, then rule
 };
 
@@ -52,9 +52,7 @@ const char* rule_text(int rule);
 // `ypsrig results spc` output: JSON (the summary, the violations with their
 // run UUID and time, the samples) and a self-contained HTML page with the
 // control chart as inline SVG.
-std::string spc_json(const SpcQuery& q, const std::vector<SpcSample>& samples,
-                     const SpcSummary& s);
-std::string spc_html(const SpcQuery& q, const std::vector<SpcSample>& samples,
-                     const SpcSummary& s);
+std::string spc_json(const SpcQuery& q, const std::vector<SpcSample>& samples, const SpcSummary& s);
+std::string spc_html(const SpcQuery& q, const std::vector<SpcSample>& samples, const SpcSummary& s);
 
 }  // namespace ypsrig::results
