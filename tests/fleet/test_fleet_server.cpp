@@ -416,6 +416,44 @@ TEST_F(Fleet, PushFromTheCommandLineIsIdempotent) {
   expect_exactly_once(2);
 }
 
+TEST_F(Fleet, RunWithPushForwardsAndAnAbsentServerNeverChangesTheOutcome) {
+  const std::string run =
+      std::string("run ") + YPSRIG_SOURCE_DIR + "/procedures/acceptance.yaml --rig " +
+      YPSRIG_SOURCE_DIR +
+      "/fixtures/rigs/sim.yaml --serial YPS-000444 --station st1 --batch --out " +
+      (dir_ / "st1").string();
+  const int absent = PgCluster::free_port();  // nobody listens there
+  const auto away =
+      run_ypsrig(run + " --push postgresql://station1@127.0.0.1:" + std::to_string(absent) + "/" +
+                 db_ + "?connect_timeout=2");
+  const auto plain = run_ypsrig(run);
+  ASSERT_TRUE(plain.code == 0 || plain.code == 1) << plain.output;
+  EXPECT_EQ(away.code, plain.code) << "the unit's outcome, whatever the server\n" << away.output;
+  EXPECT_NE(away.output.find("kept in the outbox"), std::string::npos) << away.output;
+  const auto third = run_ypsrig(run + " --push " + g_cluster->url("station1", db_));
+  EXPECT_EQ(third.code, plain.code) << third.output;
+  EXPECT_NE(third.output.find("3 of 3 run(s) pushed"), std::string::npos)
+      << "the two runs kept in the outbox caught up\n"
+      << third.output;
+  EXPECT_EQ(count("SELECT count(*) FROM ypsrig.runs WHERE serial = 'YPS-000444'"), 3);
+  EXPECT_GT(count("SELECT count(*) FROM ypsrig.poses"), 0);
+  EXPECT_EQ(count("SELECT count(*) FROM ypsrig.runs WHERE traceability->'files'->'procedure'->>"
+                  "'sha256' <> ''"),
+            3)
+      << "the procedure's hash travels with the run";
+}
+
+TEST_F(Fleet, ABadPushUrlIsRefusedBeforeTheRun) {
+  const auto r =
+      run_ypsrig(std::string("run ") + YPSRIG_SOURCE_DIR + "/procedures/acceptance.yaml --rig " +
+                 YPSRIG_SOURCE_DIR + "/fixtures/rigs/sim.yaml --serial YPS-1 --batch --out " +
+                 (dir_ / "st1").string() + " --push 'postgresql://st:pw9secret@h:x/db'");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--push: bad server URL"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("pw9secret"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir_ / "st1" / "journal.db")) << "refused before anything ran";
+}
+
 }  // namespace
 }  // namespace ypsrig::testing
 

@@ -178,7 +178,7 @@ std::string runs_table(const std::vector<RunRow>& runs, bool with_measurements) 
                      r.station, r.procedure, r.outcome, r.run_uuid);
     if (with_measurements)
       for (const auto& m : r.measurements)
-        o << fmt::format("    {:<28} {:>12} {:<4} {:<7}{}\n", m.step + "/" + m.name,
+        o << fmt::format("    {:<44} {:>12} {:<6} {:<7}{}\n", m.step + "/" + m.name,
                          std::isfinite(m.value) ? fmt::format("{:.6g}", m.value) : "-", m.unit,
                          m.outcome, m.marginal ? " marginal" : "");
   }
