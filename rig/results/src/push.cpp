@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "ypsrig/reports/record.hpp"
+#include "ypsrig/reports/writers.hpp"
 #include "ypsrig/results/pg.hpp"
 #include "ypsrig/results/schema.hpp"
 #include "ypsrig/rig/report_loader.hpp"
@@ -58,40 +59,17 @@ struct RunRows {
   std::string steps, measurements, poses;
 };
 
+// What the run measured with, in the record's JSON form (reports::to_json):
+// the metadata, attachments, sensor models and placements, and the files.
 nlohmann::json traceability(const jr::RunSummary& s, const reports::Record& rec) {
+  const auto full = nlohmann::json::parse(reports::to_json(rec));
   nlohmann::json t;
-  t["metadata"] = rec.metadata;
-  t["files"] = {
-      {"procedure", {{"path", s.identity.procedure_path}, {"sha256", s.identity.procedure_sha256}}},
-      {"rig", {{"path", s.identity.rig_path}, {"sha256", s.identity.rig_sha256}}},
-      {"sensor", {{"path", s.identity.sensor_path}, {"sha256", s.identity.sensor_sha256}}}};
-  t["attachments"] = nlohmann::json::array();
-  for (const auto& a : rec.attachments)
-    t["attachments"].push_back({{"name", a.name},
-                                {"path", a.path},
-                                {"mimetype", a.mimetype},
-                                {"sha256", a.sha256},
-                                {"size", a.size}});
-  t["sensor_models"] = nlohmann::json::array();
-  for (const auto& m : rec.sensor_models)
-    t["sensor_models"].push_back({{"source", m.source},
-                                  {"step", m.step},
-                                  {"attempt", m.attempt},
-                                  {"path", m.path},
-                                  {"sha256", m.sha256},
-                                  {"created_utc", m.created_utc},
-                                  {"model", m.model},
-                                  {"points", m.points},
-                                  {"design_verdict", m.design_verdict}});
-  t["placements"] = nlohmann::json::array();
-  for (const auto& p : rec.placements)
-    t["placements"].push_back(
-        {{"source", p.source},
-         {"step", p.step},
-         {"attempt", p.attempt},
-         {"mount", p.mount},
-         {"base", p.base},
-         {"rms_mm", std::isnan(p.rms_mm) ? nlohmann::json() : nlohmann::json(p.rms_mm)}});
+  for (const char* key : {"metadata", "attachments", "sensor_models", "placements"})
+    t[key] = full.at(key);
+  const auto& i = s.identity;
+  t["files"] = {{"procedure", {{"path", i.procedure_path}, {"sha256", i.procedure_sha256}}},
+                {"rig", {{"path", i.rig_path}, {"sha256", i.rig_sha256}}},
+                {"sensor", {{"path", i.sensor_path}, {"sha256", i.sensor_sha256}}}};
   return t;
 }
 

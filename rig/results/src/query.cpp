@@ -192,10 +192,12 @@ Result<std::vector<SpcSample>> spc_samples(Connection& c, const SpcQuery& q) {
   if (!q.station.empty()) f.add("station =", q.station);
   if (!q.step.empty()) f.add("step =", q.step);
   if (q.since_millis) f.add("started_utc >=", reports::iso_utc(*q.since_millis));
+  // Epoch ms, formatted here: to_char on every sample costs more than the scan.
   const std::string sql = fmt::format(
-      "SELECT value, lim_min, lim_max, outcome, run_uuid, station, {} FROM ypsrig.measurements{} "
+      "SELECT value, lim_min, lim_max, outcome, run_uuid, station, "
+      "(extract(epoch FROM started_utc) * 1000)::bigint FROM ypsrig.measurements{} "
       "ORDER BY started_utc, run_uuid, step, attempt",
-      fmt::format(kUtc, "started_utc"), f.where);
+      f.where);
   auto rows = c.exec(sql, f.params);
   if (!rows) return fail(rows.error());
   std::vector<SpcSample> out;

@@ -41,7 +41,7 @@ CREATE TABLE ypsrig.measurements (
   station text NOT NULL, started_utc timestamptz NOT NULL,
   PRIMARY KEY (run_uuid, step, attempt, name));
 CREATE INDEX measurements_by_name ON ypsrig.measurements (name, started_utc)
-  INCLUDE (value, lim_min, lim_max, outcome, station);
+  INCLUDE (value, lim_min, lim_max, outcome, station, run_uuid, step, attempt);
 )sql"},
     {2, "steps, poses, traceability; SPC per station", R"sql(
 ALTER TABLE ypsrig.runs ADD COLUMN traceability jsonb NOT NULL DEFAULT '{}';
@@ -58,7 +58,7 @@ CREATE TABLE ypsrig.poses (
   status text NOT NULL, t_ns bigint NOT NULL,
   PRIMARY KEY (run_uuid, step, attempt, idx));
 CREATE INDEX measurements_by_station_name ON ypsrig.measurements (station, name, started_utc)
-  INCLUDE (value, lim_min, lim_max, outcome);
+  INCLUDE (value, lim_min, lim_max, outcome, run_uuid, step, attempt);
 )sql"},
 };
 
