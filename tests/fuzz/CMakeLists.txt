@@ -21,3 +21,7 @@ foreach(src ${YPSRIG_FUZZ_SOURCES})
                    ${YPSRIG_FUZZ_SEED} ${CMAKE_CURRENT_BINARY_DIR}/artifacts/${name})
   set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT 600)
 endforeach()
+# The results server's URL parser lives in ypsrig::results.
+if(TARGET fuzz_server_url)
+  target_link_libraries(fuzz_server_url PRIVATE ypsrig::results)
+endif()
