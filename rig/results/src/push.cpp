@@ -59,13 +59,16 @@ struct RunRows {
   std::string steps, measurements, poses;
 };
 
-// What the run measured with, in the record's JSON form (reports::to_json):
-// the metadata, attachments, sensor models and placements, and the files.
+// What the run measured with, as the record's JSON (reports::to_json) has
+// it: the metadata, and its "ypsrig" part (run attachments, sensor models,
+// placements, the record's format) without the plot data.
 nlohmann::json traceability(const jr::RunSummary& s, const reports::Record& rec) {
   const auto full = nlohmann::json::parse(reports::to_json(rec));
   nlohmann::json t;
-  for (const char* key : {"metadata", "attachments", "sensor_models", "placements"})
-    t[key] = full.at(key);
+  t["metadata"] = full.value("metadata", nlohmann::json::object());
+  auto extras = full.value("ypsrig", nlohmann::json::object());
+  for (const char* plot_only : {"leds_world_mm", "sensor_units"}) extras.erase(plot_only);
+  t["record"] = std::move(extras);
   const auto& i = s.identity;
   t["files"] = {{"procedure", {{"path", i.procedure_path}, {"sha256", i.procedure_sha256}}},
                 {"rig", {{"path", i.rig_path}, {"sha256", i.rig_sha256}}},
