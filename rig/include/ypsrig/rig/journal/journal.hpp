@@ -27,7 +27,8 @@
 // Versions: 1 (no section/group, no models, logs, LEDs or attachments, no
 // rig states or resumes); 2 (development files with only one of the two);
 // 3 (no uncertainty or decision of measurements, no pose uncertainty; steps
-// without their wall-clock times: "" when read);
+// without their wall-clock times: "" when read; no run UUID and no outbox:
+// an upgrade gives every run a random UUID);
 // open() upgrades an older file in place (new tables, new columns with
 // defaults; nothing is lost) and refuses a newer one (kInvalidArgument).
 //
@@ -80,6 +81,9 @@ struct RunSummary {
   Outcome outcome = Outcome::kRunning;
   std::string finished_utc;
   std::string message;
+  // The run's stable identity (random UUID v4, lower-case, set by
+  // begin_run()): the same run on every server it is pushed to.
+  std::string uuid;
 };
 
 struct StepRecord {
@@ -290,6 +294,13 @@ class Journal {
   Result<std::vector<AttachmentRecord>> attachments(RunId run);
   Result<void> add_log(RunId run, const LogRecord& l);
   Result<std::vector<LogRecord>> logs(RunId run);
+  // The outbox (rig/results): which finished runs (outcome not RUNNING) the
+  // results server `server` (an opaque key, e.g. "host:port/db") has not yet
+  // acknowledged, in run order; acknowledge() records that it has (again:
+  // no-op).
+  Result<std::vector<RunId>> not_acknowledged(const std::string& server);
+  Result<void> acknowledge(RunId run, const std::string& server);
+
   // The file's schema version (kSchemaVersion after open()).
   Result<int> schema_version();
 
