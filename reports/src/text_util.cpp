@@ -43,16 +43,6 @@ std::string xml_escape(const std::string& s, bool attribute) {
   return out;
 }
 
-std::string csv_field(const std::string& s) {
-  if (s.find_first_of(",\"\r\n") == std::string::npos) return s;
-  std::string out = "\"";
-  for (const char c : s) {
-    if (c == '"') out += '"';
-    out += c;
-  }
-  return out + "\"";
-}
-
 std::string seconds(std::int64_t ns) {
   if (ns < 0) ns = 0;
   char buf[32];

@@ -9,8 +9,6 @@ namespace ypsrig::reports::detail {
 // XML/HTML text or attribute: & < > " ' escaped, newline and tab kept as
 // character references in attributes, characters XML 1.0 forbids dropped.
 std::string xml_escape(const std::string& s, bool attribute);
-// RFC 4180: quoted when it holds a comma, quote, CR or LF.
-std::string csv_field(const std::string& s);
 // Seconds with millisecond resolution, "12.345" (Surefire time).
 std::string seconds(std::int64_t ns);
 

@@ -14,6 +14,7 @@
 
 #include "cli.hpp"
 #include "ypsrig/rig/config/config_error.hpp"
+#include "ypsrig/reports/writers.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/rig/config/sensor_file.hpp"
 #include "ypsrig/solver/line_peaks.hpp"
@@ -120,7 +121,7 @@ struct RenderArgs {
 
 int run_render(const RenderArgs& a) {
   const solver::Sensor sensor = rig::load_sensor_file(a.sensor);
-  const auto table = rig::CsvTable::read_file(a.leds, {"id", "X", "Y", "Z"});
+  const auto table = rig::read_led_csv(a.leds);
   solver::RenderConditions c;
   c.integration_s = a.integration_ms * 1e-3;
   c.ambient_e_per_px_per_s = a.ambient;
@@ -166,7 +167,7 @@ int run_render(const RenderArgs& a) {
       }
       if (truth) {
         const auto img = solver::line_image(sensor.units[i], sensor.ccd, leds[k], c);
-        truth->stream() << line << "," << table.text(k, "id") << "," << (i + 1) << ","
+        truth->stream() << line << "," << reports::csv_text_cell(table.text(k, "led")) << "," << (i + 1) << ","
                         << csv_number(img ? img->u_px : std::nan("")) << "\n";
       }
     }
@@ -206,7 +207,7 @@ void add_frames_command(CLI::App& app, int& exit_code) {
   render->add_option("--sensor", ra->sensor, "Sensor file")->required();
   render
       ->add_option("--leds", ra->leds,
-                   "CSV id,X,Y,Z (body frame, mm) [,intensity_e_per_s,diameter_mm]")
+                   "CSV led,X,Y,Z (body frame, mm) [,intensity_e_per_s,diameter_mm]")
       ->required();
   render->add_option("-o,--output", ra->output, "Output frames file")->required();
   render->add_option("--truth", ra->truth, "Also write CSV line,led,unit,u (true centres)");

@@ -14,6 +14,7 @@
 
 #include "cli.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
+#include "ypsrig/reports/writers.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/rig/config/sensor_file.hpp"
 #include "ypsrig/solver/pose.hpp"
@@ -43,7 +44,7 @@ int run_pose(const PoseCliOptions& o) {
     sensor = rig::load_sensor_file(o.sensor);
   }
 
-  const rig::CsvTable leds = rig::CsvTable::read_file(o.leds, {"led", "X", "Y", "Z"});
+  const rig::CsvTable leds = rig::read_led_csv(o.leds);
   std::map<std::string, solver::Vec3> led_world;
   for (std::size_t r = 0; r < leds.rows(); ++r) {
     const std::string& id = leds.text(r, "led");
@@ -97,7 +98,7 @@ int run_pose(const PoseCliOptions& o) {
     const bool ok = r.status == solver::PoseStatus::kOk;
     const solver::PoseReport rep = solver::report_pose(r.T_world_body);
     auto num = [&](double v) { return rig::csv_number(ok ? v : nan); };
-    s << p.id << "," << num(rep.xyz_mm.x()) << "," << num(rep.xyz_mm.y()) << ","
+    s << reports::csv_text_cell(p.id) << "," << num(rep.xyz_mm.x()) << "," << num(rep.xyz_mm.y()) << ","
       << num(rep.xyz_mm.z()) << "," << num(rep.q.w()) << "," << num(rep.q.x()) << ","
       << num(rep.q.y()) << "," << num(rep.q.z()) << "," << num(rep.yaw_deg) << ","
       << num(rep.pitch_deg) << "," << num(rep.roll_deg) << "," << r.n_leds << "," << num(r.rms_px)

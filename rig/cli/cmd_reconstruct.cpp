@@ -9,6 +9,7 @@
 
 #include "cli.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
+#include "ypsrig/reports/writers.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/solver/reconstruction.hpp"
 
@@ -51,7 +52,7 @@ int run_reconstruct(const ReconstructOptions& o) {
     const auto rec = solver::reconstruct(sensor, readings[r], ro);
     const bool ok = rec.status == solver::ReconstructionStatus::kOk;
     const solver::Vec3 p = ok ? rec.p_body : solver::Vec3::Constant(std::nan(""));
-    s << t.text(r, "id") << "," << rig::csv_number(p.x()) << "," << rig::csv_number(p.y()) << ","
+    s << reports::csv_text_cell(t.text(r, "id")) << "," << rig::csv_number(p.x()) << "," << rig::csv_number(p.y()) << ","
       << rig::csv_number(p.z()) << "," << solver::to_string(rec.status) << "\n";
   }
   out.commit();

@@ -1,12 +1,14 @@
-// `ypsrig validate FILE...` — checks procedure, sensor, rig and register-map
-// files without touching hardware. The kind of a file is its top-level key
-// (`procedure:`, `sensor:`, `rig:`, `map:`).
+// `ypsrig validate FILE...` — checks procedure, rig, sensor, calibration and
+// register-map files without touching hardware. The kind of a file is
+// recognised by its content (rig/config/file_kind.hpp).
 // Prints every error (file:line:column: key: got 'value', expected ...) and
 // exits 2 when any file is bad, 0 when all are good.
 #include <filesystem>
 #include <iostream>
 
 #include "cli.hpp"
+#include "ypsrig/rig/config/calibration_file.hpp"
+#include "ypsrig/rig/config/file_kind.hpp"
 #include "ypsrig/rig/config/register_map_file.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
 #include "ypsrig/rig/config/sensor_file.hpp"
@@ -30,37 +32,48 @@ std::size_t count_steps(const std::vector<rig::procedure::Step>& steps) {
 std::vector<rig::ConfigError> validate_file(const std::string& path, std::ostream& out) {
   try {
     const auto doc = rig::YamlNode::load_file(path);
-    if (doc.is_map() && doc.has("procedure")) {
-      auto r = rig::procedure::parse_procedure(doc);
-      if (r.errors.empty()) {
-        const auto& p = r.procedure;
-        out << path << ": ok (procedure '" << p.name << "' version " << p.version << ", "
-            << count_steps(p.setup) << " setup / " << count_steps(p.main) << " main / "
-            << count_steps(p.teardown) << " teardown steps)\n";
+    switch (rig::detect_file_kind(doc)) {
+      case rig::FileKind::kProcedure: {
+        auto r = rig::procedure::parse_procedure(doc);
+        if (r.errors.empty()) {
+          const auto& p = r.procedure;
+          out << path << ": ok (procedure '" << p.name << "' version " << p.version << ", "
+              << count_steps(p.setup) << " setup / " << count_steps(p.main) << " main / "
+              << count_steps(p.teardown) << " teardown steps)\n";
+        }
+        return r.errors;
       }
-      return r.errors;
-    }
-    // Before `sensor`: a rig file names its sensor file under `sensor:`.
-    if (doc.is_map() && doc.has("rig")) {
-      const auto dir = std::filesystem::path(path).parent_path().string();
-      const auto r = rig::parse_rig(doc, dir);
-      out << path << ": ok (rig '" << r.name << "': stage " << r.stage.driver << ", leds "
-          << r.leds.driver << ", ccd " << r.ccd.driver << ")\n";
-      return {};
-    }
-    if (doc.is_map() && doc.has("sensor")) {
-      const auto s = rig::parse_sensor(doc);
-      out << path << ": ok (sensor '" << s.name << "', " << s.size() << " units)\n";
-      return {};
-    }
-    if (doc.is_map() && doc.has("map")) {
-      const auto m = rig::parse_register_map(doc);
-      out << path << ": ok (register map '" << m.name << "')\n";
-      return {};
+      case rig::FileKind::kRig: {
+        const auto dir = std::filesystem::path(path).parent_path().string();
+        auto res = rig::parse_rig_all(doc, dir);
+        const auto& r = res.rig;
+        if (res.errors.empty())
+          out << path << ": ok (rig '" << r.name << "': stage " << r.stage.driver << ", leds "
+              << r.leds.driver << ", ccd " << r.ccd.driver << ")\n";
+        return res.errors;
+      }
+      case rig::FileKind::kSensor: {
+        const auto s = rig::parse_sensor(doc);
+        out << path << ": ok (sensor '" << s.name << "', " << s.size() << " units)\n";
+        return {};
+      }
+      case rig::FileKind::kCalibration: {
+        const auto c = rig::parse_calibration_file(doc);
+        out << path << ": ok (calibration of sensor '" << c.sensor.name << "', "
+            << c.units.size() << " units)\n";
+        return {};
+      }
+      case rig::FileKind::kRegisterMap: {
+        const auto m = rig::parse_register_map(doc);
+        out << path << ": ok (register map '" << m.name << "')\n";
+        return {};
+      }
+      case rig::FileKind::kUnknown:
+        break;
     }
     return {rig::ConfigError(doc.location(), "", "",
-                             "a procedure, sensor, rig or register-map file (top-level key "
-                             "'procedure', 'sensor', 'rig' or 'map')")};
+                             "a procedure, rig, sensor, calibration or register-map file "
+                             "(top-level key 'procedure', 'rig', 'sensor', 'format' or 'map')")};
   } catch (const rig::ConfigError& e) {
     return {e};
   }
@@ -70,7 +83,7 @@ std::vector<rig::ConfigError> validate_file(const std::string& path, std::ostrea
 
 void add_validate_command(CLI::App& app, int& exit_code) {
   auto* cmd = app.add_subcommand(
-      "validate", "Check procedure, sensor, rig and register-map files (no hardware)");
+      "validate", "Check procedure, rig, sensor, calibration and register-map files (no hardware)");
   auto files = std::make_shared<std::vector<std::string>>();
   cmd->add_option("FILE", *files, "files to check")->required()->check(CLI::ExistingFile);
   cmd->callback([files, &exit_code] {

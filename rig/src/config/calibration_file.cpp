@@ -12,6 +12,7 @@
 #include <memory>
 #include <sstream>
 
+#include "ypsrig/rig/config/file_kind.hpp"
 #include "ypsrig/rig/config/sensor_file.hpp"
 
 namespace ypsrig::rig {
@@ -227,6 +228,7 @@ void write_calibration_file(std::ostream& out, const CalibrationFile& f) {
 }
 
 CalibrationFile parse_calibration_file(const YamlNode& r) {
+  expect_file_kind(r, FileKind::kCalibration);
   r.expect_keys({"format", "sensor", "model", "created", "source", "sigma_px", "design", "ccd",
                  "margin_px", "units"});
   if (r.get_string("format") != kFormat) r.at("format").fail(std::string("'") + kFormat + "'");

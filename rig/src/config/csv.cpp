@@ -6,75 +6,156 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <iterator>
+#include <string_view>
 #include <sstream>
 
 namespace ypsrig::rig {
 
 namespace {
 
-std::vector<std::string> split(const std::string& line) {
+constexpr std::string_view kUtf8Bom = "\xEF\xBB\xBF";
+
+std::string trimmed(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t"), e = s.find_last_not_of(" \t");
+  return b == std::string::npos ? "" : s.substr(b, e - b + 1);
+}
+
+// Cells of one line; a cell may be quoted ("a,b", "say ""hi""") as spreadsheets
+// and our own writers quote them. Spaces around a cell are not part of it.
+std::vector<std::string> split(const std::string& line, const std::string& name, int lineno) {
   std::vector<std::string> out;
   std::string cur;
-  for (char c : line) {
-    if (c == ',') {
-      out.push_back(cur);
+  bool quoted = false, was_quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted) {
+      if (c != '"') {
+        cur += c;
+      } else if (i + 1 < line.size() && line[i + 1] == '"') {
+        cur += '"';
+        ++i;
+      } else {
+        quoted = false;
+      }
+    } else if (c == '"' && trimmed(cur).empty() && !was_quoted) {
       cur.clear();
-    } else if (c != '\r') {
+      quoted = was_quoted = true;
+    } else if (c == ',') {
+      out.push_back(was_quoted ? cur : trimmed(cur));
+      cur.clear();
+      was_quoted = false;
+    } else if (was_quoted && c != ' ' && c != '\t') {
+      throw ConfigError({name, lineno, static_cast<int>(out.size()) + 1}, "", line,
+                        "a quoted cell followed by ',' or the end of the line");
+    } else if (!was_quoted) {
       cur += c;
     }
   }
-  out.push_back(cur);
-  for (auto& s : out) {
-    const auto b = s.find_first_not_of(" \t"), e = s.find_last_not_of(" \t");
-    s = b == std::string::npos ? "" : s.substr(b, e - b + 1);
-  }
+  if (quoted)
+    throw ConfigError({name, lineno, static_cast<int>(out.size()) + 1}, "", line,
+                      "a closing '\"' on the same line (quoted cells do not span lines)");
+  out.push_back(was_quoted ? cur : trimmed(cur));
   return out;
+}
+
+// One line without its end (\n or \r\n); false at the end of the input.
+bool next_line(std::istream& in, std::string& line, const std::string& name, int lineno) {
+  line.clear();
+  std::istreambuf_iterator<char> it(in), end;
+  if (it == end) return false;
+  for (; it != end; ++it) {
+    const char c = *it;
+    if (c == '\n') {
+      ++it;
+      break;
+    }
+    if (line.size() >= kMaxCsvLineBytes)
+      throw ConfigError({name, lineno, 0}, "", "a line of more than " +
+                                                   std::to_string(kMaxCsvLineBytes) + " bytes",
+                        "CSV lines of at most " + std::to_string(kMaxCsvLineBytes) + " bytes");
+    line += c;
+  }
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  return true;
 }
 
 }  // namespace
 
-CsvTable CsvTable::read_file(const std::string& path, const std::vector<std::string>& required) {
+CsvTable CsvTable::read_file(const std::string& path, const std::vector<std::string>& required,
+                             std::size_t max_rows) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError({path, 0, 0}, "", "", "a readable CSV file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return read_string(ss.str(), path, required);
+  return read_stream(in, path, required, max_rows);
 }
 
 CsvTable CsvTable::read_string(const std::string& text, const std::string& name,
-                               const std::vector<std::string>& required) {
+                               const std::vector<std::string>& required, std::size_t max_rows) {
+  std::istringstream in(text);
+  return read_stream(in, name, required, max_rows);
+}
+
+CsvTable CsvTable::read_stream(std::istream& in, const std::string& name,
+                               const std::vector<std::string>& required, std::size_t max_rows) {
   CsvTable t;
   t.file_ = name;
-  std::istringstream in(text);
   std::string line;
   int lineno = 0;
   bool have_header = false;
-  while (std::getline(in, line)) {
+  while (next_line(in, line, name, lineno + 1)) {
     ++lineno;
+    // A spreadsheet's UTF-8 byte-order mark is not part of the first column's name.
+    if (lineno == 1 && line.starts_with(kUtf8Bom)) line.erase(0, kUtf8Bom.size());
     if (line.find('\0') != std::string::npos)
       throw ConfigError({name, lineno, 0}, "", "binary data", "text CSV");
-    if (line.empty() || line == "\r" || line[0] == '#') continue;
-    auto cells = split(line);
+    if (line.empty() || line[0] == '#') continue;
+    auto cells = split(line, name, lineno);
     if (!have_header) {
       t.header_ = std::move(cells);
       have_header = true;
+      for (std::size_t i = 0; i < t.header_.size(); ++i)
+        for (std::size_t j = 0; j < i; ++j)
+          if (t.header_[i] == t.header_[j])
+            throw ConfigError({name, lineno, static_cast<int>(i) + 1}, t.header_[i], line,
+                              "each column name once in the header (also column " +
+                                  std::to_string(j + 1) + ")");
       for (const auto& r : required) {
-        bool found = false;
-        for (const auto& h : t.header_) found = found || h == r;
-        if (!found) {
+        if (!t.has_column(r)) {
           std::string all;
           for (const auto& q : required) all += (all.empty() ? "" : ",") + q;
           throw ConfigError({name, lineno, 0}, r, line, "a header row with the columns " + all);
         }
       }
+      t.header_line_ = lineno;
       continue;
     }
-    if (cells.size() < t.header_.size()) cells.resize(t.header_.size());
+    if (cells.size() != t.header_.size())
+      throw ConfigError({name, lineno, 0}, "", std::to_string(cells.size()) + " cells",
+                        std::to_string(t.header_.size()) + " cells, one per column of the header (line " +
+                            std::to_string(t.header_line_) + ")");
+    if (t.rows_.size() >= max_rows)
+      throw ConfigError({name, lineno, 0}, "", "more than " + std::to_string(max_rows) + " rows",
+                        "at most " + std::to_string(max_rows) + " data rows");
     t.rows_.push_back(std::move(cells));
     t.lines_.push_back(lineno);
   }
+  if (in.bad()) throw ConfigError({name, lineno, 0}, "", "", "a readable CSV file (read error)");
   if (!have_header) throw ConfigError({name, 0, 0}, "", "an empty file", "a header row");
   return t;
+}
+
+CsvTable read_led_csv(const std::string& path) {
+  try {
+    return CsvTable::read_file(path, {"led", "X", "Y", "Z"});
+  } catch (const ConfigError& e) {
+    // The one header with another name for the LED column: say which it is.
+    if (e.key() != "led") throw;
+    const CsvTable t = CsvTable::read_file(path, {});
+    if (!t.has_column("id")) throw;
+    throw ConfigError(e.where(), "id", "id",
+                      "the LED header led,X,Y,Z (rename the column 'id' to 'led'; 'id' heads "
+                      "the observations and reconstruct's output)");
+  }
 }
 
 bool CsvTable::has_column(const std::string& name) const {
@@ -86,7 +167,7 @@ bool CsvTable::has_column(const std::string& name) const {
 std::size_t CsvTable::index_of(const std::string& column) const {
   for (std::size_t i = 0; i < header_.size(); ++i)
     if (header_[i] == column) return i;
-  throw ConfigError({file_, 1, 0}, column, "", "a column named '" + column + "'");
+  throw ConfigError({file_, header_line_, 0}, column, "", "a column named '" + column + "'");
 }
 
 const std::string& CsvTable::text(std::size_t row, const std::string& column) const {

@@ -1,5 +1,7 @@
 #include "ypsrig/rig/config/register_map_file.hpp"
 
+#include "ypsrig/rig/config/file_kind.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -189,6 +191,7 @@ struct Ctx {
 }  // namespace
 
 mb::RegisterMap parse_register_map(const YamlNode& root) {
+  expect_file_kind(root, FileKind::kRegisterMap);
   root.expect_keys({"map", "description", "transport", "axes", "fields", "bits", "roles",
                     "commands", "completion", "motion"});
   mb::RegisterMap map;

@@ -6,6 +6,7 @@
 #include <set>
 
 #include "ypsrig/rig/config/csv.hpp"
+#include "ypsrig/rig/config/file_kind.hpp"
 #include "ypsrig/rig/config/sensor_file.hpp"
 
 namespace ypsrig::rig {
@@ -263,7 +264,7 @@ LedsDescription parse_leds(const YamlNode& n, const std::string& base_dir) {
   if (pos.is_scalar()) {
     const std::string file = resolve(base_dir, pos.as_string("a CSV path or a list of LEDs"));
     if (!std::filesystem::exists(file)) pos.fail("an existing CSV file led,X,Y,Z (" + file + ")");
-    const CsvTable t = CsvTable::read_file(file, {"led", "X", "Y", "Z"});
+    const CsvTable t = read_led_csv(file);
     std::set<std::string> seen;
     for (std::size_t r = 0; r < t.rows(); ++r) {
       LedDescription l;
@@ -397,36 +398,70 @@ solver::Rigid parse_placement(const YamlNode& n) {
                                     {deg2rad(rpy[2]), deg2rad(rpy[1]), deg2rad(rpy[0])});
 }
 
-RigDescription parse_rig(const YamlNode& root, const std::string& base_dir) {
-  root.expect_keys(
-      {"rig", "stage", "leds", "ccd", "sensor", "calibration", "mount", "base", "world"});
-  RigDescription r;
-  r.name = root.get_string("rig");
+RigParseResult parse_rig_all(const YamlNode& root, const std::string& base_dir) {
+  RigParseResult res;
+  RigDescription& r = res.rig;
+  // Each section is checked on its own, so one pass reports every broken one;
+  // a check that needs another section runs only when that one parsed.
+  const auto guard = [&](auto&& f) {
+    try {
+      f();
+      return true;
+    } catch (const ConfigError& e) {
+      res.errors.push_back(e);
+      return false;
+    }
+  };
+  if (!guard([&] { expect_file_kind(root, FileKind::kRig); })) return res;
+  guard([&] {
+    root.expect_keys(
+        {"rig", "stage", "leds", "ccd", "sensor", "calibration", "mount", "base", "world"});
+  });
+  if (!root.is_map()) return res;
   r.file = root.file();
-  r.stage = parse_stage(root.at("stage"));
-  r.leds = parse_leds(root.at("leds"), base_dir);
-  r.ccd = parse_ccd_device(root.at("ccd"));
-  r.sensor = parse_sensor_ref(root.at("sensor"), base_dir, &r.sensor_file);
-  if (auto c = root.find("calibration")) {
-    r.calibration_file = resolve(base_dir, c->as_string("a calibration file path"));
-    if (!std::filesystem::is_regular_file(r.calibration_file))
-      c->fail("an existing calibration file (" + r.calibration_file + ")");
-    r.calibration = load_calibration_file(r.calibration_file);
-    if (r.calibration->sensor.size() != r.sensor.size())
-      c->fail("a calibration of as many units as the sensor (" + std::to_string(r.sensor.size()) +
-              "; the file has " + std::to_string(r.calibration->sensor.size()) + ")");
-  }
-  if (auto m = root.find("mount")) r.mount = parse_placement(*m);
-  if (auto b = root.find("base")) r.base = parse_placement(*b);
-  if (auto w = root.find("world")) {
-    r.world = parse_world(*w, base_dir);
-    if (r.world->sensor_as_built.size() != r.sensor.size())
-      w->at("sensor_as_built")
-          .fail("as many units as the nominal sensor (" + std::to_string(r.sensor.size()) + ")");
-  }
-  if (r.any_sim() && !r.world)
-    root.fail("a 'world' section (seed, sensor_as_built, mount, base): a device is simulated");
-  return r;
+  guard([&] { r.name = root.get_string("rig"); });
+  const bool stage_ok = guard([&] { r.stage = parse_stage(root.at("stage")); });
+  const bool leds_ok = guard([&] { r.leds = parse_leds(root.at("leds"), base_dir); });
+  const bool ccd_ok = guard([&] { r.ccd = parse_ccd_device(root.at("ccd")); });
+  const bool sensor_ok =
+      guard([&] { r.sensor = parse_sensor_ref(root.at("sensor"), base_dir, &r.sensor_file); });
+  guard([&] {
+    if (auto c = root.find("calibration")) {
+      r.calibration_file = resolve(base_dir, c->as_string("a calibration file path"));
+      if (!std::filesystem::is_regular_file(r.calibration_file))
+        c->fail("an existing calibration file (" + r.calibration_file + ")");
+      r.calibration = load_calibration_file(r.calibration_file);
+      if (sensor_ok && r.calibration->sensor.size() != r.sensor.size())
+        c->fail("a calibration of as many units as the sensor (" + std::to_string(r.sensor.size()) +
+                "; the file has " + std::to_string(r.calibration->sensor.size()) + ")");
+    }
+  });
+  guard([&] {
+    if (auto m = root.find("mount")) r.mount = parse_placement(*m);
+  });
+  guard([&] {
+    if (auto b = root.find("base")) r.base = parse_placement(*b);
+  });
+  guard([&] {
+    if (auto w = root.find("world")) {
+      r.world = parse_world(*w, base_dir);
+      if (sensor_ok && r.world->sensor_as_built.size() != r.sensor.size())
+        w->at("sensor_as_built")
+            .fail("as many units as the nominal sensor (" + std::to_string(r.sensor.size()) + ")");
+    }
+  });
+  if (stage_ok && leds_ok && ccd_ok)
+    guard([&] {
+      if (r.any_sim() && !r.world && !root.has("world"))
+        root.fail("a 'world' section (seed, sensor_as_built, mount, base): a device is simulated");
+    });
+  return res;
+}
+
+RigDescription parse_rig(const YamlNode& root, const std::string& base_dir) {
+  auto res = parse_rig_all(root, base_dir);
+  if (!res.errors.empty()) throw res.errors.front();
+  return std::move(res.rig);
 }
 
 RigDescription load_rig_file(const std::string& path) {

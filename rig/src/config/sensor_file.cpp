@@ -1,5 +1,7 @@
 #include "ypsrig/rig/config/sensor_file.hpp"
 
+#include "ypsrig/rig/config/file_kind.hpp"
+
 namespace ypsrig::rig {
 
 using solver::deg2rad;
@@ -46,6 +48,7 @@ solver::PhysicalUnit parse_physical_unit(const YamlNode& n) {
 }
 
 solver::Sensor parse_sensor(const YamlNode& n) {
+  expect_file_kind(n, FileKind::kSensor);
   n.expect_keys({"sensor", "type", "ccd", "margin_px", "layout", "units"});
   solver::Sensor s;
   s.name = n.get_string("sensor", "unnamed");

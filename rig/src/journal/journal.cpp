@@ -339,6 +339,39 @@ Result<Journal> Journal::open(const std::string& path, Durability d) {
   return j;
 }
 
+Result<Journal> Journal::open_read_only(const std::string& path) {
+  auto impl = std::make_unique<Impl>();
+  impl->path = path;
+  if (sqlite3_open_v2(path.c_str(), &impl->db, SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX,
+                      nullptr) != SQLITE_OK)
+    return fail(impl->err("cannot open " + path));
+  sqlite3_busy_timeout(impl->db, 5000);
+  const auto not_ours = [&](const std::string& why) {
+    return fail(Error{ErrorCode::kInvalidArgument,
+                      path + " is not a ypsrig journal (" + why + "); it was left untouched",
+                      false, "journal", path});
+  };
+  {
+    // A file that is not SQLite at all fails to prepare ("file is not a database").
+    Stmt v(impl->db, "SELECT value FROM meta WHERE key='schema_version'");
+    if (!v.ok()) return not_ours(sqlite3_errmsg(impl->db));
+    const int rc = v.step();
+    if (rc != SQLITE_ROW) return not_ours("no schema_version in its meta table");
+    const int version = std::atoi(v.text(0).c_str());
+    if (version != kSchemaVersion)
+      return fail(Error{ErrorCode::kInvalidArgument,
+                        fmt::format("{} has journal schema version {}; this ypsrig reads {} (run "
+                                    "`ypsrig run` with this --db once to upgrade an older one)",
+                                    path, v.text(0), kSchemaVersion),
+                        false, "journal", path});
+  }
+  {
+    Stmt t(impl->db, "SELECT count(*) FROM sqlite_master WHERE type='table' AND name='runs'");
+    if (!t.ok() || t.step() != SQLITE_ROW || t.i64(0) != 1) return not_ours("no runs table");
+  }
+  return Journal(std::move(impl));
+}
+
 Result<std::string> Journal::journal_mode() {
   auto& s = impl_->stmt("PRAGMA journal_mode;");
   if (!s.ok() || s.step() != SQLITE_ROW) return fail(s.error());

@@ -6,6 +6,7 @@
 #include <regex>
 
 #include "ypsrig/rig/config/csv.hpp"
+#include "ypsrig/rig/config/file_kind.hpp"
 #include "ypsrig/solver/geometry.hpp"
 
 namespace ypsrig::rig::procedure {
@@ -20,6 +21,7 @@ struct Context {
   std::string base_dir;
   std::vector<ConfigError>* errors;
   std::map<std::string, SourceLocation> names;
+  std::size_t max_poses = kDefaultMaxPoses;
 
   template <typename F>
   void guard(F&& f) {
@@ -80,31 +82,61 @@ PlannedPose parse_pose_row(const YamlNode& item, const std::vector<Axis>& axes) 
   return p;
 }
 
-std::vector<double> parse_grid_axis(Axis a, const YamlNode& n) {
+std::string at_most_poses(std::size_t max_poses) {
+  return "at most " + std::to_string(max_poses) + " poses (the procedure's max_poses)";
+}
+
+// Values from `from` by index, never by accumulation, so round-off cannot
+// stall the sequence; values that double precision cannot tell apart (a step
+// too small for the magnitude of `from`) are refused rather than repeated.
+std::vector<double> axis_values(const YamlNode& n, double from, double delta, std::size_t k,
+                                double scale) {
+  std::vector<double> out;
+  out.reserve(k);
+  double prev = from;
+  for (std::size_t i = 0; i < k; ++i) {
+    const double v = from + delta * static_cast<double>(i);
+    if (i > 0 && v == prev)
+      n.fail("a step that changes the value in double precision (it cannot advance past " +
+             csv_number(v) + ")");
+    out.push_back(scale * v);
+    prev = v;
+  }
+  return out;
+}
+
+std::vector<double> parse_grid_axis(Axis a, const YamlNode& n, std::size_t max_poses) {
   std::vector<double> out;
   const double scale = axis_is_angle(a) ? solver::deg2rad(1.0) : 1.0;
   if (n.is_scalar()) {
     out.push_back(axis_value(a, n));
   } else if (n.is_sequence()) {
+    if (n.raw().size() > max_poses) n.fail("a list of " + at_most_poses(max_poses));
     for (const auto& v : n.items()) out.push_back(axis_value(a, v));
     if (out.empty()) n.fail("a non-empty list of values");
   } else if (n.is_map()) {
     n.expect_keys({"from", "to", "count", "step"});
     const double from = n.get_double("from"), to = n.get_double("to");
     if (n.has("count") == n.has("step")) n.fail("exactly one of 'count' and 'step'");
+    const std::string count_range = "a count from 1 to " + std::to_string(max_poses);
     if (auto c = n.find("count")) {
-      const long long k = c->as_int("a count from 1 to 100000");
-      if (k < 1 || k > 100000) c->fail("a count from 1 to 100000");
-      for (long long i = 0; i < k; ++i)
-        out.push_back(scale * (k == 1 ? from : from + (to - from) * double(i) / double(k - 1)));
+      const long long k = c->as_int(count_range);
+      if (k < 1 || static_cast<unsigned long long>(k) > max_poses) c->fail(count_range);
+      const auto kk = static_cast<std::size_t>(k);
+      if (kk == 1) return {scale * from};
+      if (from == to) c->fail("a count of 1 when 'from' equals 'to'");
+      out = axis_values(*c, from, (to - from) / static_cast<double>(kk - 1), kk, scale);
     } else {
       const auto s = n.at("step");
       const double step = s.as_double("a positive step");
-      if (!(step > 0) || (to - from) / step > 100000)
-        s.fail("a positive step (at most 100000 values)");
+      if (!(step > 0)) s.fail("a positive step");
       if (to < from) n.at("to").fail("'to' >= 'from'");
-      // Half a step of slack so that 0:10:2.5 ends at 10 despite round-off.
-      for (double v = from; v <= to + step * 1e-9; v += step) out.push_back(scale * v);
+      const double span = (to - from) / step;
+      if (!(span < static_cast<double>(max_poses)))
+        s.fail("a step giving " + at_most_poses(max_poses) + " on this axis");
+      // A billionth of a step of slack so that 0:0.3:0.1 ends at 0.3 despite round-off.
+      const auto k = static_cast<std::size_t>(std::floor(span + 1e-9)) + 1;
+      out = axis_values(s, from, step, k, scale);
     }
   } else {
     n.fail("a value, a list of values or {from, to, count|step}");
@@ -112,9 +144,10 @@ std::vector<double> parse_grid_axis(Axis a, const YamlNode& n) {
   return out;
 }
 
-std::vector<PlannedPose> read_csv_poses(const YamlNode& where, const std::string& path) {
+std::vector<PlannedPose> read_csv_poses(const YamlNode& where, const std::string& path,
+                                        std::size_t max_poses) {
   if (!fs::exists(path)) where.fail("an existing CSV file (looked for " + path + ")");
-  const CsvTable t = CsvTable::read_file(path, {});
+  const CsvTable t = CsvTable::read_file(path, {}, max_poses);
   std::vector<Axis> present;
   for (std::size_t i = 0; i < kAxisCount; ++i)
     if (t.has_column(axis_key(static_cast<Axis>(i)))) present.push_back(static_cast<Axis>(i));
@@ -157,6 +190,10 @@ PosePlan parse_plan(const YamlNode& n, Context& ctx) {
       }
       if (axes.empty()) ax->fail("a non-empty list of axis keys");
     }
+    // Counted before a pose is built: a huge list is refused, not materialised.
+    if (l->is_sequence() && l->raw().size() > ctx.max_poses)
+      l->fail("a list of " + at_most_poses(ctx.max_poses) + " (got " +
+              std::to_string(l->raw().size()) + ")");
     ListPlan lp;
     for (const auto& item : l->items()) lp.poses.push_back(parse_pose_row(item, axes));
     if (lp.poses.empty()) l->fail("a non-empty list of poses");
@@ -169,11 +206,11 @@ PosePlan parse_plan(const YamlNode& n, Context& ctx) {
         throw ConfigError(key_location(*g, key), v.path(), key,
                           "an axis: x, y, z, yaw_deg, pitch_deg or roll_deg");
       const Axis a = *axis_from_key(key);
-      gp.axes.push_back({a, parse_grid_axis(a, v), v.location()});
-      total *= gp.axes.back().values.size();
+      gp.axes.push_back({a, parse_grid_axis(a, v, ctx.max_poses), v.location()});
+      total *= gp.axes.back().values.size();  // each factor <= max_poses: no overflow
+      if (total > ctx.max_poses) g->fail("a grid of " + at_most_poses(ctx.max_poses));
     }
     if (gp.axes.empty()) g->fail("a mapping of at least one axis to its values");
-    if (total > 1000000) g->fail("a grid of at most 1000000 poses");
     plan.kind = std::move(gp);
   } else if (auto c = n.find("csv")) {
     std::string file;
@@ -186,15 +223,16 @@ PosePlan parse_plan(const YamlNode& n, Context& ctx) {
     const fs::path p =
         fs::path(file).is_absolute() ? fs::path(file) : fs::path(ctx.base_dir) / file;
     CsvPlan cp{p.lexically_normal().string(), {}};
-    cp.poses = read_csv_poses(*c, cp.path);
+    cp.poses = read_csv_poses(*c, cp.path, ctx.max_poses);
     plan.kind = std::move(cp);
   } else {
     const auto r = n.at("random");
     r.expect_keys({"count", "seed", "inside", "x", "y", "z", "yaw_deg", "pitch_deg", "roll_deg"});
     RandomPlan rp;
     const auto cn = r.at("count");
-    const long long count = cn.as_int("a pose count from 1 to 1000000");
-    if (count < 1 || count > 1000000) cn.fail("a pose count from 1 to 1000000");
+    const std::string count_range = "a pose count from 1 to " + std::to_string(ctx.max_poses);
+    const long long count = cn.as_int(count_range);
+    if (count < 1 || static_cast<unsigned long long>(count) > ctx.max_poses) cn.fail(count_range);
     rp.count = static_cast<std::size_t>(count);
     const auto sn = r.at("seed");  // required: a run must be reproducible
     const long long seed = sn.as_int("a non-negative integer seed");
@@ -385,8 +423,14 @@ Step parse_step(const YamlNode& n, Context& ctx, const std::string& default_name
     }
     if (auto o = b.find("output")) {
       // Kept as written: a relative name is resolved against the run's output
-      // directory (a shipped procedure does not write next to itself).
+      // directory (a shipped procedure does not write next to itself), and may
+      // not leave it: a procedure must not replace files elsewhere.
       c.output = o->as_string("a calibration file name");
+      const fs::path out(c.output);
+      bool climbs = false;
+      for (const auto& part : out) climbs = climbs || part == "..";
+      if (c.output.empty() || out.is_absolute() || climbs || !out.has_filename())
+        o->fail("a file name inside the run's --out directory (relative, without '..')");
     }
     if (auto l = b.find("limits")) c.measurements = parse_limits(*l, kInCalibrate, "calibrate");
     s.body = std::move(c);
@@ -492,10 +536,25 @@ ParseResult parse_procedure(const YamlNode& n) {
   Context ctx{fs::path(n.file()).parent_path().string(), &res.errors, {}};
   Procedure& p = res.procedure;
   p.file = n.file();
+  try {
+    expect_file_kind(n, FileKind::kProcedure);
+  } catch (const ConfigError& e) {
+    res.errors.push_back(e);
+    return res;
+  }
   ctx.guard([&] {
-    n.expect_keys({"procedure", "version", "description", "requires", "setup", "main", "teardown"});
+    n.expect_keys({"procedure", "version", "description", "requires", "max_poses", "setup", "main",
+                   "teardown"});
   });
   if (!n.is_map()) return res;
+  ctx.guard([&] {
+    if (auto m = n.find("max_poses")) {
+      const std::string range = "a pose bound from 1 to " + std::to_string(kMaxPosesCeiling);
+      const long long k = m->as_int(range);
+      if (k < 1 || static_cast<unsigned long long>(k) > kMaxPosesCeiling) m->fail(range);
+      p.max_poses = ctx.max_poses = static_cast<std::size_t>(k);
+    }
+  });
   ctx.guard([&] { p.name = n.at("procedure").as_string("the procedure's name"); });
   ctx.guard([&] { p.version = n.at("version").as_string("a version (number or text)"); });
   ctx.guard([&] { p.description = n.get_string("description", ""); });

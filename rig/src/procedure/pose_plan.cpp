@@ -95,14 +95,19 @@ std::vector<PlannedPose> expand(const PosePlan& plan, const StageEnvelope& env, 
     draws.push_back({rg.axis, lo, hi});
   }
   const bool fov = r.inside == RandomPlan::Inside::kFieldOfView && env.visible_leds;
-  const std::size_t max_draws = 1000 * r.count;
+  const std::size_t max_draws = kDrawsPerPose * r.count;
   std::size_t drawn = 0;
   while (out.size() < r.count) {
-    if (drawn++ >= max_draws)
+    // Give up early when the ranges are (nearly) unsatisfiable: nothing after
+    // the first probe, or an acceptance rate below 1 / kDrawsPerPose.
+    const bool hopeless = (drawn >= kProbeDraws && out.empty()) ||
+                          (drawn >= kRateDraws && out.size() * kDrawsPerPose < drawn);
+    if (drawn >= max_draws || hopeless)
       throw ConfigError(plan.where, "random", fmt::format("{} of {} poses", out.size(), r.count),
                         fmt::format("ranges where at least {} LEDs are visible often enough "
-                                    "({} draws tried)",
-                                    min_leds, max_draws));
+                                    "({} poses found in {} draws)",
+                                    min_leds, out.size(), drawn));
+    ++drawn;
     PlannedPose p;
     p.where = plan.where;
     for (const auto& d : draws) p.target[d.axis] = d.lo + (d.hi - d.lo) * unit_uniform(rng);

@@ -41,7 +41,7 @@ class FramesCli : public ::testing::Test {
             std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
-    std::ofstream(dir_ / "leds.csv") << "id,X,Y,Z\nL1,30,-20,2000\nL2,-100,50,1800\n";
+    std::ofstream(dir_ / "leds.csv") << "led,X,Y,Z\nL1,30,-20,2000\nL2,-100,50,1800\n";
   }
   void TearDown() override { fs::remove_all(dir_); }
 
@@ -165,10 +165,24 @@ TEST_F(FramesCli, RenderRejectsBadSettingsAndLedFiles) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--integration-ms"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir_ / "f.bin"));
-  std::ofstream(dir_ / "leds.csv") << "id,X,Y,Z\nL1,30,abc,2000\n";
+  std::ofstream(dir_ / "leds.csv") << "led,X,Y,Z\nL1,30,abc,2000\n";
   const auto b = render("g.bin");
   EXPECT_EQ(b.code, 2);
   EXPECT_NE(b.err.find("leds.csv:2"), std::string::npos) << b.err;
+}
+
+// One LED header everywhere (issue 20): led,X,Y,Z; the old `id` is refused
+// with a message that says what to rename, and nothing is written.
+TEST_F(FramesCli, RenderWantsTheLedHeaderOfEveryLedFile) {
+  std::ofstream(dir_ / "leds.csv") << "id,X,Y,Z\nL1,30,-20,2000\n";
+  const auto r = render("h.bin");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("rename the column 'id' to 'led'"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "h.bin"));
+  std::ofstream(dir_ / "leds.csv") << "led,X,Y,Z\nL1,30,-20,2000,7\n";
+  const auto ragged = render("i.bin");
+  EXPECT_EQ(ragged.code, 2);
+  EXPECT_NE(ragged.err.find("leds.csv:2"), std::string::npos) << ragged.err;
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "support/run_command.hpp"
 
@@ -60,7 +61,8 @@ TEST_F(ValidateCli, UnknownKindOfFile) {
   const auto other = write("other.yaml", "something: else\n");
   const auto r = ypsrig("validate " + other);
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.output.find("a procedure, sensor, rig or register-map file"), std::string::npos)
+  EXPECT_NE(r.output.find("a procedure, rig, sensor, calibration or register-map file"),
+            std::string::npos)
       << r.output;
 }
 
@@ -81,6 +83,76 @@ TEST_F(ValidateCli, BadRigFileNamesLineAndColumn) {
   const auto r = ypsrig("validate " + bad);
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find(bad + ":2:"), std::string::npos) << r.output;
+}
+
+TEST_F(ValidateCli, CalibrationFilesAreRecognisedByTheirContent) {
+  const std::string src = YPSRIG_SOURCE_DIR;
+  const auto r = ypsrig("validate " + src + "/fixtures/calibration/yps-as-built-physical.yaml");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("ok (calibration of sensor"), std::string::npos) << r.output;
+}
+
+TEST_F(ValidateCli, ARigWhoseCalibrationIsASensorFileSaysSo) {
+  const std::string src = YPSRIG_SOURCE_DIR;
+  std::ifstream in(src + "/fixtures/rigs/sim.yaml");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const auto rig = write("rig.yaml", ss.str() + "calibration: " + src +
+                                         "/fixtures/sensors/yps-paper.yaml\n");
+  fs::copy_file(src + "/fixtures/rigs/sim-ceiling-leds.csv", dir_ / "sim-ceiling-leds.csv");
+  const auto r = ypsrig("validate " + rig);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("this is a sensor file, not a calibration file"), std::string::npos)
+      << r.output;
+}
+
+TEST_F(ValidateCli, RigValidationReportsEveryBrokenSection) {
+  const auto rig = write("rig.yaml",
+                         "rig: r\n"
+                         "stage: {driver: sim, axes: [x], soft_limits: {x: [0, 1]}}\n"
+                         "leds: {driver: sim, positions: missing-leds.csv}\n"
+                         "ccd: {driver: sim}\n"
+                         "sensor: missing-sensor.yaml\n"
+                         "world: {sensor_as_built: missing-sensor.yaml, mount: {xyz: [0, 0, 0]},\n"
+                         "        base: {xyz: [0, 0, 0]}}\n");
+  const auto r = ypsrig("validate " + rig);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(rig + ":3:"), std::string::npos) << r.output;  // the LED CSV
+  EXPECT_NE(r.output.find(rig + ":5:"), std::string::npos) << r.output;  // the sensor
+  EXPECT_NE(r.output.find(rig + ":6:"), std::string::npos) << r.output;  // the world's sensor
+}
+
+TEST_F(ValidateCli, DuplicateKeysInEveryFileKindAreErrors) {
+  const std::string src = YPSRIG_SOURCE_DIR;
+  for (const char* f : {"/procedures/acceptance.yaml", "/fixtures/sensors/yps-paper.yaml",
+                        "/fixtures/calibration/yps-as-built-physical.yaml",
+                        "/fixtures/stages/moons-opcode.yaml"}) {
+    std::ifstream in(src + f);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    // The file's first top-level key, given again at the end.
+    std::string text = ss.str(), first;
+    std::istringstream lines(text);
+    for (std::string l; std::getline(lines, l);)
+      if (!l.empty() && l[0] != '#' && l[0] != ' ' && l.find(':') != std::string::npos) {
+        first = l;
+        break;
+      }
+    const auto path = write("dup.yaml", text + "\n" + first + "\n");
+    const auto r = ypsrig("validate " + path);
+    EXPECT_EQ(r.code, 2) << f << r.output;
+    EXPECT_NE(r.output.find("each key once in a mapping (also given at"), std::string::npos)
+        << f << r.output;
+  }
+}
+
+TEST_F(ValidateCli, AProcedureWritingOutsideItsRunDirectoryIsFlagged) {
+  const auto p = write("p.yaml",
+                       "procedure: p\nversion: 1\nmain:\n  - calibrate: {poses: {list: "
+                       "[[0, 0, 60, 0]]}, output: ../../x.yaml}\n");
+  const auto r = ypsrig("validate " + p);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(p + ":4:"), std::string::npos) << r.output;
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 
 #include <map>
 #include <nlohmann/json.hpp>
+#include <sqlite3.h>
 
 #include "report_test_util.hpp"
 #include "ypsrig/reports/writers.hpp"
@@ -196,6 +197,45 @@ TEST(ReportCliTimeout, TimedOutAndNeverRunStepsFromTheJournal) {
   EXPECT_NE(junit.output.find("<error type=\"TIMEOUT\""), std::string::npos) << junit.output;
   EXPECT_NE(junit.output.find("name=\"never\" time=\"0.000\">\n      <skipped"), std::string::npos)
       << junit.output;
+  fs::remove_all(dir);
+}
+
+// A foreign SQLite file given as --db is refused and left byte for byte as it
+// was: no ypsrig tables, no schema upgrade, no switch to WAL (issue 13 item 16).
+TEST(ReportForeignDatabase, IsRefusedAndLeftUntouched) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("ypsrig-report-foreign-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path db = dir / "other.sqlite";
+  sqlite3* h = nullptr;
+  ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(h, "CREATE TABLE accounts (id INTEGER, name TEXT);"
+                            "INSERT INTO accounts VALUES (1, 'someone else');",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(h);
+  const std::string before = testing::slurp(db);
+
+  const auto r = ypsrig("report 1 --db " + db.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("is not a ypsrig journal"), std::string::npos) << r.output;
+  EXPECT_EQ(testing::slurp(db), before) << "the foreign database was modified";
+  EXPECT_FALSE(fs::exists(dir / "other.sqlite-wal"));
+
+  ASSERT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(h, "PRAGMA journal_mode;", -1, &st, nullptr), SQLITE_OK);
+  ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
+  EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)), "delete");
+  sqlite3_finalize(st);
+  sqlite3_close(h);
+
+  // Not SQLite at all: the same refusal, the same bytes.
+  testing::write_file(dir / "notes.db", "just some text, not a database\n");
+  const auto t = ypsrig("report 1 --db " + (dir / "notes.db").string());
+  EXPECT_EQ(t.code, 2) << t.output;
+  EXPECT_EQ(testing::slurp(dir / "notes.db"), "just some text, not a database\n");
   fs::remove_all(dir);
 }
 

@@ -166,6 +166,26 @@ TEST_F(Writers, CsvHasEveryMeasurementAndObservation) {
   EXPECT_EQ(seen_o, observations);
 }
 
+// OWASP CSV injection: a text cell that a spreadsheet would run as a formula
+// is prefixed with a single quote; numbers keep their sign (issue 13 item 17).
+TEST_F(Writers, CsvTextCellsCannotBeFormulas) {
+  EXPECT_EQ(csv_text_cell("=HYPERLINK(\"http://x\")"), "\"'=HYPERLINK(\"\"http://x\"\")\"");
+  EXPECT_EQ(csv_text_cell("+1+2"), "'+1+2");
+  EXPECT_EQ(csv_text_cell("-2+3"), "'-2+3");
+  EXPECT_EQ(csv_text_cell("@SUM(A1)"), "'@SUM(A1)");
+  EXPECT_EQ(csv_text_cell("\tcmd"), "'\tcmd");
+  EXPECT_EQ(csv_text_cell("-1.5"), "-1.5");
+  EXPECT_EQ(csv_text_cell("YPS-000002"), "YPS-000002");
+  EXPECT_EQ(csv_text_cell("a,b"), "\"a,b\"");
+
+  Record rec = sample_record(Kind::kFailing);
+  rec.dut_id = "=HYPERLINK(\"http://evil\",\"x\")";
+  const std::string csv = to_csv(rec);
+  EXPECT_EQ(csv.find(",=HYPERLINK"), std::string::npos) << csv.substr(0, 400);
+  EXPECT_EQ(csv.find(",\"=HYPERLINK"), std::string::npos) << csv.substr(0, 400);
+  EXPECT_NE(csv.find(",\"'=HYPERLINK"), std::string::npos) << csv.substr(0, 400);
+}
+
 TEST_F(Writers, HtmlIsSelfContainedWithVerdictFirstAndPlots) {
   const std::string html = to_html(sample_record(Kind::kFailing));
   // No script, no external resource.

@@ -38,7 +38,16 @@ std::string to_junit(const Record& r);
 std::string to_html(const Record& r);
 
 // Long-format CSV (RFC 4180 quoting): one row per measurement, then one per
-// raw observation; the `kind` column says which.
+// raw observation; the `kind` column says which. Text cells go through
+// csv_text_cell.
 std::string to_csv(const Record& r);
+
+// One text cell of every CSV ypsrig writes (record, pose, reconstruct, frames
+// outputs). Against CSV injection (OWASP): a text that begins with '=', '+',
+// '-', '@', a tab or a carriage return, and is not a plain number, gets a
+// leading single quote, so a spreadsheet shows it as text instead of running
+// it as a formula (`=HYPERLINK(...)` -> `'=HYPERLINK(...)`; `-1.5` stays).
+// Then RFC 4180: quoted when it holds a comma, a quote, CR or LF.
+std::string csv_text_cell(const std::string& s);
 
 }  // namespace ypsrig::reports

@@ -87,8 +87,18 @@ struct RigDescription {
 };
 
 RigDescription load_rig_file(const std::string& path);
-// From text (tests); relative paths resolve against `base_dir`.
+// From text (tests); relative paths resolve against `base_dir`. Throws the
+// first ConfigError.
 RigDescription parse_rig(const YamlNode& root, const std::string& base_dir);
+
+// Every error of the file, one per broken section (stage, leds, ccd, sensor,
+// calibration, mount, base, world) in file order, as `ypsrig validate` shows
+// them; `rig` is complete only when `errors` is empty.
+struct RigParseResult {
+  RigDescription rig;
+  std::vector<ConfigError> errors;
+};
+RigParseResult parse_rig_all(const YamlNode& root, const std::string& base_dir);
 
 // `{xyz: [x, y, z], rpy_deg: [roll, pitch, yaw]}` (mm, degrees;
 // R = Rz(yaw) · Ry(pitch) · Rx(roll)).

@@ -2,6 +2,12 @@
 // every error. All YAML loaders (sensor, calibration, rig, register maps,
 // procedures) read through this one helper, so errors look the same everywhere.
 //
+// Before a document is built, one screening pass over the parser's events
+// refuses what yaml-cpp would accept silently or at any cost: a key given twice
+// in one mapping (the error names both places), more than kMaxYamlNodes nodes
+// with aliases expanded (an alias bomb, a huge list), a file over kMaxYamlBytes.
+// Unknown keys get a "did you mean" when a known key is a small edit away.
+//
 // Lifecycle: YamlNode is a cheap value (yaml-cpp nodes are shared handles); it
 // keeps the file name for messages. Errors: ConfigError.
 #pragma once
@@ -16,6 +22,16 @@
 #include "ypsrig/rig/config/config_error.hpp"
 
 namespace ypsrig::rig {
+
+// Bounds of one YAML document (README, "Reliability"). A procedure of
+// max_poses list poses needs about 6 nodes per pose; larger plans belong in a
+// CSV pose plan.
+inline constexpr std::size_t kMaxYamlNodes = 1'000'000;
+inline constexpr std::size_t kMaxYamlBytes = 32u << 20;
+
+// The known key closest to `key` when it is a plausible typo (edit distance
+// at most 2, and less than half the key's length); empty otherwise.
+std::string closest_key(const std::string& key, const std::vector<std::string>& known);
 
 class YamlNode {
  public:

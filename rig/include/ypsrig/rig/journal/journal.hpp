@@ -207,6 +207,11 @@ struct ResumePoint {
 class Journal {
  public:
   static Result<Journal> open(const std::string& path, Durability d = Durability::kPowerLoss);
+  // For readers (`ypsrig report`): opens an existing file read-only and
+  // changes nothing in it (no table, no upgrade, no WAL switch). A file that
+  // is not a ypsrig journal of schema kSchemaVersion is refused with
+  // kInvalidArgument and left untouched; the write methods then fail.
+  static Result<Journal> open_read_only(const std::string& path);
   ~Journal();
   Journal(Journal&&) noexcept;
   Journal& operator=(Journal&&) noexcept;

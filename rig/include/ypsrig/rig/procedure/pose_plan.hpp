@@ -35,8 +35,16 @@ struct StageEnvelope {
   bool within(const StageTarget& t, Axis* first_violation = nullptr) const;
 };
 
+// Bounds of rejection sampling: a random plan fails (ConfigError at the plan)
+// when it has drawn kDrawsPerPose * count poses, when none of the first
+// kProbeDraws was accepted, or when after kRateDraws fewer than one draw in
+// kDrawsPerPose was accepted — so an unsatisfiable plan fails in about
+// kProbeDraws field-of-view predictions whatever its count.
+inline constexpr std::size_t kDrawsPerPose = 1000;
+inline constexpr std::size_t kProbeDraws = 1000;
+inline constexpr std::size_t kRateDraws = 100'000;
+
 // Expands a plan; `env` clips random ranges and drives rejection sampling.
-// A random plan that cannot find `count` poses in 1000 * count draws fails.
 std::vector<PlannedPose> expand(const PosePlan& plan, const StageEnvelope& env, int min_leds);
 
 // Expands every plan in the procedure and checks each pose against the soft

@@ -203,12 +203,19 @@ struct Requirements {
   int min_leds = 3;
 };
 
+// Default bound of one pose plan (every kind, before `repeat`), overridden by
+// the procedure's top-level `max_poses` (1..kMaxPosesCeiling). A plan over the
+// bound is refused before its poses are built (procedures/README.md).
+inline constexpr std::size_t kDefaultMaxPoses = 100'000;
+inline constexpr std::size_t kMaxPosesCeiling = 10'000'000;
+
 struct Procedure {
   std::string name;
   std::string version;
   std::string description;
   std::string file;  // path as loaded
   Requirements requires_;
+  std::size_t max_poses = kDefaultMaxPoses;  // per pose plan
   std::vector<Step> setup, main, teardown;
 };
 
