@@ -50,7 +50,14 @@ template <typename F>
 void for_each_axis(const YamlNode& map, const std::vector<AxisKind>& axes, F&& f) {
   for (const auto& [key, value] : map.entries()) {
     const auto ak = axis_key(key);
-    if (!ak) value.fail(std::string(kAxisKeys) + " (got key '" + key + "')");
+    if (!ak) {
+      std::vector<std::string> keys;
+      for (AxisKind a : drivers::kAllAxes)
+        keys.push_back(drivers::to_string(a) + std::string(drivers::is_prismatic(a) ? "" : "_deg"));
+      const std::string guess = closest_key(key, keys);
+      value.fail(std::string(kAxisKeys) + " (got key '" + key + "'" +
+                 (guess.empty() ? "" : "; did you mean '" + guess + "'?") + ")");
+    }
     if (!has_axis(axes, ak->axis))
       value.fail(std::string("an axis listed in stage.axes (this stage has no ") +
                  drivers::to_string(ak->axis) + " axis)");

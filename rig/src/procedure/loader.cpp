@@ -48,9 +48,19 @@ double axis_value(Axis a, const YamlNode& n) {
   return n.as_double("a position in mm");
 }
 
+const char* kAxisChoice = "an axis: x, y, z, yaw_deg, pitch_deg or roll_deg";
+
+// "an axis: ..." and, for a near miss such as `yaw`, the key meant.
+std::string axis_expected(const std::string& key) {
+  std::vector<std::string> keys;
+  for (std::size_t i = 0; i < kAxisCount; ++i) keys.emplace_back(axis_key(static_cast<Axis>(i)));
+  const std::string guess = closest_key(key, keys);
+  return kAxisChoice + (guess.empty() ? "" : "; did you mean '" + guess + "'?");
+}
+
 Axis parse_axis_key(const YamlNode& key_node, const std::string& key) {
   auto a = axis_from_key(key);
-  if (!a) key_node.fail("an axis: x, y, z, yaw_deg, pitch_deg or roll_deg");
+  if (!a) key_node.fail(axis_expected(key));
   return *a;
 }
 
@@ -73,7 +83,7 @@ PlannedPose parse_pose_row(const YamlNode& item, const std::vector<Axis>& axes) 
   } else if (item.is_map()) {
     for (const auto& [key, v] : item.entries()) {
       const auto a = axis_from_key(key);
-      if (!a) v.fail("a value for an axis key (x, y, z, yaw_deg, pitch_deg, roll_deg)");
+      if (!a) throw ConfigError(v.location(), v.path(), key, axis_expected(key));
       p.target[*a] = axis_value(*a, v);
     }
   } else {
@@ -203,8 +213,7 @@ PosePlan parse_plan(const YamlNode& n, Context& ctx) {
     std::size_t total = 1;
     for (const auto& [key, v] : g->entries()) {
       if (!axis_from_key(key))
-        throw ConfigError(key_location(*g, key), v.path(), key,
-                          "an axis: x, y, z, yaw_deg, pitch_deg or roll_deg");
+        throw ConfigError(key_location(*g, key), v.path(), key, axis_expected(key));
       const Axis a = *axis_from_key(key);
       gp.axes.push_back({a, parse_grid_axis(a, v, ctx.max_poses), v.location()});
       total *= gp.axes.back().values.size();  // each factor <= max_poses: no overflow
@@ -284,10 +293,16 @@ MeasurementSpec parse_limit(const std::string& key, const YamlNode& n, const Yam
   const MetricInfo* info = find_metric(metric);
   if (!info) {
     std::string known;
-    for (const auto& i : metric_catalogue())
+    std::vector<std::string> keys;
+    for (const auto& i : metric_catalogue()) {
       known += std::string(known.empty() ? "" : ", ") + i.key;
+      keys.emplace_back(i.key);
+    }
+    const std::string guess = closest_key(metric, keys);
     throw ConfigError(n.is_map() && n.has("metric") ? n.at("metric").location() : m.where, n.path(),
-                      metric, "a known measurement: " + known);
+                      metric,
+                      "a known measurement: " + known +
+                          (guess.empty() ? "" : "; did you mean '" + guess + "'?"));
   }
   if (!(info->steps & step_mask))
     throw ConfigError(m.where, n.path(), metric,

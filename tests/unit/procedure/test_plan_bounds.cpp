@@ -143,6 +143,16 @@ TEST(ProcedureKeys, AMistypedStepKindGetsADidYouMean) {
   EXPECT_THAT(e, HasSubstr("did you mean 'measure'?"));
 }
 
+TEST(ProcedureKeys, MistypedMeasurementsAndAxesGetADidYouMean) {
+  EXPECT_THAT(first_error(std::string(kHead) +
+                          "main:\n  - measure: {poses: {list: [[0,0,60,0]]}, limits: "
+                          "{point_eror_mm: {max: 3}}}\n"),
+              HasSubstr("did you mean 'point_error_mm'?"));
+  EXPECT_THAT(first_error(std::string(kHead) +
+                          "main:\n  - measure: {poses: {grid: {yaw_dg: [0, 90]}}}\n"),
+              HasSubstr("did you mean 'yaw_deg'?"));
+}
+
 TEST(ProcedureKeys, ARigFileGivenAsAProcedureSaysWhatItIs) {
   const std::string src = YPSRIG_SOURCE_DIR;
   const auto r = parse_procedure_file(src + "/fixtures/rigs/sim.yaml");
