@@ -45,11 +45,12 @@ std::string to_csv(const Record& r) {
   for (const auto& p : r.phases)
     for (const auto& m : p.measurements)
       o << "measurement," << dut << "," << csv_text_cell(p.name) << "," << p.attempt << ","
-        << csv_text_cell(m.name) << "," << num(m.measured_value) << "," << csv_text_cell(m.units.suffix)
-        << "," << csv_text_cell(m.units.code) << "," << opt(m.limits.min) << "," << opt(m.limits.max)
-        << "," << opt(m.limits.equals) << "," << format_double(m.limits.tolerance) << ","
-        << format_double(m.limits.marginal) << "," << csv_text_cell(m.statistic) << ","
-        << to_string(m.outcome) << "," << (m.marginal ? 1 : 0) << ",,,,,,,,,,,,,\n";
+        << csv_text_cell(m.name) << "," << num(m.measured_value) << ","
+        << csv_text_cell(m.units.suffix) << "," << csv_text_cell(m.units.code) << ","
+        << opt(m.limits.min) << "," << opt(m.limits.max) << "," << opt(m.limits.equals) << ","
+        << format_double(m.limits.tolerance) << "," << format_double(m.limits.marginal) << ","
+        << csv_text_cell(m.statistic) << "," << to_string(m.outcome) << "," << (m.marginal ? 1 : 0)
+        << ",,,,,,,,,,,,,\n";
   for (const auto& p : r.phases)
     for (const auto& s : p.poses)
       for (const auto& ob : s.observations)

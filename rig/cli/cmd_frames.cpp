@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "cli.hpp"
-#include "ypsrig/rig/config/config_error.hpp"
 #include "ypsrig/reports/writers.hpp"
+#include "ypsrig/rig/config/config_error.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/rig/config/sensor_file.hpp"
 #include "ypsrig/solver/line_peaks.hpp"
@@ -167,8 +167,8 @@ int run_render(const RenderArgs& a) {
       }
       if (truth) {
         const auto img = solver::line_image(sensor.units[i], sensor.ccd, leds[k], c);
-        truth->stream() << line << "," << reports::csv_text_cell(table.text(k, "led")) << "," << (i + 1) << ","
-                        << csv_number(img ? img->u_px : std::nan("")) << "\n";
+        truth->stream() << line << "," << reports::csv_text_cell(table.text(k, "led")) << ","
+                        << (i + 1) << "," << csv_number(img ? img->u_px : std::nan("")) << "\n";
       }
     }
   }

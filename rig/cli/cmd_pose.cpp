@@ -13,8 +13,8 @@
 #include <set>
 
 #include "cli.hpp"
-#include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/reports/writers.hpp"
+#include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/rig/config/sensor_file.hpp"
 #include "ypsrig/solver/pose.hpp"
@@ -98,8 +98,8 @@ int run_pose(const PoseCliOptions& o) {
     const bool ok = r.status == solver::PoseStatus::kOk;
     const solver::PoseReport rep = solver::report_pose(r.T_world_body);
     auto num = [&](double v) { return rig::csv_number(ok ? v : nan); };
-    s << reports::csv_text_cell(p.id) << "," << num(rep.xyz_mm.x()) << "," << num(rep.xyz_mm.y()) << ","
-      << num(rep.xyz_mm.z()) << "," << num(rep.q.w()) << "," << num(rep.q.x()) << ","
+    s << reports::csv_text_cell(p.id) << "," << num(rep.xyz_mm.x()) << "," << num(rep.xyz_mm.y())
+      << "," << num(rep.xyz_mm.z()) << "," << num(rep.q.w()) << "," << num(rep.q.x()) << ","
       << num(rep.q.y()) << "," << num(rep.q.z()) << "," << num(rep.yaw_deg) << ","
       << num(rep.pitch_deg) << "," << num(rep.roll_deg) << "," << r.n_leds << "," << num(r.rms_px)
       << "," << solver::to_string(r.status) << "\n";

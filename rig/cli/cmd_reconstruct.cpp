@@ -8,8 +8,8 @@
 #include <memory>
 
 #include "cli.hpp"
-#include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/reports/writers.hpp"
+#include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/solver/reconstruction.hpp"
 
@@ -52,8 +52,9 @@ int run_reconstruct(const ReconstructOptions& o) {
     const auto rec = solver::reconstruct(sensor, readings[r], ro);
     const bool ok = rec.status == solver::ReconstructionStatus::kOk;
     const solver::Vec3 p = ok ? rec.p_body : solver::Vec3::Constant(std::nan(""));
-    s << reports::csv_text_cell(t.text(r, "id")) << "," << rig::csv_number(p.x()) << "," << rig::csv_number(p.y()) << ","
-      << rig::csv_number(p.z()) << "," << solver::to_string(rec.status) << "\n";
+    s << reports::csv_text_cell(t.text(r, "id")) << "," << rig::csv_number(p.x()) << ","
+      << rig::csv_number(p.y()) << "," << rig::csv_number(p.z()) << ","
+      << solver::to_string(rec.status) << "\n";
   }
   out.commit();
   return kExitPass;

@@ -53,7 +53,8 @@ reports::Record load(const ReportArgs& a) {
     throw rig::ConfigError({"command line", 0, 0}, "--db", a.db, "an existing journal database");
   auto journal = rig::journal::Journal::open_read_only(a.db);
   if (!journal && journal.error().code == ErrorCode::kInvalidArgument)
-    throw rig::ConfigError({a.db, 0, 0}, "--db", a.db, "a ypsrig journal: " + journal.error().message);
+    throw rig::ConfigError({a.db, 0, 0}, "--db", a.db,
+                           "a ypsrig journal: " + journal.error().message);
   if (!journal) throw std::runtime_error(journal.error().describe());
   auto rec = rig::load_record(*journal, std::stoll(a.target), {.with_files = !a.no_files});
   if (!rec) {

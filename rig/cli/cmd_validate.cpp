@@ -59,8 +59,8 @@ std::vector<rig::ConfigError> validate_file(const std::string& path, std::ostrea
       }
       case rig::FileKind::kCalibration: {
         const auto c = rig::parse_calibration_file(doc);
-        out << path << ": ok (calibration of sensor '" << c.sensor.name << "', "
-            << c.units.size() << " units)\n";
+        out << path << ": ok (calibration of sensor '" << c.sensor.name << "', " << c.units.size()
+            << " units)\n";
         return {};
       }
       case rig::FileKind::kRegisterMap: {

@@ -7,8 +7,8 @@
 #include <cstdio>
 #include <iostream>
 #include <iterator>
-#include <string_view>
 #include <sstream>
+#include <string_view>
 
 namespace ypsrig::rig {
 
@@ -71,8 +71,8 @@ bool next_line(std::istream& in, std::string& line, const std::string& name, int
       break;
     }
     if (line.size() >= kMaxCsvLineBytes)
-      throw ConfigError({name, lineno, 0}, "", "a line of more than " +
-                                                   std::to_string(kMaxCsvLineBytes) + " bytes",
+      throw ConfigError({name, lineno, 0}, "",
+                        "a line of more than " + std::to_string(kMaxCsvLineBytes) + " bytes",
                         "CSV lines of at most " + std::to_string(kMaxCsvLineBytes) + " bytes");
     line += c;
   }
@@ -116,9 +116,9 @@ CsvTable CsvTable::read_stream(std::istream& in, const std::string& name,
       for (std::size_t i = 0; i < t.header_.size(); ++i)
         for (std::size_t j = 0; j < i; ++j)
           if (t.header_[i] == t.header_[j])
-            throw ConfigError({name, lineno, static_cast<int>(i) + 1}, t.header_[i], line,
-                              "each column name once in the header (also column " +
-                                  std::to_string(j + 1) + ")");
+            throw ConfigError(
+                {name, lineno, static_cast<int>(i) + 1}, t.header_[i], line,
+                "each column name once in the header (also column " + std::to_string(j + 1) + ")");
       for (const auto& r : required) {
         if (!t.has_column(r)) {
           std::string all;
@@ -131,7 +131,8 @@ CsvTable CsvTable::read_stream(std::istream& in, const std::string& name,
     }
     if (cells.size() != t.header_.size())
       throw ConfigError({name, lineno, 0}, "", std::to_string(cells.size()) + " cells",
-                        std::to_string(t.header_.size()) + " cells, one per column of the header (line " +
+                        std::to_string(t.header_.size()) +
+                            " cells, one per column of the header (line " +
                             std::to_string(t.header_line_) + ")");
     if (t.rows_.size() >= max_rows)
       throw ConfigError({name, lineno, 0}, "", "more than " + std::to_string(max_rows) + " rows",

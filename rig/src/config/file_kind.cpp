@@ -36,8 +36,9 @@ void expect_file_kind(const YamlNode& doc, FileKind expected) {
   const FileKind got = detect_file_kind(doc);
   if (got == FileKind::kUnknown || got == expected) return;
   const std::string want = to_string(expected);
-  throw ConfigError(doc.location(), "", "", "a " + want + " file: this is a " + to_string(got) +
-                                                " file, not a " + want + " file");
+  throw ConfigError(
+      doc.location(), "", "",
+      "a " + want + " file: this is a " + to_string(got) + " file, not a " + want + " file");
 }
 
 }  // namespace ypsrig::rig

@@ -83,9 +83,8 @@ class DocumentScreen final : public YAML::EventHandler {
   void add_nodes(const YAML::Mark& m, std::size_t n) {
     nodes_ += n;
     if (nodes_ > kMaxYamlNodes)
-      throw ConfigError(at_mark(file_, m), path_here(), "more than " +
-                                                            std::to_string(kMaxYamlNodes) +
-                                                            " nodes (aliases expanded)",
+      throw ConfigError(at_mark(file_, m), path_here(),
+                        "more than " + std::to_string(kMaxYamlNodes) + " nodes (aliases expanded)",
                         "a document of at most " + std::to_string(kMaxYamlNodes) + " YAML nodes");
   }
 
@@ -93,7 +92,8 @@ class DocumentScreen final : public YAML::EventHandler {
 
   // A node begins at the current position of its parent: a key of a map, a
   // value of a map or an item of a list. Returns nodes_ before this node.
-  std::size_t begin_node(const YAML::Mark& m, const std::string* scalar, std::string* path = nullptr) {
+  std::size_t begin_node(const YAML::Mark& m, const std::string* scalar,
+                         std::string* path = nullptr) {
     const std::size_t start = nodes_;
     add_nodes(m, 1);
     std::string here;
@@ -198,8 +198,9 @@ YamlNode YamlNode::load_file(const std::string& path) {
   while (text.size() <= kMaxYamlBytes && in.read(chunk, sizeof chunk).gcount() > 0)
     text.append(chunk, static_cast<std::size_t>(in.gcount()));
   if (text.size() > kMaxYamlBytes)
-    throw ConfigError({path, 0, 0}, "", "a file of more than " + std::to_string(kMaxYamlBytes) +
-                      " bytes", "a YAML file of at most " + std::to_string(kMaxYamlBytes) + " bytes");
+    throw ConfigError({path, 0, 0}, "",
+                      "a file of more than " + std::to_string(kMaxYamlBytes) + " bytes",
+                      "a YAML file of at most " + std::to_string(kMaxYamlBytes) + " bytes");
   return parse(text, path);
 }
 
@@ -239,10 +240,9 @@ void YamlNode::expect_keys(std::initializer_list<const char*> allowed) const {
       std::string list;
       for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
       const std::string guess = closest_key(key, {allowed.begin(), allowed.end()});
-      throw ConfigError(at_mark(file_, kv.first.Mark()), path_.empty() ? key : path_ + "." + key,
-                        key,
-                        "one of the keys: " + list +
-                            (guess.empty() ? "" : "; did you mean '" + guess + "'?"));
+      throw ConfigError(
+          at_mark(file_, kv.first.Mark()), path_.empty() ? key : path_ + "." + key, key,
+          "one of the keys: " + list + (guess.empty() ? "" : "; did you mean '" + guess + "'?"));
     }
   }
 }

@@ -348,8 +348,8 @@ Result<Journal> Journal::open_read_only(const std::string& path) {
   sqlite3_busy_timeout(impl->db, 5000);
   const auto not_ours = [&](const std::string& why) {
     return fail(Error{ErrorCode::kInvalidArgument,
-                      path + " is not a ypsrig journal (" + why + "); it was left untouched",
-                      false, "journal", path});
+                      path + " is not a ypsrig journal (" + why + "); it was left untouched", false,
+                      "journal", path});
   };
   {
     // A file that is not SQLite at all fails to prepare ("file is not a database").

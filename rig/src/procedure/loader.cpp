@@ -299,10 +299,9 @@ MeasurementSpec parse_limit(const std::string& key, const YamlNode& n, const Yam
       keys.emplace_back(i.key);
     }
     const std::string guess = closest_key(metric, keys);
-    throw ConfigError(n.is_map() && n.has("metric") ? n.at("metric").location() : m.where, n.path(),
-                      metric,
-                      "a known measurement: " + known +
-                          (guess.empty() ? "" : "; did you mean '" + guess + "'?"));
+    throw ConfigError(
+        n.is_map() && n.has("metric") ? n.at("metric").location() : m.where, n.path(), metric,
+        "a known measurement: " + known + (guess.empty() ? "" : "; did you mean '" + guess + "'?"));
   }
   if (!(info->steps & step_mask))
     throw ConfigError(m.where, n.path(), metric,

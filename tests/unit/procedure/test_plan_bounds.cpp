@@ -44,7 +44,8 @@ TEST(PlanBounds, AGridStepTooSmallForItsMagnitudeIsRefused) {
 
 TEST(PlanBounds, AGridByStepEndsAtItsEndDespiteRoundOff) {
   const auto p = load_procedure_string(
-      std::string(kHead) + "main:\n  - measure: {poses: {grid: {x: {from: 0, to: 0.3, step: 0.1}}}}\n",
+      std::string(kHead) +
+          "main:\n  - measure: {poses: {grid: {x: {from: 0, to: 0.3, step: 0.1}}}}\n",
       "p.yaml");
   const auto& g = std::get<GridPlan>(std::get<MeasureStep>(p.main[0].body).poses.kind);
   ASSERT_EQ(g.axes[0].values.size(), 4u);
@@ -52,9 +53,10 @@ TEST(PlanBounds, AGridByStepEndsAtItsEndDespiteRoundOff) {
 }
 
 TEST(PlanBounds, AGridOverTheDefaultMaximumIsRefused) {
-  const auto e = first_error(std::string(kHead) +
-                             "main:\n  - measure: {poses: {grid: {x: {from: 0, to: 1, count: 1000}, "
-                             "y: {from: 0, to: 1, count: 1000}}}}\n");
+  const auto e =
+      first_error(std::string(kHead) +
+                  "main:\n  - measure: {poses: {grid: {x: {from: 0, to: 1, count: 1000}, "
+                  "y: {from: 0, to: 1, count: 1000}}}}\n");
   EXPECT_THAT(e, HasSubstr("at most 100000 poses"));
 }
 
@@ -65,8 +67,9 @@ TEST(PlanBounds, MaxPosesOverridesTheBoundForEveryPlanKind) {
               HasSubstr("at most 3 poses"));
   EXPECT_THAT(first_error(head + "  - measure: {poses: {grid: {x: [0, 1], y: [0, 1]}}}\n"),
               HasSubstr("at most 3 poses"));
-  EXPECT_THAT(first_error(head + "  - measure: {poses: {random: {count: 4, seed: 1, x: [0, 1]}}}\n"),
-              HasSubstr("a pose count from 1 to 3"));
+  EXPECT_THAT(
+      first_error(head + "  - measure: {poses: {random: {count: 4, seed: 1, x: [0, 1]}}}\n"),
+      HasSubstr("a pose count from 1 to 3"));
   EXPECT_TRUE(errors_of(head + "  - measure: {poses: {grid: {x: [0, 1, 2]}}}\n").empty());
   EXPECT_THAT(first_error(std::string(kHead) + "max_poses: 0\nmain:\n  - home: all\n"),
               HasSubstr("a pose bound from 1 to"));
@@ -76,8 +79,9 @@ TEST(PlanBounds, ACsvPlanOverTheBoundIsRefusedNamingTheLine) {
   const auto dir = std::filesystem::temp_directory_path() / "ypsrig_plan_bounds";
   std::filesystem::create_directories(dir);
   std::ofstream(dir / "poses.csv") << "x,z\n0,60\n1,60\n2,60\n";
-  std::ofstream(dir / "p.yaml") << kHead << "max_poses: 2\nmain:\n  - measure: {poses: {csv: "
-                                            "poses.csv}}\n";
+  std::ofstream(dir / "p.yaml") << kHead
+                                << "max_poses: 2\nmain:\n  - measure: {poses: {csv: "
+                                   "poses.csv}}\n";
   const auto r = parse_procedure_file((dir / "p.yaml").string());
   ASSERT_FALSE(r.errors.empty());
   EXPECT_THAT(r.errors.front().what(), HasSubstr("poses.csv:4"));
@@ -118,9 +122,9 @@ TEST(PlanBounds, ARarelySatisfiedRandomPlanStopsAtTheRateBound) {
 
 TEST(ProcedureOutputs, AreConfinedToTheRunsDirectory) {
   for (const char* bad : {"../../x.yaml", "/tmp/x.yaml", "sub/../../x.yaml", "''"}) {
-    const auto e = first_error(std::string(kHead) +
-                               "main:\n  - calibrate: {poses: {list: [[0,0,60,0]]}, output: " +
-                               bad + "}\n");
+    const auto e =
+        first_error(std::string(kHead) +
+                    "main:\n  - calibrate: {poses: {list: [[0,0,60,0]]}, output: " + bad + "}\n");
     EXPECT_THAT(e, HasSubstr("inside the run's --out directory")) << bad;
   }
   EXPECT_TRUE(errors_of(std::string(kHead) +
@@ -139,18 +143,19 @@ TEST(ProcedureKeys, ADuplicatedLimitIsAnErrorNamingBothLines) {
 }
 
 TEST(ProcedureKeys, AMistypedStepKindGetsADidYouMean) {
-  const auto e = first_error(std::string(kHead) + "main:\n  - mesure: {poses: {list: [[0,0,60,0]]}}\n");
+  const auto e =
+      first_error(std::string(kHead) + "main:\n  - mesure: {poses: {list: [[0,0,60,0]]}}\n");
   EXPECT_THAT(e, HasSubstr("did you mean 'measure'?"));
 }
 
 TEST(ProcedureKeys, MistypedMeasurementsAndAxesGetADidYouMean) {
-  EXPECT_THAT(first_error(std::string(kHead) +
-                          "main:\n  - measure: {poses: {list: [[0,0,60,0]]}, limits: "
-                          "{point_eror_mm: {max: 3}}}\n"),
-              HasSubstr("did you mean 'point_error_mm'?"));
-  EXPECT_THAT(first_error(std::string(kHead) +
-                          "main:\n  - measure: {poses: {grid: {yaw_dg: [0, 90]}}}\n"),
-              HasSubstr("did you mean 'yaw_deg'?"));
+  EXPECT_THAT(
+      first_error(std::string(kHead) + "main:\n  - measure: {poses: {list: [[0,0,60,0]]}, limits: "
+                                       "{point_eror_mm: {max: 3}}}\n"),
+      HasSubstr("did you mean 'point_error_mm'?"));
+  EXPECT_THAT(
+      first_error(std::string(kHead) + "main:\n  - measure: {poses: {grid: {yaw_dg: [0, 90]}}}\n"),
+      HasSubstr("did you mean 'yaw_deg'?"));
 }
 
 TEST(ProcedureKeys, ARigFileGivenAsAProcedureSaysWhatItIs) {

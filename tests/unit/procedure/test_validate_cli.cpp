@@ -97,8 +97,8 @@ TEST_F(ValidateCli, ARigWhoseCalibrationIsASensorFileSaysSo) {
   std::ifstream in(src + "/fixtures/rigs/sim.yaml");
   std::stringstream ss;
   ss << in.rdbuf();
-  const auto rig = write("rig.yaml", ss.str() + "calibration: " + src +
-                                         "/fixtures/sensors/yps-paper.yaml\n");
+  const auto rig =
+      write("rig.yaml", ss.str() + "calibration: " + src + "/fixtures/sensors/yps-paper.yaml\n");
   fs::copy_file(src + "/fixtures/rigs/sim-ceiling-leds.csv", dir_ / "sim-ceiling-leds.csv");
   const auto r = ypsrig("validate " + rig);
   EXPECT_EQ(r.code, 2) << r.output;
@@ -124,9 +124,9 @@ TEST_F(ValidateCli, RigValidationReportsEveryBrokenSection) {
 
 TEST_F(ValidateCli, DuplicateKeysInEveryFileKindAreErrors) {
   const std::string src = YPSRIG_SOURCE_DIR;
-  for (const char* f : {"/procedures/acceptance.yaml", "/fixtures/sensors/yps-paper.yaml",
-                        "/fixtures/calibration/yps-as-built-physical.yaml",
-                        "/fixtures/stages/moons-opcode.yaml"}) {
+  for (const char* f :
+       {"/procedures/acceptance.yaml", "/fixtures/sensors/yps-paper.yaml",
+        "/fixtures/calibration/yps-as-built-physical.yaml", "/fixtures/stages/moons-opcode.yaml"}) {
     std::ifstream in(src + f);
     std::stringstream ss;
     ss << in.rdbuf();

@@ -5,9 +5,9 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <sqlite3.h>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <sqlite3.h>
 
 #include "report_test_util.hpp"
 #include "ypsrig/reports/writers.hpp"
@@ -210,8 +210,9 @@ TEST(ReportForeignDatabase, IsRefusedAndLeftUntouched) {
   const fs::path db = dir / "other.sqlite";
   sqlite3* h = nullptr;
   ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(h, "CREATE TABLE accounts (id INTEGER, name TEXT);"
-                            "INSERT INTO accounts VALUES (1, 'someone else');",
+  ASSERT_EQ(sqlite3_exec(h,
+                         "CREATE TABLE accounts (id INTEGER, name TEXT);"
+                         "INSERT INTO accounts VALUES (1, 'someone else');",
                          nullptr, nullptr, nullptr),
             SQLITE_OK);
   sqlite3_close(h);

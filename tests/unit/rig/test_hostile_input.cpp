@@ -145,11 +145,10 @@ TEST(FileKinds, AreRecognisedByContent) {
 
 TEST(FileKinds, ASensorFileWhereACalibrationIsExpectedSaysSo) {
   const std::string src = YPSRIG_SOURCE_DIR;
-  const auto e =
-      error_of([&] { load_calibration_file(src + "/fixtures/sensors/yps-paper.yaml"); });
+  const auto e = error_of([&] { load_calibration_file(src + "/fixtures/sensors/yps-paper.yaml"); });
   EXPECT_THAT(e.what(), HasSubstr("this is a sensor file, not a calibration file"));
-  const auto f = error_of(
-      [&] { load_sensor_file(src + "/fixtures/calibration/yps-as-built-physical.yaml"); });
+  const auto f =
+      error_of([&] { load_sensor_file(src + "/fixtures/calibration/yps-as-built-physical.yaml"); });
   EXPECT_THAT(f.what(), HasSubstr("this is a calibration file, not a sensor file"));
 }
 
@@ -172,8 +171,7 @@ TEST(CsvRules, RowsWithFewerOrMoreCellsThanTheHeaderNameTheLine) {
   const auto s = error_of([] { CsvTable::read_string("x,y,z\n1,2,3\n4,5\n", "s.csv", {}); });
   EXPECT_EQ(s.where().line, 3) << s.what();
   EXPECT_THAT(s.what(), HasSubstr("got '2 cells', expected 3 cells"));
-  const auto l =
-      error_of([] { CsvTable::read_string("# c\nx,y\n1,2\n\n3,4,5\n", "l.csv", {}); });
+  const auto l = error_of([] { CsvTable::read_string("# c\nx,y\n1,2\n\n3,4,5\n", "l.csv", {}); });
   EXPECT_EQ(l.where().line, 5) << l.what();
   EXPECT_THAT(l.what(), HasSubstr("header (line 2)"));
 }
