@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include "ypsrig/rig/procedure/loader.hpp"
 #include "ypsrig/rig/procedure/pose_plan.hpp"
@@ -88,36 +89,31 @@ TEST(PlanBounds, ACsvPlanOverTheBoundIsRefusedNamingTheLine) {
   std::filesystem::remove_all(dir);
 }
 
-TEST(PlanBounds, AnUnsatisfiableRandomPlanFailsAfterABoundedNumberOfDraws) {
+// How many field-of-view predictions a random plan of `count` poses makes
+// before it fails, when `visible(k)` says whether the k-th draw (1-based) sees
+// enough LEDs; the plan must fail.
+std::size_t predictions_until_refused(std::size_t count,
+                                      const std::function<bool(std::size_t)>& visible) {
   const auto p = load_procedure_string(
-      std::string(kHead) +
-          "main:\n  - measure: {poses: {random: {count: 100000, seed: 3, inside: field_of_view, "
-          "x: [0, 10]}}}\n",
+      std::string(kHead) + "main:\n  - measure: {poses: {random: {count: " + std::to_string(count) +
+          ", seed: 3, inside: field_of_view, x: [0, 10]}}}\n",
       "p.yaml");
   StageEnvelope env = StageEnvelope::unlimited();
   std::size_t predictions = 0;
-  env.visible_leds = [&](const StageTarget&) {
-    ++predictions;
-    return 0;  // never enough LEDs
-  };
-  const auto& plan = std::get<MeasureStep>(p.main[0].body).poses;
-  EXPECT_THROW(expand(plan, env, 3), ConfigError);
-  EXPECT_EQ(predictions, kProbeDraws);  // the old bound was 1000 * count = 10^8
+  env.visible_leds = [&](const StageTarget&) { return visible(++predictions) ? 3 : 0; };
+  EXPECT_THROW(expand(std::get<MeasureStep>(p.main[0].body).poses, env, 3), ConfigError);
+  return predictions;
+}
+
+TEST(PlanBounds, AnUnsatisfiableRandomPlanFailsAfterABoundedNumberOfDraws) {
+  // The old bound was 1000 * count = 10^8 predictions.
+  EXPECT_EQ(predictions_until_refused(100000, [](std::size_t) { return false; }), kProbeDraws);
 }
 
 TEST(PlanBounds, ARarelySatisfiedRandomPlanStopsAtTheRateBound) {
-  const auto p = load_procedure_string(
-      std::string(kHead) +
-          "main:\n  - measure: {poses: {random: {count: 1000, seed: 3, inside: field_of_view, "
-          "x: [0, 10]}}}\n",
-      "p.yaml");
-  StageEnvelope env = StageEnvelope::unlimited();
-  std::size_t predictions = 0;
-  env.visible_leds = [&](const StageTarget&) {
-    return ++predictions % 2000 == 1 ? 3 : 0;  // one draw in 2000 is visible, the first too
-  };
-  EXPECT_THROW(expand(std::get<MeasureStep>(p.main[0].body).poses, env, 3), ConfigError);
-  EXPECT_EQ(predictions, kRateDraws);
+  // One draw in 2000 is visible (the first too): past the probe, below the rate.
+  EXPECT_EQ(predictions_until_refused(1000, [](std::size_t k) { return k % 2000 == 1; }),
+            kRateDraws);
 }
 
 TEST(ProcedureOutputs, AreConfinedToTheRunsDirectory) {
