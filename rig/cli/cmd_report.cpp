@@ -54,7 +54,10 @@ reports::Record load(const ReportArgs& a) {
                            "a run id of " + a.db + ", 'last' or an existing record file");
   if (!fs::exists(a.db))
     throw rig::ConfigError({"command line", 0, 0}, "--db", a.db, "an existing journal database");
-  auto journal = rig::journal::Journal::open(a.db);
+  auto journal = rig::journal::Journal::open_read_only(a.db);
+  if (!journal && journal.error().code == ErrorCode::kInvalidArgument)
+    throw rig::ConfigError({a.db, 0, 0}, "--db", a.db,
+                           "a ypsrig journal: " + journal.error().message);
   if (!journal) throw std::runtime_error(journal.error().describe());
   rig::journal::RunId run = 0;
   if (last) {

@@ -17,7 +17,7 @@ LedTable read_led_table(const CsvTable& t) {
 }
 
 LedTable read_led_file(const std::string& path) {
-  return read_led_table(CsvTable::read_file(path, {"led", "X", "Y", "Z"}));
+  return read_led_table(read_led_csv(path));
 }
 
 }  // namespace ypsrig::rig
