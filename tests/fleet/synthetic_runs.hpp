@@ -42,7 +42,7 @@ inline rig::journal::RunId journal_run(rig::journal::Journal& j, const Synthetic
   id.started_utc = s.started_utc;
   auto run = j.begin_run(id);
   check(run);
-  jr::StepRecord st{"acc", "measure", 1, jr::Outcome::kRunning, "", 0, 0, "main", "main"};
+  jr::StepRecord st{"acc", "measure", 1, jr::Outcome::kRunning, "", 0, 0, "main", "main", "", ""};
   check(j.begin_step(*run, st));
   bool pass = true;
   for (const auto& m : s.measurements) {
