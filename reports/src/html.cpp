@@ -702,8 +702,6 @@ std::string to_html(const Record& r) {
         << "</td></tr>";
     }
   o << "</table>\n";
-  write_budget_table(o, r);
-  write_statistics_table(o, r);
   o << "<h2>Steps</h2><table><tr><th>Step</th><th>Kind</th><th>Group</th><th>Attempt</th>"
        "<th>Station time (s)</th><th>Poses</th><th>Outcome</th><th>Message</th></tr>";
   for (const auto& p : r.phases)
@@ -720,6 +718,10 @@ std::string to_html(const Record& r) {
   o << "<h2>Plots</h2><div class=\"plots\">" << plot_error_per_pose(s, point_limit)
     << plot_xy_vectors(s) << plot_depth_bands(r, s) << plot_histogram(s) << plot_fov(r, s)
     << plot_residuals(r) << "</div>\n";
+  // The conformity details after the plots: the first screen keeps verdict,
+  // measurements and plots.
+  write_budget_table(o, r);
+  write_statistics_table(o, r);
 
   // Paper-style tables: per-axis error, fitted coefficients.
   o << "<h2>Error per axis (solved &minus; truth)</h2><table><tr><th>Axis</th><th>Mean</th>"

@@ -25,6 +25,16 @@
     </testcase>
   </testsuite>
   <testsuite name="yps-acceptance.main" tests="2" failures="2" errors="0" skipped="0" time="<volatile>" timestamp="<volatile>" hostname="<volatile>" id="1" package="yps-acceptance">
+    <properties>
+      <property name="accuracy.point_error_max_mm.decision_rule" value="simple"/>
+      <property name="accuracy.point_error_max_mm.pfa" value="0"/>
+      <property name="accuracy.point_error_rms_mm.decision_rule" value="simple"/>
+      <property name="accuracy.point_error_rms_mm.pfa" value="0"/>
+      <property name="accuracy#2.point_error_max_mm.decision_rule" value="simple"/>
+      <property name="accuracy#2.point_error_max_mm.pfa" value="0"/>
+      <property name="accuracy#2.point_error_rms_mm.decision_rule" value="simple"/>
+      <property name="accuracy#2.point_error_rms_mm.pfa" value="0"/>
+    </properties>
     <testcase classname="yps-acceptance.main" name="accuracy" time="<volatile>">
       <failure type="FAIL" message="point_error_max_mm = 7.909800125619463 mm, limit [0, 3] mm">point_error_max_mm = 7.909800125619463 mm, limit [0, 3] mm (statistic max)</failure>
       <failure type="FAIL" message="point_error_rms_mm = 3.799544915956053 mm, limit &lt;= 1.5 mm">point_error_rms_mm = 3.799544915956053 mm, limit &lt;= 1.5 mm (statistic rms)</failure>

@@ -15,9 +15,9 @@ namespace {
 using testing::Coverage;
 const std::string kSource = YPSRIG_SOURCE_DIR;
 
-// >= 400 poses (the issue's bound); the share's sampling sd is then
-// sqrt(0.95 * 0.05 / 400) = 1.1 %, and the band below is the issue's.
-constexpr int kPoses = 400;
+// 800 poses (the issue asks >= 400); the share's sampling sd is then
+// sqrt(0.95 * 0.05 / 800) = 0.77 %, and the band below is the issue's.
+constexpr int kPoses = 800;
 constexpr int kSeed = 2919;
 constexpr double kMinCoverage = 0.93;
 constexpr double kMaxCoverage = 0.97;

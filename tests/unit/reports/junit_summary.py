@@ -21,6 +21,7 @@ def main(path):
     totals = {"tests": 0, "failures": 0, "errors": 0}
     total_time = 0.0
     properties = 0
+    conformity = 0
     for suite in root.findall("testsuite"):
         cases = []
         for case in suite.findall("testcase"):
@@ -33,7 +34,11 @@ def main(path):
                 "verdicts": verdicts,
                 "system_out": out.text if out is not None else "",
             })
-        properties += len(suite.findall("properties/property"))
+        # The run's properties (no dot in the name); STEP.MEASUREMENT.KEY
+        # ones are a suite's conformity fields.
+        names = [p.get("name") for p in suite.findall("properties/property")]
+        properties += sum("." not in n for n in names)
+        conformity += sum("." in n for n in names)
         declared = {k: int(suite.get(k)) for k in ("tests", "failures", "errors", "skipped")}
         counted = {
             "tests": len(cases),
@@ -65,7 +70,7 @@ def main(path):
     if problems:
         print("\n".join(problems))
         return 1
-    print(json.dumps({"properties": properties, "suites": suites}, indent=1))
+    print(json.dumps({"properties": properties, "conformity_properties": conformity, "suites": suites}, indent=1))
     return 0
 
 

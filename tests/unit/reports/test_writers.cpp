@@ -1,5 +1,6 @@
 // JUnit XML (validated by xmllint against the Jenkins xunit schema), CSV and
 // HTML content, and goldens with volatile fields stripped.
+#include <regex>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -110,6 +111,7 @@ TEST_F(Writers, JunitAsAnIndependentReaderSeesIt) {
   ASSERT_EQ(r.code, 0) << r.output;
   const auto j = nlohmann::json::parse(r.output);
   EXPECT_EQ(j["properties"], 6 + rec.metadata.size()) << "the run's properties, once";
+  EXPECT_GT(j["conformity_properties"], 0) << "every measurement's decision rule, as properties";
   ASSERT_EQ(j["suites"].size(), 3u) << "setup, main, teardown";
   const auto& main = j["suites"][1];
   EXPECT_EQ(main["hostname"], "bench-1");
@@ -308,7 +310,8 @@ TEST_F(Writers, CertificateIsOnePageWithRuleMeasurandsTraceabilityAndApproval) {
   testing::write_file(f, pdf);
   const auto info = testing::run_command("pdfinfo " + f.string());
   ASSERT_EQ(info.code, 0) << info.output;
-  EXPECT_NE(info.output.find("Pages:          1"), std::string::npos) << info.output;
+  // pdfinfo pads its keys to the longest one present ("Custom Metadata:").
+  EXPECT_TRUE(std::regex_search(info.output, std::regex("Pages:\\s+1\\n"))) << info.output;
   EXPECT_NE(info.output.find("595.276 x 841.89"), std::string::npos) << "A4: " << info.output;
   const auto text = testing::run_command("pdftotext -layout " + f.string() + " -");
   ASSERT_EQ(text.code, 0) << text.output;
