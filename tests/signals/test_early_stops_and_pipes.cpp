@@ -53,16 +53,17 @@ teardown:
   - {name: lights-out, leds: off}
 )";
 
-// Validation that takes minutes: a random plan whose poses must see at least
-// 12 LEDs, which few draws do, checked against the field of view before the
-// run (1000 draws allowed per pose).
+// Validation that takes seconds (~5 s here): 100 000 random poses (the
+// default max_poses) that must each see 9 LEDs, which few draws do, checked
+// against the field of view before the run. (12 LEDs, which no draw sees,
+// now fails fast: a random plan gives up after 1000 draws with none accepted.)
 constexpr const char* kSlowValidation = R"(procedure: slow-validation
 version: 1
-requires: {min_leds: 12}
+requires: {min_leds: 9}
 main:
   - measure:
       name: hard-to-place
-      poses: {random: {count: 5000, seed: 1, inside: field_of_view, x: [-200, 200],
+      poses: {random: {count: 100000, seed: 1, inside: field_of_view, x: [-200, 200],
                        y: [-200, 200], z: [0, 200], yaw_deg: [-180, 180]}}
       limits: {leds_seen: {min: 0}}
 )";
