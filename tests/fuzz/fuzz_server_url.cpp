@@ -16,9 +16,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     return 0;
   }
   const auto& pw = u->password;
-  const bool distinct = pw.size() >= 6 && u->user.find(pw) == std::string::npos &&
-                        u->host.find(pw) == std::string::npos &&
-                        u->dbname.find(pw) == std::string::npos;
+  // Only a password that cannot appear by itself in the parts that are shown
+  // (e.g. host "db.xsecret:543" and port for password "secret:543").
+  const std::string shown =
+      u->user + "@" + u->host + ":" + std::to_string(u->port) + "/" + u->dbname;
+  const bool distinct = pw.size() >= 6 && shown.find(pw) == std::string::npos;
   if (distinct) {
     bool in_params = false;
     for (const auto& [k, v] : u->params) in_params = in_params || v.find(pw) != std::string::npos;
