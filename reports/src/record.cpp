@@ -158,10 +158,16 @@ double PoseSample::rotation_error_rad() const {
 }
 
 std::string Decision::describe_acceptance() const {
+  // Shown, not computed with: 4 significant digits, like the measured values.
+  const auto g = [](double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.4g", v);
+    return std::string(b);
+  };
   if (acceptance_min && acceptance_max)
-    return "[" + format_double(*acceptance_min) + ", " + format_double(*acceptance_max) + "]";
-  if (acceptance_max) return "<= " + format_double(*acceptance_max);
-  if (acceptance_min) return ">= " + format_double(*acceptance_min);
+    return "[" + g(*acceptance_min) + ", " + g(*acceptance_max) + "]";
+  if (acceptance_max) return "<= " + g(*acceptance_max);
+  if (acceptance_min) return ">= " + g(*acceptance_min);
   return "-";
 }
 
