@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "journal_dir_fixture.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
 
 namespace ypsrig::rig::journal {
@@ -15,19 +16,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class JournalTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("ypsrig-journal-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string db() const { return (dir_ / "runs.db").string(); }
-  fs::path dir_;
-};
+class JournalTest : public ypsrig::testing::JournalDirFixture {};
 
 RunIdentity identity() {
   RunIdentity id;

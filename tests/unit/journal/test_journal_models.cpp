@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "journal_dir_fixture.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
 #include "ypsrig/rig/journal/run_models.hpp"
 
@@ -17,17 +18,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class JournalModels : public ::testing::Test {
+class JournalModels : public ypsrig::testing::JournalDirFixture {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("ypsrig-journal-models-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string db() const { return (dir_ / "runs.db").string(); }
   // Raw SQL on the file, bypassing Journal (to build older files).
   void sql(const std::string& text) {
     sqlite3* h = nullptr;
@@ -39,7 +31,6 @@ class JournalModels : public ::testing::Test {
     sqlite3_close(h);
     ASSERT_EQ(rc, SQLITE_OK) << err;
   }
-  fs::path dir_;
 };
 
 RunIdentity identity() {

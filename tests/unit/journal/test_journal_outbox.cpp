@@ -9,6 +9,7 @@
 #include <regex>
 #include <set>
 
+#include "journal_dir_fixture.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
 
 namespace ypsrig::rig::journal {
@@ -18,19 +19,7 @@ namespace fs = std::filesystem;
 
 const std::regex kUuidV4("^[0-9a-f]{8}-[0-9a-f]{4}-4[0-9a-f]{3}-[89ab][0-9a-f]{3}-[0-9a-f]{12}$");
 
-class JournalOutbox : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("ypsrig-journal-outbox-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string db() const { return (dir_ / "runs.db").string(); }
-  fs::path dir_;
-};
+class JournalOutbox : public ypsrig::testing::JournalDirFixture {};
 
 RunIdentity identity(const std::string& serial) {
   RunIdentity id;
