@@ -28,6 +28,12 @@ if(YPSRIG_SANITIZE)
   target_compile_options(ypsrig_build_flags INTERFACE -fsanitize=${_san} -fno-omit-frame-pointer
                                                       -fno-sanitize-recover=all)
   target_link_options(ypsrig_build_flags INTERFACE -fsanitize=${_san})
+  if(YPSRIG_SANITIZE MATCHES "thread" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # Boost.Asio (the station's server) uses std::atomic_thread_fence, which
+    # TSan does not model; gcc 12 warns about every use (-Wtsan), which
+    # -Werror would make fatal in Boost's headers.
+    target_compile_options(ypsrig_build_flags INTERFACE -Wno-tsan)
+  endif()
 endif()
 if(YPSRIG_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
@@ -53,6 +59,7 @@ pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 pkg_check_modules(UMOCKDEV IMPORTED_TARGET umockdev-1.0)
 
+add_subdirectory(foundation)
 add_subdirectory(solver)
 add_subdirectory(drivers)
 add_subdirectory(reports)

@@ -21,3 +21,8 @@ if(TARGET bench_fleet)
                                                    YPSRIG_EXE="$<TARGET_FILE:ypsrig>")
   endif()
 endif()
+# The operator station's page load and event latency (a plain program).
+if(TARGET station_latency)
+  target_link_libraries(station_latency PRIVATE ypsrig::station)
+  target_include_directories(station_latency PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+endif()

@@ -24,6 +24,7 @@
 
 #include "fleet/pg_cluster.hpp"
 #include "fleet/synthetic_runs.hpp"
+#include "ypsrig/foundation/utc.hpp"
 #include "ypsrig/reports/record.hpp"
 #include "ypsrig/results/push.hpp"
 #include "ypsrig/results/query.hpp"
@@ -87,7 +88,7 @@ int main(int argc, char** argv) {
   fs::create_directories(dir);
 
   // 1. Journals: station s, run k starts at base + k * (30 days / R).
-  const std::int64_t base = *reports::parse_iso_utc("2026-11-01T00:00:00Z");
+  const std::int64_t base = *ypsrig::parse_iso_utc("2026-11-01T00:00:00Z");
   const std::int64_t step_ms = 30LL * 24 * 3600 * 1000 / std::max(1, runs);
   auto t0 = Clock::now();
   {
@@ -101,7 +102,7 @@ int main(int argc, char** argv) {
         for (int k = 0; k < runs; ++k) {
           testing::SyntheticRun r{fmt::format("YPS-{:02}{:05}", s, k),
                                   fmt::format("st{:02}", s),
-                                  reports::iso_utc(base + k * step_ms),
+                                  ypsrig::iso_utc(base + k * step_ms),
                                   {},
                                   poses};
           for (int m = 0; m < measurements; ++m)

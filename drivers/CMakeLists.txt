@@ -6,7 +6,7 @@ if(YPSRIG_DRIVERS_SOURCES)
   add_library(ypsrig_drivers STATIC ${YPSRIG_DRIVERS_SOURCES})
   add_library(ypsrig::drivers ALIAS ypsrig_drivers)
   target_include_directories(ypsrig_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(ypsrig_drivers PUBLIC ypsrig::solver Threads::Threads
+  target_link_libraries(ypsrig_drivers PUBLIC ypsrig::foundation ypsrig::solver Threads::Threads
                                        PRIVATE PkgConfig::LIBMODBUS PkgConfig::LIBUSB fmt::fmt
                                                ypsrig::build_flags)
 endif()

@@ -4,6 +4,6 @@ if(YPSRIG_REPORTS_SOURCES)
   add_library(ypsrig_reports STATIC ${YPSRIG_REPORTS_SOURCES})
   add_library(ypsrig::reports ALIAS ypsrig_reports)
   target_include_directories(ypsrig_reports PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(ypsrig_reports PUBLIC ypsrig::solver nlohmann_json::nlohmann_json
+  target_link_libraries(ypsrig_reports PUBLIC ypsrig::foundation ypsrig::solver nlohmann_json::nlohmann_json
                                        PRIVATE ypsrig::build_flags PkgConfig::CAIRO)
 endif()

@@ -3,7 +3,7 @@ include(GoogleTest)
 # Unit test modules with threads of their own (the sim world shared by two
 # threads, the journal); label `threads` with tests/modbus, tests/usb and
 # tests/signals: the TSan build runs that label (scripts/test).
-set(YPSRIG_THREADED_UNIT_TESTS drivers journal)
+set(YPSRIG_THREADED_UNIT_TESTS drivers journal session)
 # Everything label `threads` runs, and nothing else: the TSan phase of
 # scripts/test builds this target (and ypsrig) instead of the whole tree.
 add_custom_target(ypsrig_threaded_tests)

@@ -8,6 +8,7 @@
 #include <map>
 #include <stdexcept>
 
+#include "ypsrig/foundation/utc.hpp"
 #include "ypsrig/reports/writers.hpp"
 
 namespace ypsrig::reports {

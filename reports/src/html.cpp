@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "text_util.hpp"
+#include "ypsrig/foundation/utc.hpp"
 #include "ypsrig/reports/writers.hpp"
 
 namespace ypsrig::reports {

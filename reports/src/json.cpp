@@ -80,6 +80,14 @@ J uncertainty_json(const std::optional<Uncertainty>& u) {
            {"budget", budget}};
 }
 
+J decision_json(const Decision& d) {
+  return J{{"rule", d.rule},
+           {"guard_band", d.guard_band},
+           {"acceptance_limits", J{{"min", opt(d.acceptance_min)}, {"max", opt(d.acceptance_max)}}},
+           {"pfa", num(d.pfa)},
+           {"outcome", d.outcome}};
+}
+
 // OpenHTF keys measurements and attachments by name; a repeated name gets
 // "#2", "#3" so that nothing is overwritten.
 void put_unique(J& object, const std::string& name, J value) {
@@ -159,12 +167,7 @@ J measurement_json(const Measurement& m) {
                   {"retry_count", m.retry_count}};
   // Conformity (DESIGN.md "Record additions"): beside OpenHTF's keys.
   j["uncertainty"] = uncertainty_json(m.uncertainty);
-  j["decision"] = J{{"rule", m.decision.rule},
-                    {"guard_band", m.decision.guard_band},
-                    {"acceptance_limits", J{{"min", opt(m.decision.acceptance_min)},
-                                            {"max", opt(m.decision.acceptance_max)}}},
-                    {"pfa", num(m.decision.pfa)},
-                    {"outcome", m.decision.outcome}};
+  j["decision"] = decision_json(m.decision);
   return j;
 }
 
@@ -480,6 +483,12 @@ std::vector<UnitModelInfo> read_units(const Reader& us) {
 }
 
 }  // namespace
+
+std::string conformity_json(const Measurement& m) {
+  return J{{"uncertainty", uncertainty_json(m.uncertainty)},
+           {"decision", decision_json(m.decision)}}
+      .dump();
+}
 
 std::string to_json(const Record& r) {
   J details = J::array();

@@ -42,6 +42,7 @@ void add_run_command(CLI::App& app, int& exit_code);
 void add_report_command(CLI::App& app, int& exit_code);
 void add_sim_command(CLI::App& app, int& exit_code);
 void add_results_command(CLI::App& app, int& exit_code);
+void add_station_command(CLI::App& app, int& exit_code);
 
 // `ypsrig run --push URL` (cmd_results.cpp): the URL is checked before the
 // run (nullopt: good; else the message, exit 2) and after the run every

@@ -10,6 +10,8 @@
 #include <memory>
 
 #include "cli.hpp"
+#include "ypsrig/foundation/digest.hpp"
+#include "ypsrig/foundation/utc.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/rig/config/sensor_file.hpp"
@@ -88,8 +90,12 @@ int run_calibrate(const CalibrateOptions& o) {
     return kExitBadInput;
   }
 
-  const auto file = rig::make_calibration_file(*cal, o.points, rig::sha256_file_hex(o.points),
-                                               rig::utc_now_iso8601());
+  const auto digest = ypsrig::sha256_file(o.points);
+  if (!digest) {
+    std::cerr << "ypsrig: " << digest.error().describe() << "\n";
+    return kExitBadInput;
+  }
+  const auto file = rig::make_calibration_file(*cal, o.points, *digest, ypsrig::utc_now());
   rig::AtomicOutput out(o.out);
   rig::write_calibration_file(out.stream(), file);
   out.commit();

@@ -21,6 +21,7 @@
 #include <string>
 
 #include "ypsrig/rig/engine/sequencer.hpp"
+#include "ypsrig/rig/session/run_events.hpp"
 
 namespace ypsrig::cli {
 
@@ -35,41 +36,47 @@ bool colour_for(int fd);
 // bold red ERROR and ABORTED; yellow for a marginal PASS).
 std::string paint(const std::string& text, rig::journal::Outcome o, bool marginal, bool colour);
 
-class RunConsole {
+// The display of `ypsrig run`: a RunObserver (session/run_events.hpp) on
+// the run's thread. With `progress` false (--batch) it prints only what a
+// batch log needs too (a resume's summary line).
+class RunConsole final : public rig::RunObserver {
  public:
-  // `station_clock`: the rig's clock; `simulated`: it is not real time (then
-  // both clocks are shown).
-  RunConsole(const drivers::Clock& station_clock, bool simulated);
+  explicit RunConsole(bool progress);
 
-  // A step attempt starts (SequencerOptions::on_step_begin).
-  void step_begins(const std::string& step);
+  // "resuming run 3 as run 4: 12 poses from the journal; ..." (stderr); the
+  // run's clocks start.
+  void run_started(const rig::RunStarted& e) override;
+  void step_begins(const rig::StepBegins& e) override;
   // One line per step attempt, on stderr: "[3] main accuracy (measure,
   // attempt 1): PASS  station 12.4 s, wall 21 ms" (the attempt's own
   // duration, from step_begins()).
-  void step(const rig::engine::StepReport& s);
+  void step_ends(const rig::engine::StepReport& s) override;
   // Progress of a step with poses, on stderr: pose k of n, the step's real
   // elapsed time and ETA (and its station time). On a terminal one line
   // rewritten in place; otherwise only the last pose's line.
-  void pose(const std::string& step, std::int64_t k, std::int64_t n);
+  void pose_committed(const rig::PoseCommitted& e) override;
+  // Station time per pose step against its lower bound (stdout).
+  void step_timing(const rig::engine::StepTiming& t) override;
 
-  // Station and wall time since construction ("station 1 min 52 s, wall 0.4 s").
+  // Station and wall time since run_started ("station 1 min 52 s, wall 0.4 s").
   std::string elapsed() const;
 
  private:
   using WallClock = std::chrono::steady_clock;
   std::string both(double station_s, double wall_s) const;
+  double station_since(drivers::Nanoseconds t0) const;
 
-  const drivers::Clock& station_;
-  bool simulated_;
+  bool progress_;
+  const drivers::Clock* station_ = nullptr;  // from run_started
+  bool simulated_ = false;
   bool err_terminal_, err_colour_;
-  drivers::Nanoseconds station_t0_;
+  drivers::Nanoseconds station_t0_{0};
   WallClock::time_point wall_t0_;
   struct Start {
     drivers::Nanoseconds station;
     WallClock::time_point wall;
   };
   std::map<std::string, Start> started_;  // by step name (groups nest)
-  std::string progress_step_;
   std::size_t steps_ = 0;
 };
 

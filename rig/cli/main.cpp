@@ -39,6 +39,7 @@ int main(int argc, char** argv) {
   add_report_command(app, exit_code);
   add_sim_command(app, exit_code);
   add_results_command(app, exit_code);
+  add_station_command(app, exit_code);
   (void)exit_code;
   // Every --help states the exit codes (cli.hpp), after its own footer.
   std::function<void(CLI::App&)> state_exit_codes = [&](CLI::App& a) {

@@ -1,3 +1,5 @@
+#include "ypsrig/foundation/digest.hpp"
+#include "ypsrig/foundation/utc.hpp"
 #include "ypsrig/rig/report_loader.hpp"
 
 #include <cmath>
@@ -44,7 +46,7 @@ std::vector<ProcedureStep> procedure_steps(const std::string& path, const std::s
   std::vector<ProcedureStep> out;
   if (path.empty() || !fs::exists(path)) return out;
   try {
-    const auto h = journal::sha256_file(path);
+    const auto h = ypsrig::sha256_file(path);
     if (!sha256.empty() && (!h || *h != sha256)) return out;
     const auto parsed = procedure::parse_procedure_file(path);
     if (!parsed.errors.empty()) return out;
@@ -64,7 +66,7 @@ std::string sha1_if_unchanged(const std::string& path, const std::string& sha256
   std::ifstream in(path, std::ios::binary);
   if (!in) return "";
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (!sha256.empty() && journal::sha256_hex(bytes) != sha256) return "";
+  if (!sha256.empty() && ypsrig::sha256_hex(bytes) != sha256) return "";
   unsigned char md[EVP_MAX_MD_SIZE];
   unsigned n = 0;
   EVP_Digest(bytes.data(), bytes.size(), md, &n, EVP_sha1(), nullptr);
@@ -119,7 +121,7 @@ void add_residuals(reports::PoseSample& p, const solver::Sensor& sensor,
 
 std::string file_sha(const std::string& path) {
   if (path.empty()) return "";
-  const auto h = journal::sha256_file(path);
+  const auto h = ypsrig::sha256_file(path);
   return h ? *h : "";
 }
 
@@ -168,8 +170,8 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
   reports::Record r;
   r.dut_id = id.serial;
   r.station_id = id.station;
-  r.start_time_millis = reports::parse_iso_utc(id.started_utc).value_or(0);
-  r.end_time_millis = reports::parse_iso_utc(summary->finished_utc).value_or(r.start_time_millis);
+  r.start_time_millis = ypsrig::parse_iso_utc(id.started_utc).value_or(0);
+  r.end_time_millis = ypsrig::parse_iso_utc(summary->finished_utc).value_or(r.start_time_millis);
   r.outcome = to_report_outcome(summary->outcome);
   if (!summary->message.empty())
     r.outcome_details.push_back({reports::to_string(r.outcome), summary->message});
@@ -191,7 +193,7 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
                 {"finished_utc", summary->finished_utc}};
   for (const auto& l : *logs)
     r.log_records.push_back({l.level, logger_of(l.step), l.message,
-                             reports::parse_iso_utc(l.utc).value_or(r.start_time_millis)});
+                             ypsrig::parse_iso_utc(l.utc).value_or(r.start_time_millis)});
   for (const auto& a : *attachments)
     r.attachments.push_back(
         {a.name, a.path, a.mimetype, a.sha256, a.size, sha1_if_unchanged(a.path, a.sha256), "", 0});
@@ -308,8 +310,8 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
     p.end_ns = s.finished_ns;
     // The step's own wall-clock times (journal 4); journals before them:
     // the run's start plus the station-clock offset, marked estimated.
-    const auto started = reports::parse_iso_utc(s.started_utc);
-    const auto finished = reports::parse_iso_utc(s.finished_utc);
+    const auto started = ypsrig::parse_iso_utc(s.started_utc);
+    const auto finished = ypsrig::parse_iso_utc(s.finished_utc);
     if (started && finished) {
       p.start_time_millis = *started;
       p.end_time_millis = *finished;

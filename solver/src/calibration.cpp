@@ -1,5 +1,7 @@
 #include "ypsrig/solver/calibration.hpp"
 
+#include "ceres_options.hpp"
+#include "sfmt.hpp"
 #include "ypsrig/solver/reconstruction.hpp"
 
 #include <ceres/ceres.h>
@@ -15,13 +17,7 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// printf-style formatting (g++ 12 has no <format>; the solver takes no fmt dependency).
-template <typename... A>
-std::string sfmt(const char* f, A... a) {
-  char buf[512];
-  std::snprintf(buf, sizeof buf, f, a...);
-  return buf;
-}
+using detail::sfmt;
 
 // Projections y(params, p) of each kind, templated for Jets.
 struct Lcoef4Projection {
@@ -225,13 +221,7 @@ Result<void> refine(const Proj& proj, double* params, const std::vector<Observat
         o.huber_px > 0 ? new ceres::HuberLoss(o.huber_px / o.sigma_px) : nullptr;
     problem.AddResidualBlock(cost, loss, params);
   }
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_QR;
-  so.max_num_iterations = o.max_iterations;
-  so.function_tolerance = 1e-14;
-  so.parameter_tolerance = 1e-14;
-  so.gradient_tolerance = 1e-14;
-  so.logging_type = ceres::SILENT;
+  const ceres::Solver::Options so = detail::dense_fit_options(o.max_iterations);
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   if (!summary.IsSolutionUsable())

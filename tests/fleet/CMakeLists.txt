@@ -21,7 +21,8 @@ gtest_discover_tests(test_fleet_unit PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60
 
 add_executable(test_fleet test_fleet_server.cpp)
 target_include_directories(test_fleet PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(test_fleet PRIVATE ypsrig::results GTest::gtest ypsrig::build_flags)
+target_link_libraries(test_fleet PRIVATE ypsrig::results ypsrig::station GTest::gtest
+                                         ypsrig::build_flags)
 target_compile_definitions(test_fleet PRIVATE
   YPSRIG_EXE="$<TARGET_FILE:ypsrig>"
   YPSRIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

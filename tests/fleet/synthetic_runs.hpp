@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cmath>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,9 @@ struct SyntheticMeasurement {
   std::string name;
   double value = 0;
   double max = 3.0;  // limit [0, max]
+  // Conformity: an expanded uncertainty U (k = 2, budget "image_noise" only)
+  // judged by the guarded rule; nullopt = none (simple rule, as a count).
+  std::optional<double> expanded_uncertainty{};
 };
 
 struct SyntheticRun {
@@ -55,6 +59,15 @@ inline rig::journal::RunId journal_run(rig::journal::Journal& j, const Synthetic
     r.max = m.max;
     r.statistic = "max";
     r.outcome = m.value >= 0 && m.value <= m.max ? jr::Outcome::kPass : jr::Outcome::kFail;
+    if (m.expanded_uncertainty) {
+      const double u = *m.expanded_uncertainty / 2;
+      r.uncertainty = jr::MeasurementRecord::Uncertainty{u, 2 * u, 2, {{"image_noise", u}}};
+      r.rule = "guarded";
+      r.guard_band = 1;
+      r.acceptance_min = 0.0;
+      r.acceptance_max = m.max - 2 * u;
+      r.decision = m.value <= m.max - 2 * u ? "accept" : "inconclusive";
+    }
     pass = pass && r.outcome == jr::Outcome::kPass;
     check(j.add_measurement(*run, r));
   }
@@ -67,6 +80,7 @@ inline rig::journal::RunId journal_run(rig::journal::Journal& j, const Synthetic
     p.truth = {1.0 * k, 2, 3, 1, 0, 0, 0};
     p.solved = {1.0 * k + 0.01, 2, 3, 1, 0, 0, 0};
     p.status = "ok";
+    p.position_uncertainty_mm = 0.05 * (k + 1);
     p.t_ns = 1000 * k;
     check(j.commit_pose(*run, p));
   }

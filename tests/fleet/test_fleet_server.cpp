@@ -8,10 +8,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <random>
 #include <set>
+#include <thread>
 
 #include <fmt/format.h>
 
@@ -23,6 +26,7 @@
 #include "ypsrig/results/query.hpp"
 #include "ypsrig/results/schema.hpp"
 #include "ypsrig/results/spc.hpp"
+#include "ypsrig/station/forwarder.hpp"
 
 namespace ypsrig::testing {
 namespace {
@@ -289,8 +293,8 @@ TEST_F(Fleet, TheSchemaIsMigratedFromThePreviousVersionKeepingItsRuns) {
       << refused.stopped->message;
   const auto s = results::push(j, url("ypsrig_owner"));
   ASSERT_TRUE(s.complete()) << s.stopped->message;
-  EXPECT_EQ(s.schema_version, 2);
-  EXPECT_EQ(count("SELECT count(*) FROM ypsrig.schema_migrations"), 2);
+  EXPECT_EQ(s.schema_version, results::kServerSchemaVersion);
+  EXPECT_EQ(count("SELECT count(*) FROM ypsrig.schema_migrations"), results::kServerSchemaVersion);
   EXPECT_EQ(count("SELECT count(*) FROM ypsrig.runs"), 2) << "the old run is kept";
   EXPECT_EQ(count("SELECT count(*) FROM ypsrig.poses"), kPoses);
   auto c = results::Connection::open(url("quality"));
@@ -299,6 +303,48 @@ TEST_F(Fleet, TheSchemaIsMigratedFromThePreviousVersionKeepingItsRuns) {
   ASSERT_TRUE(runs) << runs.error().message;
   ASSERT_EQ(runs->size(), 1u);
   EXPECT_EQ((*runs)[0].measurements.at(0).value, 0.5);
+}
+
+TEST_F(Fleet, ConformityFieldsArePushedAndQueriedAsTheRecordHasThem) {
+  auto j = open_journal("st1");
+  SyntheticRun r{"YPS-000777",
+                 "st1",
+                 "2026-12-03T08:00:00.000Z",
+                 {{"point_error_mm", 1.0, 3.0, 0.4}, {"repeat_mm", 0.01, 3.0, std::nullopt}},
+                 kPoses};
+  journal_run(j, r);
+  const auto s = results::push(j, url("station1"));
+  ASSERT_TRUE(s.complete()) << s.stopped->message;
+  EXPECT_EQ(count("SELECT count(*) FROM ypsrig.measurements WHERE u_expanded = 0.4 AND "
+                  "decision = 'accept' AND conformity->'decision'->>'rule' = 'guarded'"),
+            1);
+  EXPECT_EQ(count("SELECT count(*) FROM ypsrig.measurements WHERE u_expanded IS NULL AND "
+                  "conformity->'uncertainty' = 'null'::jsonb"),
+            1)
+      << "a measurement without uncertainty stores null, not zero";
+  // Pose k carries 0.05 (k + 1) mm: all kPoses of them arrive.
+  EXPECT_EQ(count("SELECT count(*) FROM ypsrig.poses WHERE abs(position_u_mm - 0.05 * (idx + 1)) "
+                  "< 1e-12"),
+            kPoses);
+
+  auto c = results::Connection::open(url("quality"));
+  ASSERT_TRUE(c);
+  auto runs = results::query_runs(*c, {"YPS-000777", "", "", std::nullopt, true, 10});
+  ASSERT_TRUE(runs) << runs.error().message;
+  const auto json = nlohmann::json::parse(results::runs_json(*runs, true));
+  ASSERT_EQ(json.size(), 1u);
+  const auto& ms = json[0]["measurements"];
+  ASSERT_EQ(ms.size(), 2u);
+  const auto& point = ms[0]["name"] == "point_error_mm" ? ms[0] : ms[1];
+  EXPECT_EQ(point["uncertainty"]["expanded"], 0.4);
+  EXPECT_EQ(point["uncertainty"]["coverage_factor"], 2);
+  EXPECT_EQ(point["uncertainty"]["budget"][0]["source"], "image_noise");
+  EXPECT_EQ(point["decision"]["rule"], "guarded");
+  EXPECT_EQ(point["decision"]["acceptance_limits"]["max"], 2.6);
+  EXPECT_EQ(point["decision"]["outcome"], "accept");
+  const std::string csv = results::runs_csv(*runs, true);
+  EXPECT_NE(csv.find(",expanded_uncertainty,decision\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find(",0.4,accept\n"), std::string::npos) << csv;
 }
 
 TEST_F(Fleet, QueryAndSpcOnKnownData) {
@@ -441,6 +487,36 @@ TEST_F(Fleet, RunWithPushForwardsAndAnAbsentServerNeverChangesTheOutcome) {
                   "'sha256' <> ''"),
             3)
       << "the procedure's hash travels with the run";
+}
+
+// The operator station's --push (rig/station/forwarder.hpp): pushes in the
+// background; with the server away the runs stay in the outbox, and a later
+// push (the next unit's) catches up, each run once.
+TEST_F(Fleet, TheStationForwarderCatchesUpAfterTheServerWasAway) {
+  auto j = open_journal("st1");
+  add_runs(j, "st1", 2);
+  // Until the forwarder has done what is expected of it (a push takes
+  // milliseconds on loopback; an absent server answers at once).
+  const auto wait_until = [](const std::function<bool()>& done) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (!done() && std::chrono::steady_clock::now() < end)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    return done();
+  };
+  {
+    const int absent = PgCluster::free_port();  // nobody listens there
+    station::Forwarder away(journal_path("st1"), url("station1", absent));
+    ASSERT_TRUE(wait_until([&] { return !away.status().last_error.empty(); }));
+    EXPECT_EQ(away.status().pushed, 0);
+  }
+  EXPECT_EQ(count("SELECT count(*) FROM ypsrig.runs"), 0);
+  add_runs(j, "st1", 1, "YPS-9");
+  station::Forwarder back(journal_path("st1"), url("station1"));
+  ASSERT_TRUE(wait_until([&] { return back.status().pushed == 3; })) << back.status().last_error;
+  EXPECT_TRUE(back.status().last_error.empty());
+  back.kick();  // again: nothing more to send
+  ASSERT_TRUE(wait_until([&] { return back.status().pending == 0; }));
+  expect_exactly_once(3);
 }
 
 TEST_F(Fleet, ABadPushUrlIsRefusedBeforeTheRun) {

@@ -25,3 +25,7 @@ endforeach()
 if(TARGET fuzz_server_url)
   target_link_libraries(fuzz_server_url PRIVATE ypsrig::results)
 endif()
+# The operator station's request handling lives in ypsrig::station.
+if(TARGET fuzz_station_request)
+  target_link_libraries(fuzz_station_request PRIVATE ypsrig::station)
+endif()

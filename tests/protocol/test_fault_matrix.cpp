@@ -142,18 +142,24 @@ class FaultMatrix : public ::testing::Test {
     std::filesystem::remove_all(dir_);
   }
 
-  // The run as `ypsrig run` does it (cmd_run.cpp): bring up, begin the run,
+  // The run as a RunSession does it (session/run_session.cpp): bring up, begin the run,
   // sequence, finish the run, deactivate the devices. The rig model is the
   // simulated truth (sensor as built, true mount and base), so the accuracy
   // limits are tight and a wrong reading cannot hide in calibration error.
   RunOutcome run(const std::function<void()>& inject) {
     RunOutcome out;
     const auto& truth = sims_->world.config();
-    engine::RigModel model;
+    // The rig file's model with the simulated truth in place of its sensor,
+    // LEDs, mount and base; no motion model, so the poses keep their drawn
+    // order and a fault lands on the same pose every time.
+    engine::RigModel model = engine::RigModel::from(*rig_);
     model.sensor = truth.sensor_as_built;
+    model.leds_world_mm.clear();
+    model.led_survey_mm.clear();
     for (const auto& l : truth.leds) model.leds_world_mm.push_back(l.position_world_mm);
     model.T_flange_body = truth.T_flange_body;
     model.T_world_base = truth.T_world_base;
+    model.motion = {};
     engine::PathOptions path;
     path.settle_timeout = 5s;
     path.home_timeout = 10s;

@@ -8,7 +8,7 @@
 //
 // Why a child process and not in-process: the nightly then exercises exactly
 // what a station runs — rig-file parsing, the rig factory (real drivers on a
-// real-time clock), cmd_run's journal, record and exit code — and the JUnit
+// real-time clock), the run session's journal, record and exit code — and the JUnit
 // comes from `ypsrig report RUN --format junit`, validated with xmllint
 // against the shipped schema (tests/data/junit-10.xsd). The run's JUnit,
 // JSON record and journal are kept in YPSRIG_NIGHTLY_DIR for the CI server to

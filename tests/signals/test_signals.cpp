@@ -27,6 +27,7 @@
 
 #include "support/child_process.hpp"
 #include "support/run_command.hpp"
+#include "support/served_modbus_rig.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
 
 namespace fs = std::filesystem;
@@ -104,34 +105,7 @@ teardown:
 )";
 
 std::string rig_text(int port) {
-  std::string coils;
-  for (int i = 0; i < 25; ++i) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%sL%02d: %d", i ? ", " : "", i + 1, i);
-    coils += buf;
-  }
-  const std::string p = std::to_string(port);
-  return "rig: signal-to-safe\n"
-         "stage: {driver: modbus, map: " +
-         kFixtures + "/stages/sim.yaml, host: 127.0.0.1, port: " + p +
-         ", unit: 1, axes: [x, y, z, yaw],\n"
-         "        soft_limits: {x: [-300, 300], y: [-300, 300], z: [0, 200], "
-         "yaw_deg: [-180, 180]}}\n"
-         "leds: {driver: modbus, host: 127.0.0.1, port: " +
-         p + ", unit: 1, positions: " + kFixtures + "/rigs/sim-ceiling-leds.csv,\n       coils: {" +
-         coils +
-         "}}\n"
-         "ccd: {driver: sim}\n"
-         "sensor: " +
-         kFixtures +
-         "/sensors/yps-paper.yaml\n"
-         "mount: {xyz: [0, 0, 85], rpy_deg: [0, 0, 0]}\n"
-         "base: {xyz: [0, 0, 0], rpy_deg: [0, 0, 0]}\n"
-         "world: {seed: 1, sensor_as_built: " +
-         kFixtures +
-         "/sensors/yps-paper.yaml,\n"
-         "        mount: {xyz: [0, 0, 85], rpy_deg: [0, 0, 0]}, base: {xyz: [0, 0, 0], "
-         "rpy_deg: [0, 0, 0]}}\n";
+  return ypsrig::testing::served_modbus_rig_text("signal-to-safe", port);
 }
 
 class Signals : public ::testing::Test {

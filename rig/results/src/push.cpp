@@ -111,12 +111,15 @@ Result<RunRows> rows_of(jr::Journal& j, jr::RunId id) {
                {s->uuid, ph.name, attempt, m.name, number(m.measured_value), m.units.suffix,
                 number(m.limits.min), number(m.limits.max), number(m.limits.equals),
                 number(m.limits.tolerance), number(m.limits.marginal), m.statistic,
-                reports::to_string(m.outcome), m.marginal ? "t" : "f", i.station, i.started_utc});
+                reports::to_string(m.outcome), m.marginal ? "t" : "f", i.station, i.started_utc,
+                m.uncertainty ? number(m.uncertainty->expanded) : std::nullopt, m.decision.outcome,
+                reports::conformity_json(m)});
     for (const auto& p : ph.poses)
       copy_row(r.poses,
                {s->uuid, ph.name, attempt, std::to_string(p.index), std::to_string(p.repeat),
                 array_literal(p.commanded), array_literal(p.actual), array_literal(p.truth),
-                array_literal(p.solved), p.status, std::to_string(p.t_ns)});
+                array_literal(p.solved), p.status, std::to_string(p.t_ns),
+                number(p.position_uncertainty_mm), number(p.rotation_uncertainty_rad)});
   }
   return r;
 }
@@ -141,10 +144,10 @@ Result<Stored> send(Connection& c, const RunRows& r, const PushOptions& o) {
          &r.steps},
         {"COPY ypsrig.measurements (run_uuid, step, attempt, name, value, unit, lim_min, lim_max, "
          "lim_equals, tolerance, marginal_band, statistic, outcome, marginal, station, "
-         "started_utc) FROM STDIN",
+         "started_utc, u_expanded, decision, conformity) FROM STDIN",
          &r.measurements},
         {"COPY ypsrig.poses (run_uuid, step, attempt, idx, rep, commanded, actual, truth, solved, "
-         "status, t_ns) FROM STDIN",
+         "status, t_ns, position_u_mm, rotation_u_rad) FROM STDIN",
          &r.poses}};
     for (const auto& [sql, data] : tables)
       if (!data->empty())

@@ -1,4 +1,5 @@
 #include "ypsrig/results/query.hpp"
+#include "ypsrig/foundation/utc.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -56,10 +57,10 @@ std::string opt_text(const std::optional<double>& v) {
 Result<std::int64_t> parse_since(const std::string& text) {
   std::string iso = text;
   if (text.size() == 10) iso += "T00:00:00Z";
-  auto ms = reports::parse_iso_utc(iso);
+  auto ms = ypsrig::parse_iso_utc(iso);
   // parse_iso_utc accepts out-of-range fields (timegm normalizes): read it
   // back to refuse 2026-13-45.
-  if (!ms || reports::iso_utc(*ms).substr(0, 19) != iso.substr(0, 19))
+  if (!ms || ypsrig::iso_utc(*ms).substr(0, 19) != iso.substr(0, 19))
     return fail(Error{ErrorCode::kInvalidArgument,
                       fmt::format("--since '{}' is not a date: expected YYYY-MM-DD or "
                                   "YYYY-MM-DDTHH:MM:SS[.fff]Z (UTC)",
@@ -73,7 +74,7 @@ Result<std::vector<RunRow>> query_runs(Connection& c, const RunQuery& q) {
   if (!q.serial.empty()) f.add("serial =", q.serial);
   if (!q.station.empty()) f.add("station =", q.station);
   if (!q.procedure.empty()) f.add("procedure =", q.procedure);
-  if (q.since_millis) f.add("started_utc >=", reports::iso_utc(*q.since_millis));
+  if (q.since_millis) f.add("started_utc >=", ypsrig::iso_utc(*q.since_millis));
   const std::string sql = fmt::format(
       "SELECT run_uuid, serial, station, procedure, procedure_version, operator, outcome, {}, {} "
       "FROM ypsrig.runs{} ORDER BY started_utc DESC, run_uuid LIMIT {}",
@@ -93,17 +94,19 @@ Result<std::vector<RunRow>> query_runs(Connection& c, const RunQuery& q) {
   for (const auto& r : out) uuids += (uuids.size() > 1 ? "," : "") + r.run_uuid;
   uuids += "}";
   auto ms = c.exec(
-      "SELECT run_uuid, step, attempt, name, value, unit, lim_min, lim_max, outcome, marginal "
-      "FROM ypsrig.measurements WHERE run_uuid = ANY($1::uuid[]) ORDER BY run_uuid, step, "
+      "SELECT run_uuid, step, attempt, name, value, unit, lim_min, lim_max, outcome, marginal, "
+      "u_expanded, decision, conformity FROM ypsrig.measurements WHERE run_uuid = ANY($1::uuid[]) "
+      "ORDER BY run_uuid, step, "
       "attempt, name",
       {uuids});
   if (!ms) return fail(ms.error());
   for (const auto& r : ms->rows) {
-    MeasurementRow m{str(r[1]),       std::atoi(str(r[2]).c_str()),
-                     str(r[3]),       num(r[4]),
-                     str(r[5]),       opt(r[6]),
-                     opt(r[7]),       str(r[8]),
-                     str(r[9]) == "t"};
+    MeasurementRow m{str(r[1]),        std::atoi(str(r[2]).c_str()),
+                     str(r[3]),        num(r[4]),
+                     str(r[5]),        opt(r[6]),
+                     opt(r[7]),        str(r[8]),
+                     str(r[9]) == "t", opt(r[10]),
+                     str(r[11]),       str(r[12])};
     out[by_uuid.at(str(r[0]))].measurements.push_back(std::move(m));
   }
   return out;
@@ -128,16 +131,23 @@ std::string runs_json(const std::vector<RunRow>& runs, bool with_measurements) {
         auto lim = [](const std::optional<double>& v) {
           return v ? nlohmann::json(*v) : nlohmann::json();
         };
-        o["measurements"].push_back(
-            {{"step", m.step},
-             {"attempt", m.attempt},
-             {"name", m.name},
-             {"value", std::isfinite(m.value) ? nlohmann::json(m.value) : nlohmann::json()},
-             {"unit", m.unit},
-             {"min", lim(m.min)},
-             {"max", lim(m.max)},
-             {"outcome", m.outcome},
-             {"marginal", m.marginal}});
+        nlohmann::json row = {
+            {"step", m.step},
+            {"attempt", m.attempt},
+            {"name", m.name},
+            {"value", std::isfinite(m.value) ? nlohmann::json(m.value) : nlohmann::json()},
+            {"unit", m.unit},
+            {"min", lim(m.min)},
+            {"max", lim(m.max)},
+            {"outcome", m.outcome},
+            {"marginal", m.marginal}};
+        // The record's own conformity keys, as pushed (absent before schema 3).
+        if (!m.conformity_json.empty()) {
+          const auto c = nlohmann::json::parse(m.conformity_json, nullptr, false);
+          if (c.is_object())
+            for (const auto& [k, v] : c.items()) row[k] = v;
+        }
+        o["measurements"].push_back(std::move(row));
       }
     }
     j.push_back(std::move(o));
@@ -149,7 +159,9 @@ std::string runs_csv(const std::vector<RunRow>& runs, bool with_measurements) {
   std::ostringstream o;
   o << "run_uuid,serial,station,procedure,procedure_version,operator,outcome,started_utc,"
        "finished_utc";
-  if (with_measurements) o << ",step,attempt,name,value,unit,min,max,measurement_outcome,marginal";
+  if (with_measurements)
+    o << ",step,attempt,name,value,unit,min,max,measurement_outcome,marginal,expanded_uncertainty,"
+         "decision";
   o << "\n";
   for (const auto& r : runs) {
     const std::string run =
@@ -164,7 +176,8 @@ std::string runs_csv(const std::vector<RunRow>& runs, bool with_measurements) {
       o << run << "," << csv_cell(m.step) << "," << m.attempt << "," << csv_cell(m.name) << ","
         << (std::isfinite(m.value) ? reports::format_double(m.value) : "nan") << ","
         << csv_cell(m.unit) << "," << opt_text(m.min) << "," << opt_text(m.max) << "," << m.outcome
-        << "," << (m.marginal ? "true" : "false") << "\n";
+        << "," << (m.marginal ? "true" : "false") << "," << opt_text(m.expanded_uncertainty) << ","
+        << csv_cell(m.decision) << "\n";
   }
   return o.str();
 }
@@ -191,7 +204,7 @@ Result<std::vector<SpcSample>> spc_samples(Connection& c, const SpcQuery& q) {
   f.add("name =", q.measurement);
   if (!q.station.empty()) f.add("station =", q.station);
   if (!q.step.empty()) f.add("step =", q.step);
-  if (q.since_millis) f.add("started_utc >=", reports::iso_utc(*q.since_millis));
+  if (q.since_millis) f.add("started_utc >=", ypsrig::iso_utc(*q.since_millis));
   // Epoch ms, formatted here: to_char on every sample costs more than the scan.
   const std::string sql = fmt::format(
       "SELECT value, lim_min, lim_max, outcome, run_uuid, station, "

@@ -60,6 +60,15 @@ CREATE TABLE ypsrig.poses (
 CREATE INDEX measurements_by_station_name ON ypsrig.measurements (station, name, started_utc)
   INCLUDE (value, lim_min, lim_max, outcome, run_uuid, step, attempt);
 )sql"},
+    {3, "conformity: measurement uncertainty and decision, pose uncertainty", R"sql(
+ALTER TABLE ypsrig.measurements
+  ADD COLUMN u_expanded double precision,
+  ADD COLUMN decision text NOT NULL DEFAULT '',
+  ADD COLUMN conformity jsonb;
+ALTER TABLE ypsrig.poses
+  ADD COLUMN position_u_mm double precision,
+  ADD COLUMN rotation_u_rad double precision;
+)sql"},
 };
 
 constexpr const char* kGrants = R"sql(

@@ -42,6 +42,26 @@ Outcome worse(Outcome a, Outcome b) {
 
 }  // namespace
 
+const char* to_string(ActivityKind k) {
+  switch (k) {
+    case ActivityKind::kHoming:
+      return "homing";
+    case ActivityKind::kMoving:
+      return "moving";
+    case ActivityKind::kCapturingDark:
+      return "capturing-dark";
+    case ActivityKind::kFlashing:
+      return "flashing";
+    case ActivityKind::kSolving:
+      return "solving";
+    case ActivityKind::kWaiting:
+      return "waiting";
+    case ActivityKind::kPrompt:
+      return "prompt";
+  }
+  return "unknown";
+}
+
 std::optional<Error> StepContext::interruption() const {
   if (control.abort_requested() || (control.terminate_requested() && !in_teardown))
     return Error{ErrorCode::kAborted,
@@ -97,8 +117,11 @@ struct Sequencer::Impl {
     rep.message.clear();
     StepContext ctx{step,       attempt, s.clock_, deadline,    s.control_,
                     s.journal_, s.run_,  0,        in_teardown, &opt.on_pose};
+    ctx.on_pose_progress = &opt.on_pose_progress;
+    ctx.on_activity = &opt.on_activity;
 
     if (const auto* w = std::get_if<procedure::WaitStep>(&step.body)) {
+      ctx.activity(ActivityKind::kWaiting);
       const Nanoseconds end = s.clock_.now() + w->duration;
       while (s.clock_.now() < end) {
         if (auto e = ctx.interruption()) return from_error(*e, rep);
@@ -183,19 +206,21 @@ struct Sequencer::Impl {
     const char* from = "the command line";
     if (auto it = opt.answers.find(key); it != opt.answers.end()) {
       answer = it->second;
-    } else if (opt.batch || !opt.in) {
+    } else if (opt.batch || (!opt.in && !opt.ask)) {
       rep.message = fmt::format("no answer for prompt '{}' (batch mode: pass --answer {}=VALUE)",
                                 p.text, key);
       log("ERROR", step.name, attempt, "prompt '" + p.text + "': " + rep.message);
       return Outcome::kError;
     } else {
       from = "the operator";
-      auto typed = ask_operator(*opt.in, opt.out, p.text, p.pattern, opt.prompt_asks,
-                                [&](const std::string& refused, const std::string& why) {
-                                  log("WARNING", step.name, attempt,
-                                      fmt::format("prompt '{}': answer '{}' {}; asked again",
-                                                  p.text, printable(refused), why));
-                                });
+      const SequencerOptions::Refused refused = [&](const std::string& bad,
+                                                    const std::string& why) {
+        log("WARNING", step.name, attempt,
+            fmt::format("prompt '{}': answer '{}' {}; asked again", p.text, printable(bad), why));
+      };
+      auto typed =
+          opt.ask ? opt.ask(step, p, refused)
+                  : ask_operator(*opt.in, opt.out, p.text, p.pattern, opt.prompt_asks, refused);
       if (!typed) {
         rep.message = "no answer (end of input)";
         log("ERROR", step.name, attempt, "prompt '" + p.text + "': " + rep.message);

@@ -1,6 +1,7 @@
 #include "ypsrig/rig/journal/journal.hpp"
 
-#include <openssl/evp.h>
+#include "ypsrig/foundation/utc.hpp"
+
 #include <sqlite3.h>
 
 #include <fmt/format.h>
@@ -138,16 +139,6 @@ std::string after_columns_sql() {
       "UPDATE runs SET uuid = {} WHERE uuid IS NULL;"
       "CREATE UNIQUE INDEX IF NOT EXISTS runs_uuid ON runs(uuid);",
       kUuidSql);
-}
-
-std::string hex(const unsigned char* d, unsigned n) {
-  static const char* k = "0123456789abcdef";
-  std::string s(2 * n, '0');
-  for (unsigned i = 0; i < n; ++i) {
-    s[2 * i] = k[d[i] >> 4];
-    s[2 * i + 1] = k[d[i] & 15];
-  }
-  return s;
 }
 
 }  // namespace
@@ -993,32 +984,6 @@ Result<int> Journal::schema_version() {
   auto& s = impl_->stmt("SELECT value FROM meta WHERE key='schema_version'");
   if (s.step() != SQLITE_ROW) return fail(s.error());
   return std::atoi(s.text(0).c_str());
-}
-
-Result<std::string> sha256_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return fail(Error{ErrorCode::kIo, "cannot read " + path, false, "", path});
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return sha256_hex(bytes);
-}
-
-std::string sha256_hex(const std::string& bytes) {
-  unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned n = 0;
-  EVP_Digest(bytes.data(), bytes.size(), md, &n, EVP_sha256(), nullptr);
-  return hex(md, n);
-}
-
-std::string utc_now() {
-  const auto now = std::chrono::system_clock::now();
-  const auto t = std::chrono::system_clock::to_time_t(now);
-  const auto ms =
-      std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
-  return fmt::format("{}.{:03d}Z", buf, ms);
 }
 
 }  // namespace ypsrig::rig::journal

@@ -1,5 +1,6 @@
 #include "ypsrig/rig/procedure/procedure.hpp"
 
+#include <array>
 #include <type_traits>
 
 namespace ypsrig::rig::procedure {
@@ -66,38 +67,57 @@ const char* to_string(CalibrationModel m) {
   return "?";
 }
 
-const std::vector<MetricInfo>& metric_catalogue() {
-  static const std::vector<MetricInfo> kCatalogue = {
-      {"point_error_mm", "mm", Statistic::kMax, kInMeasure,
-       "distance between each reconstructed LED and its ground truth in the body frame"},
-      {"point_error_x_mm", "mm", Statistic::kMax, kInMeasure,
-       "|X error| of each reconstructed LED"},
-      {"point_error_y_mm", "mm", Statistic::kMax, kInMeasure,
-       "|Y error| of each reconstructed LED"},
-      {"point_error_z_mm", "mm", Statistic::kMax, kInMeasure,
-       "|Z error| of each reconstructed LED"},
-      {"position_error_mm", "mm", Statistic::kMax, kInMeasure,
-       "distance between the solved and the true sensor origin in the world"},
-      {"attitude_error_deg", "deg", Statistic::kMax, kInMeasure,
-       "angle of R_solved^T R_true per pose"},
-      {"point_repeatability_mm", "mm", Statistic::kMax, kInMeasure,
-       "RMS spread of each LED's reconstruction over the repeats of one pose"},
-      {"position_repeatability_mm", "mm", Statistic::kMax, kInMeasure,
-       "RMS spread of the solved position over the repeats of one pose"},
-      {"leds_seen", "1", Statistic::kMin, kInMeasure | kInCheck,
-       "LEDs with a valid reading on every unit, per pose"},
-      {"image_rms_px", "px", Statistic::kMax, kInMeasure, "RMS image residual of the pose solve"},
-      {"valid_poses", "1", Statistic::kCount, kInMeasure | kInCalibrate | kInRegister,
-       "poses that gave a solution"},
-      {"calibration_rms_px", "px", Statistic::kMax, kInCalibrate,
-       "RMS image residual of the calibration fit"},
-      {"registration_rms_mm", "mm", Statistic::kMax, kInRegister,
-       "RMS point residual of the X/Y registration"},
-      {"dark_level_counts", "counts", Statistic::kMax, kInCheck,
-       "mean dark-line level per unit (inverted ADC counts)"},
-      {"peak_snr", "1", Statistic::kMin, kInCheck, "signal-to-noise of each LED's line image"},
-  };
+namespace {
+
+constexpr std::array<MetricInfo, kMetricCount> kCatalogue = {{
+    {Metric::kPointError, "point_error_mm", "mm", Statistic::kMax, kInMeasure,
+     "distance between each reconstructed LED and its ground truth in the body frame"},
+    {Metric::kPointErrorX, "point_error_x_mm", "mm", Statistic::kMax, kInMeasure,
+     "|X error| of each reconstructed LED"},
+    {Metric::kPointErrorY, "point_error_y_mm", "mm", Statistic::kMax, kInMeasure,
+     "|Y error| of each reconstructed LED"},
+    {Metric::kPointErrorZ, "point_error_z_mm", "mm", Statistic::kMax, kInMeasure,
+     "|Z error| of each reconstructed LED"},
+    {Metric::kPositionError, "position_error_mm", "mm", Statistic::kMax, kInMeasure,
+     "distance between the solved and the true sensor origin in the world"},
+    {Metric::kAttitudeError, "attitude_error_deg", "deg", Statistic::kMax, kInMeasure,
+     "angle of R_solved^T R_true per pose"},
+    {Metric::kPointRepeatability, "point_repeatability_mm", "mm", Statistic::kMax, kInMeasure,
+     "RMS spread of each LED's reconstruction over the repeats of one pose"},
+    {Metric::kPositionRepeatability, "position_repeatability_mm", "mm", Statistic::kMax, kInMeasure,
+     "RMS spread of the solved position over the repeats of one pose"},
+    {Metric::kLedsSeen, "leds_seen", "1", Statistic::kMin, kInMeasure | kInCheck,
+     "LEDs with a valid reading on every unit, per pose"},
+    {Metric::kImageRms, "image_rms_px", "px", Statistic::kMax, kInMeasure,
+     "RMS image residual of the pose solve"},
+    {Metric::kValidPoses, "valid_poses", "1", Statistic::kCount,
+     kInMeasure | kInCalibrate | kInRegister, "poses that gave a solution"},
+    {Metric::kCalibrationRms, "calibration_rms_px", "px", Statistic::kMax, kInCalibrate,
+     "RMS image residual of the calibration fit"},
+    {Metric::kRegistrationRms, "registration_rms_mm", "mm", Statistic::kMax, kInRegister,
+     "RMS point residual of the X/Y registration"},
+    {Metric::kDarkLevel, "dark_level_counts", "counts", Statistic::kMax, kInCheck,
+     "mean dark-line level per unit (inverted ADC counts)"},
+    {Metric::kPeakSnr, "peak_snr", "1", Statistic::kMin, kInCheck,
+     "signal-to-noise of each LED's line image"},
+}};
+
+// The catalogue is indexed by Metric.
+constexpr bool in_metric_order() {
+  for (std::size_t i = 0; i < kCatalogue.size(); ++i)
+    if (static_cast<std::size_t>(kCatalogue[i].id) != i) return false;
+  return true;
+}
+static_assert(in_metric_order(), "kCatalogue lists every Metric once, in enum order");
+
+}  // namespace
+
+std::span<const MetricInfo> metric_catalogue() {
   return kCatalogue;
+}
+
+const MetricInfo& metric_info(Metric m) {
+  return kCatalogue[static_cast<std::size_t>(m)];
 }
 
 const MetricInfo* find_metric(const std::string& key) {

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "support/cli_fixture.hpp"
+#include "ypsrig/foundation/digest.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/solver/calibration.hpp"
@@ -58,7 +59,7 @@ TEST_F(CliCalibrate, CalibratesThenReconstructs) {
   EXPECT_NE(err.find("design: ok"), std::string::npos) << err;
   const auto cal = rig::load_calibration_file(path("cal.yaml"));
   EXPECT_EQ(cal.model, UnitModelKind::kPhysical);
-  EXPECT_EQ(cal.source_sha256, rig::sha256_file_hex(path("points.csv")));
+  EXPECT_EQ(cal.source_sha256, *ypsrig::sha256_file(path("points.csv")));
   EXPECT_EQ(cal.source_points, 21);
 
   // Noise-free observations of two points, one not seen by unit 2.

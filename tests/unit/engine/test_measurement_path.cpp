@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <optional>
 
 #include "../drivers/sim_test_world.hpp"
 #include "ypsrig/drivers/sim/sim_devices.hpp"
@@ -170,6 +171,64 @@ TEST_F(MeasurementPath, StageErrorIsAnErrorOutcome) {
   EXPECT_EQ(rep.outcome, Outcome::kError);
   EXPECT_TRUE(rep.teardown_ran);
   EXPECT_TRUE(all_leds_off(rig.leds));
+}
+
+// The sim LED bank; the moment it lights an LED the sim's CCD board stops
+// answering (SimWorld::set_ccd_timeout), so the dark set is captured and the
+// first capture with an LED on fails.
+class CcdTimeoutOnceLit final : public drivers::LedBank {
+ public:
+  CcdTimeoutOnceLit(drivers::LedBank& in, SimWorld& world) : in_(in), world_(world) {}
+  std::string name() const override { return in_.name(); }
+  drivers::LifecycleState state() const override { return in_.state(); }
+  Result<void> configure() override { return in_.configure(); }
+  Result<void> activate() override { return in_.activate(); }
+  Result<void> deactivate() override { return in_.deactivate(); }
+  Result<void> cleanup() override { return in_.cleanup(); }
+  std::size_t size() const override { return in_.size(); }
+  const std::vector<std::string>& led_names() const override { return in_.led_names(); }
+  Result<void> set_only(std::size_t index) override {
+    auto r = in_.set_only(index);
+    if (r) {
+      ++lit;
+      world_.set_ccd_timeout(true);
+    }
+    return r;
+  }
+  Result<void> all_off() override { return in_.all_off(); }
+  Result<std::vector<bool>> read_states() override { return in_.read_states(); }
+  int lit = 0;
+
+ private:
+  drivers::LedBank& in_;
+  SimWorld& world_;
+};
+
+// Issue 14: check() lit an LED, and a failed capture returned with it still
+// on (until the run's safe state). The step itself must leave every LED off.
+TEST_F(MeasurementPath, ACheckWhoseCaptureFailsLeavesEveryLedOff) {
+  const auto cfg = drivers::sim::testing::test_world_config();
+  SimRig rig(cfg);
+  CcdTimeoutOnceLit leds(rig.leds, rig.world);
+  HardwareExecutor exec({rig.stage, leds, rig.ccd, rig.clock}, true_model(cfg));
+  ASSERT_TRUE(exec.bring_up());
+  const auto proc = procedure::load_procedure_string(
+      "procedure: lit\nversion: 1\nsetup:\n  - {name: home, home: all}\nmain:\n"
+      "  - check: {name: lights, limits: {leds_seen: {min: 3}}}\n",
+      "lit.yaml");
+  RunControl control;
+  SequencerOptions o;
+  std::optional<std::vector<bool>> after_check;
+  o.on_step = [&](const StepReport& s) {
+    if (s.step == "lights") after_check = rig.world.led_states();  // before the run's safe state
+  };
+  Sequencer seq(proc, exec, rig.clock, control);
+  const auto rep = seq.run(o);
+  EXPECT_EQ(rep.outcome, Outcome::kError) << rep.message;
+  EXPECT_EQ(leds.lit, 1) << "the check lit one LED, and its capture failed";
+  ASSERT_TRUE(after_check);
+  EXPECT_EQ(std::count(after_check->begin(), after_check->end(), true), 0)
+      << "an LED was left lit by the failed check step";
 }
 
 // The sim stage, with a terminate request at the fifth status poll of its

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "unit/reports/report_test_util.hpp"
+#include "ypsrig/foundation/digest.hpp"
 #include "ypsrig/reports/writers.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
@@ -44,8 +45,8 @@ inline std::string canonical_record(journal::Journal& j, journal::RunId run) {
 }
 
 // A whole `ypsrig run --calibration kCrashCalibration` in-process: fresh rig from the rig file, the
-// journal identity as cmd_run records it (hashes included, so plan_resume accepts it), the rig's
-// state snapshots on. `resume` = plan_resume's `which`.
+// journal identity as a RunSession records it (hashes included, so plan_resume accepts it), the
+// rig's state snapshots on. `resume` = plan_resume's `which`.
 struct InProcessRun {
   journal::RunId run = 0;
   engine::RunReport report;
@@ -59,22 +60,16 @@ inline journal::RunIdentity identity(const std::string& procedure, const std::st
   id.station = "unit-test";
   id.software_version = "test";
   id.procedure_path = procedure;
-  id.procedure_sha256 = *journal::sha256_file(procedure);
+  id.procedure_sha256 = *ypsrig::sha256_file(procedure);
   id.rig_path = rig;
-  id.rig_sha256 = *journal::sha256_file(rig);
+  id.rig_sha256 = *ypsrig::sha256_file(rig);
   return id;
 }
 
-// What `--calibration kCrashCalibration` measures with on the rig `desc`.
+// What `--calibration kCrashCalibration` measures with on the rig `desc`
+// (as a RunSession: poses in shortest-travel order).
 inline engine::RigModel calibrated_model(const RigDescription& desc) {
-  engine::RigModel model;
-  model.nominal_sensor = desc.sensor;
-  model.sensor = load_calibration_file(kCrashCalibration).sensor;
-  for (const auto& l : desc.leds.leds) model.leds_world_mm.push_back(l.position_world_mm);
-  model.T_flange_body = desc.mount.value_or(solver::Rigid{});
-  model.T_world_base = desc.base.value_or(solver::Rigid{});
-  model.motion = stage_motion(desc);  // as cmd_run: poses in shortest-travel order
-  return model;
+  return engine::RigModel::from(desc, load_calibration_file(kCrashCalibration));
 }
 
 // `on_pose` / `on_step` may request a stop through the RunControl given.

@@ -9,6 +9,7 @@
 #include <filesystem>
 
 #include "journal_dir_fixture.hpp"
+#include "ypsrig/foundation/digest.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
 
 namespace ypsrig::rig::journal {
@@ -26,7 +27,7 @@ RunIdentity identity() {
   id.station = "st-2";
   id.operator_name = "ana";
   id.software_version = "0.1.0";
-  id.procedure_sha256 = sha256_hex("procedure");
+  id.procedure_sha256 = ypsrig::sha256_hex("procedure");
   return id;
 }
 
@@ -70,7 +71,7 @@ TEST_F(JournalTest, RunIdentityRoundTrips) {
   ASSERT_TRUE(run) << run.error().describe();
   EXPECT_EQ(run->identity.serial, "YPS-000001");
   EXPECT_EQ(run->identity.operator_name, "ana");
-  EXPECT_EQ(run->identity.procedure_sha256, sha256_hex("procedure"));
+  EXPECT_EQ(run->identity.procedure_sha256, ypsrig::sha256_hex("procedure"));
   EXPECT_EQ(run->outcome, Outcome::kFail);
   EXPECT_EQ(run->message, "point_error_mm 3.4 > 3");
   EXPECT_FALSE(run->identity.started_utc.empty());
@@ -224,11 +225,6 @@ TEST_F(JournalTest, CommittedPosesSurviveKillNine) {
     ASSERT_EQ((*poses)[i].index, i);
     EXPECT_EQ((*poses)[i].commanded[0], double(i));
   }
-}
-
-TEST(Sha256, KnownVector) {
-  // FIPS 180-2 example "abc".
-  EXPECT_EQ(sha256_hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
 }
 
 }  // namespace

@@ -175,13 +175,6 @@ TEST(RecordJson, MalformedRecordNamesThePathAndWhatWasExpected) {
   EXPECT_THROW((void)from_json("{not json"), std::invalid_argument);
 }
 
-TEST(RecordJson, IsoTimesRoundTrip) {
-  EXPECT_EQ(iso_utc(1797062400123), "2026-12-12T08:00:00.123Z");
-  EXPECT_EQ(parse_iso_utc("2026-12-12T08:00:00.123Z"), 1797062400123);
-  EXPECT_EQ(parse_iso_utc("2026-12-12T08:00:00Z"), 1797062400000);
-  EXPECT_FALSE(parse_iso_utc("yesterday").has_value());
-}
-
 TEST(RecordJson, PoseErrorsFromTruthAndSolved) {
   PoseSample p;
   p.truth = {1, 2, 3, 1, 0, 0, 0};

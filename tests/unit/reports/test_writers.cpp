@@ -10,6 +10,7 @@
 
 #include "../../reports/sample_records.hpp"
 #include "report_test_util.hpp"
+#include "ypsrig/foundation/utc.hpp"
 #include "ypsrig/reports/writers.hpp"
 
 namespace ypsrig::reports {
@@ -115,7 +116,7 @@ TEST_F(Writers, JunitAsAnIndependentReaderSeesIt) {
   ASSERT_EQ(j["suites"].size(), 3u) << "setup, main, teardown";
   const auto& main = j["suites"][1];
   EXPECT_EQ(main["hostname"], "bench-1");
-  EXPECT_EQ(main["timestamp"], iso_utc(rec.phases[2].start_time_millis));
+  EXPECT_EQ(main["timestamp"], ypsrig::iso_utc(rec.phases[2].start_time_millis));
   ASSERT_EQ(main["cases"].size(), 1u) << "the group step is not a test case";
   const auto& acc = main["cases"][0];
   EXPECT_EQ(acc["name"], "accuracy");

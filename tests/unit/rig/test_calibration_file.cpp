@@ -106,24 +106,5 @@ TEST(CalibrationFile, MixedModelIsRejected) {
   EXPECT_THROW((void)parse_calibration_file(YamlNode::load_string(text, "cal.yaml")), ConfigError);
 }
 
-TEST(CalibrationFile, Sha256OfKnownContent) {
-  const auto path =
-      std::filesystem::temp_directory_path() / ("ypsrig_sha_" + std::to_string(::getpid()));
-  { std::ofstream(path) << "abc"; }
-  // FIPS 180-2 test vector for "abc".
-  EXPECT_EQ(sha256_file_hex(path.string()),
-            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
-  std::filesystem::remove(path);
-  EXPECT_THROW((void)sha256_file_hex(path.string()), ConfigError);
-}
-
-TEST(CalibrationFile, CreatedIsIso8601Utc) {
-  const std::string t = utc_now_iso8601();
-  ASSERT_EQ(t.size(), 20u);
-  EXPECT_EQ(t[4], '-');
-  EXPECT_EQ(t[10], 'T');
-  EXPECT_EQ(t.back(), 'Z');
-}
-
 }  // namespace
 }  // namespace ypsrig::rig

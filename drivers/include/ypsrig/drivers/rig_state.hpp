@@ -21,7 +21,7 @@
 #include <span>
 #include <vector>
 
-#include "ypsrig/solver/result.hpp"
+#include "ypsrig/foundation/result.hpp"
 
 namespace ypsrig::drivers {
 

@@ -251,8 +251,6 @@ struct Record {
 
 // Epoch milliseconds <-> ISO-8601 UTC ("2026-12-12T08:00:00.123Z"). Parsing
 // returns nullopt for text that is not such a time.
-std::string iso_utc(std::int64_t millis);
-std::optional<std::int64_t> parse_iso_utc(const std::string& s);
 
 // Shortest text that reads back to the same double ("nan", "inf", "-inf" for
 // the non-finite).

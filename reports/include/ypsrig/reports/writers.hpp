@@ -19,6 +19,10 @@ namespace ypsrig::reports {
 // an unset measured_value). record -> to_json -> from_json -> to_json is
 // byte-identical. docs/records.md describes every field.
 std::string to_json(const Record& r);
+// One measurement's conformity keys as to_json writes them, as one compact
+// JSON object: {"uncertainty": {...} | null, "decision": {...}} (the fleet
+// server stores them in this shape).
+std::string conformity_json(const Measurement& m);
 Record from_json(const std::string& text);
 
 // JUnit XML, Ant/Surefire flavour (Jenkins xunit junit-10.xsd): one

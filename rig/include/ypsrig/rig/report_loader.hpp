@@ -23,7 +23,7 @@
 
 #include "ypsrig/reports/record.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
-#include "ypsrig/solver/result.hpp"
+#include "ypsrig/foundation/result.hpp"
 
 namespace ypsrig::rig {
 

@@ -28,7 +28,7 @@
 #include <string>
 #include <vector>
 
-#include "ypsrig/solver/result.hpp"
+#include "ypsrig/foundation/result.hpp"
 #include "ypsrig/solver/sensor.hpp"
 
 namespace ypsrig::solver {

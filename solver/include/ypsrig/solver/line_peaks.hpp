@@ -42,7 +42,7 @@
 #include <vector>
 
 #include "ypsrig/solver/line_render.hpp"
-#include "ypsrig/solver/result.hpp"
+#include "ypsrig/foundation/result.hpp"
 #include "ypsrig/solver/unit_model.hpp"
 
 namespace ypsrig::solver {

@@ -63,7 +63,7 @@
 #include <span>
 #include <vector>
 
-#include "ypsrig/solver/result.hpp"
+#include "ypsrig/foundation/result.hpp"
 #include "ypsrig/solver/unit_model.hpp"
 
 namespace ypsrig::solver {

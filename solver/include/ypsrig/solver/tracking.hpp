@@ -52,7 +52,7 @@
 #include <Eigen/Core>
 
 #include "ypsrig/solver/pose.hpp"
-#include "ypsrig/solver/result.hpp"
+#include "ypsrig/foundation/result.hpp"
 #include "ypsrig/solver/sensor.hpp"
 
 namespace ypsrig::solver {

@@ -39,7 +39,7 @@
 #include <variant>
 #include <vector>
 
-#include "ypsrig/solver/result.hpp"
+#include "ypsrig/foundation/result.hpp"
 
 namespace ypsrig::drivers::modbus {
 

@@ -37,7 +37,7 @@
 #include "ypsrig/drivers/modbus/register_map.hpp"
 #include "ypsrig/drivers/sim/modbus_register_engine.hpp"
 #include "ypsrig/drivers/sim/served_devices.hpp"
-#include "ypsrig/solver/result.hpp"
+#include "ypsrig/foundation/result.hpp"
 
 namespace ypsrig::drivers::sim {
 

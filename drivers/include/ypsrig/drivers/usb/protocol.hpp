@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "ypsrig/solver/result.hpp"
+#include "ypsrig/foundation/result.hpp"
 
 namespace ypsrig::drivers::usb {
 

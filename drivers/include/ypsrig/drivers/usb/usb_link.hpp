@@ -33,7 +33,7 @@
 #include <vector>
 
 #include "ypsrig/drivers/usb/protocol.hpp"
-#include "ypsrig/solver/result.hpp"
+#include "ypsrig/foundation/result.hpp"
 
 namespace ypsrig::drivers::usb {
 

@@ -49,10 +49,5 @@ void write_calibration_file(std::ostream& out, const CalibrationFile& file);
 CalibrationFile load_calibration_file(const std::string& path);
 CalibrationFile parse_calibration_file(const YamlNode& root);
 
-// SHA-256 of a file's bytes as lowercase hex (OpenSSL EVP). Throws ConfigError
-// when the file cannot be read.
-std::string sha256_file_hex(const std::string& path);
-// The current time as ISO 8601 UTC with seconds, e.g. 2026-12-12T07:30:00Z.
-std::string utc_now_iso8601();
 
 }  // namespace ypsrig::rig

@@ -7,8 +7,10 @@
 //  2. move_to, wait until settled; the stage's actual axis positions are the
 //     ground truth: T_world_body = Y · K(q_actual) · X (RigModel).
 //  3. all LEDs off, capture the dark line set;
-//  4. for each LED predicted visible: that LED alone on, capture, find the
-//     line image on every unit (dark subtracted; sub-pixel with a verdict);
+//  4. for each LED predicted visible: that LED alone on, capture, the LED
+//     off again (on every exit path, errors included), find the line image
+//     on every unit (dark subtracted; sub-pixel with a verdict); a check
+//     step flashes its LEDs the same way;
 //  5. reconstruct each LED in the body frame; solve the pose directly from
 //     the image readings;
 //  6. compare with the ground truth (point errors, position, attitude);
@@ -37,18 +39,27 @@
 // rotation diversity (>= kJointMinRotationDeg) X and Y are estimated jointly
 // by alternation: calibrate with the current X/Y, solve every pose with the
 // calibrated sensor from the same readings, re-fit X/Y (the register fit,
-// prior at the rig file's X/Y), kJointIterations times, calibrating last.
-// Without diversity X/Y stay as given (the rig file must then fix them). The
-// calibrated sensor, X and Y replace the model's for the rest of the run; its
-// poses join the registration set (never used to evaluate accuracy); the
-// result is kept (calibration()) and, with `output`, written as a
-// calibration file (relative names: PathOptions::output_dir).
+// solver::register_mount_base, prior at the rig file's X/Y), kJointIterations times, calibrating
+// last. Without diversity X/Y stay as given (the rig file must then fix them). The calibrated
+// sensor, X and Y replace the model's for the rest of the run; its poses join the registration set
+// (never used to evaluate accuracy); the result is kept (calibration()) and, with `output`, written
+// as a calibration file (relative names: PathOptions::output_dir).
 //
 // register: X (mount) and Y (base) are estimated from the solved sensor poses
-// of its plan (rotation diversity >= min_rotation_deg required) and replace
-// the model's for the rest of the run; a later measure step whose plan holds
-// any pose of the registration set is refused (kInvalidArgument), so
-// accuracy is always evaluated on a disjoint pose set.
+// of its plan (>= 3 solved, kIllConditioned otherwise; rotation diversity >=
+// min_rotation_deg, kInvalidArgument otherwise) by
+// solver::register_mount_base, and replace the model's for the rest of the
+// run with the fit's covariance; a fit its summary calls unusable (not
+// converged: kNotConverged; directions left unobservable: kIllConditioned)
+// ends the step. A later measure step whose plan holds any pose of the
+// registration set is refused (kInvalidArgument), so accuracy is always
+// evaluated on a disjoint pose set. In a joint calibrate an unusable X/Y fit
+// ends the alternation with a WARNING (X and Y as last estimated).
+//
+// Layout: this file's .cpp holds the measurement path (acquire, replay, the
+// pose loop, visit order); each step kind is in rig/src/engine/steps/; the
+// LED flash and the per-metric samples in rig/src/engine/executor_support.hpp.
+// Metrics are procedure::Metric (the catalogue's one table).
 //
 // Faults: a retryable capture error (a lost frame, a corrupt streak) is
 // retried PathOptions::capture_retries times; everything else ends the step.
@@ -72,6 +83,7 @@
 #include "ypsrig/drivers/linear_ccd_array.hpp"
 #include "ypsrig/drivers/rig_state.hpp"
 #include "ypsrig/drivers/stage.hpp"
+#include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
 #include "ypsrig/rig/engine/sequencer.hpp"
 #include "ypsrig/rig/procedure/pose_plan.hpp"
@@ -110,6 +122,16 @@ struct RigModel {
   Nanoseconds readout{0};
 
   solver::Rigid T_world_body(const drivers::StagePose& q) const;
+
+  // What a run on the rig `rig` measures with: the calibration's sensor
+  // (else the rig's nominal one; nominal_sensor always the rig's), the LEDs
+  // with their survey uncertainty, the declared uncertainty, X and Y (identity
+  // when the rig file has none), the stage's motion (rig_factory.hpp) and one
+  // line set's `readout` (line_set_readout(), once the devices exist).
+  // Precondition: the calibration has as many units as the rig's sensor.
+  static RigModel from(const RigDescription& rig,
+                       const std::optional<CalibrationFile>& calibration = std::nullopt,
+                       Nanoseconds readout = Nanoseconds{0});
 };
 
 // The uncertainty of one pose's errors (solver/uncertainty.hpp) on this rig.
@@ -267,11 +289,33 @@ class HardwareExecutor final : public StepExecutor {
   void finish_visits(Visits& v);
   // Before a pose is committed: the rig's state token into its record.
   Result<void> keep_state(Acquired& a);
+  // One visit of a pose step: the plan pose, the visit's position over all
+  // repeats (the pose record's index) and the repeat (0-based); the solved
+  // pose's errors, when the step evaluates them, for the progress display.
+  struct PoseVisit {
+    std::size_t plan_index = 0;
+    std::int64_t index = 0;
+    int repeat = 0;
+    std::optional<double> position_error_mm{}, attitude_error_deg{};
+  };
+  using AtPose = std::function<Result<void>(Acquired&, PoseVisit&)>;
+  // The pose loop of measure, register and calibrate: plans the visit order
+  // (plan_visits), then for each visit of `repeat` passes — skipping those
+  // before ctx.first_pose — checks for an interruption, acquires (or
+  // replays) the pose, lets `at_pose` evaluate it and fill its record,
+  // commits the record with the rig's state and reports progress (with the
+  // errors `at_pose` left in the visit); then the step's timing
+  // (finish_visits). The first error ends the loop. Activities: kMoving
+  // (acquire), kCapturingDark, kFlashing per LED, kSolving before `at_pose`.
+  Result<void> visit_poses(StepContext& ctx, const std::vector<procedure::PlannedPose>& plan,
+                           bool as_written, int repeat, bool keep_raw, const AtPose& at_pose);
+  // One file per step kind: rig/src/engine/steps/<kind>.cpp.
   Result<std::vector<double>> register_xy(StepContext& ctx, const procedure::RegisterStep& r);
   Result<std::vector<double>> measure(StepContext& ctx, const procedure::MeasureStep& m);
   Result<std::vector<double>> calibrate(StepContext& ctx, const procedure::CalibrateStep& c);
   Result<std::vector<double>> check(StepContext& ctx, const procedure::CheckStep& c);
   Result<void> home(StepContext& ctx, const procedure::HomeStep& h);
+  Result<void> leds(StepContext& ctx, const procedure::LedsStep& l);
   // After safe_state()'s stop the axes may still be decelerating, and a drive
   // refuses a new command until they rest: the next home or move waits.
   Result<void> rest_after_stop(StepContext& ctx);

@@ -70,6 +70,35 @@ class RunControl {
   std::atomic<bool> terminate_{false}, abort_{false};
 };
 
+// What the rig is doing at a moment of a run, for displays (never for
+// decisions): reported by the executor through StepContext::activity() and
+// by the sequencer for waits and prompts.
+enum class ActivityKind {
+  kHoming,         // the stage homes
+  kMoving,         // the stage moves to the next pose and settles
+  kCapturingDark,  // all LEDs off, the dark line set
+  kFlashing,       // one LED lit (Activity::led), its line set captured
+  kSolving,        // reconstruct and solve the pose just acquired
+  kWaiting,        // a wait step
+  kPrompt,         // waiting for the operator's answer to a prompt
+};
+const char* to_string(ActivityKind k);
+
+struct Activity {
+  ActivityKind kind = ActivityKind::kMoving;
+  int led = -1;  // LedBank index while kFlashing, else -1
+};
+
+// A pose committed to the journal (measure, register, calibrate): `done` of
+// `total` of the step attempt. The errors of the solved pose against the
+// stage's ground truth (measure steps, when the pose was solved; else
+// nullopt): position mm, attitude deg.
+struct PoseProgress {
+  std::string step;
+  std::int64_t done = 0, total = 0;
+  std::optional<double> position_error_mm{}, attitude_error_deg{};
+};
+
 // What an executor sees while it runs one attempt of one leaf step.
 struct StepContext {
   const procedure::Step& step;
@@ -91,9 +120,21 @@ struct StepContext {
   // measurement's value, in the order of the values (nullopt: none, e.g. a
   // count). The decision rules use it; empty = no uncertainty known.
   std::vector<std::optional<solver::LengthUncertainty>> uncertainties{};
+  // Displays (nullable; SequencerOptions::on_pose_progress, on_activity).
+  const std::function<void(const PoseProgress&)>* on_pose_progress = nullptr;
+  const std::function<void(const Activity&)>* on_activity = nullptr;
 
-  void pose_done(std::int64_t done, std::int64_t total) const {
+  // Pose `done` of `total` is committed (with its errors when known).
+  void pose_done(std::int64_t done, std::int64_t total,
+                 std::optional<double> position_error_mm = std::nullopt,
+                 std::optional<double> attitude_error_deg = std::nullopt) const {
     if (on_pose && *on_pose) (*on_pose)(step.name, done, total);
+    if (on_pose_progress && *on_pose_progress)
+      (*on_pose_progress)({step.name, done, total, position_error_mm, attitude_error_deg});
+  }
+  // The executor starts doing `kind` (with LED `led` while flashing).
+  void activity(ActivityKind kind, int led = -1) const {
+    if (on_activity && *on_activity) (*on_activity)(Activity{kind, led});
   }
 
   // kAborted when a stop was requested, kTimeout (retryable) past the
@@ -159,12 +200,23 @@ struct SequencerOptions {
   // acceptable operator text (operator_text.hpp) is asked again, up to this
   // many times in all; the last one stands (a FAIL if it still does not).
   int prompt_asks = 1;
+  // When set (and not batch), prompts without an answer in `answers` are
+  // asked through it instead of `in`/`out`: it returns the operator's answer
+  // or nullopt (none: the step ERRORs), calling `refused` for every answer it
+  // refused and asked again (logged as a WARNING of the step).
+  using Refused = std::function<void(const std::string& answer, const std::string& why)>;
+  std::function<std::optional<std::string>(
+      const procedure::Step& step, const procedure::PromptStep& prompt, const Refused& refused)>
+      ask;
   // Called when a step attempt starts (with its name) and after it ends
   // (progress display).
   std::function<void(const std::string& step)> on_step_begin;
   std::function<void(const StepReport&)> on_step;
   // Called after every committed pose of a measure or register step.
   std::function<void(const std::string& step, std::int64_t done, std::int64_t total)> on_pose;
+  // The same with the pose's errors, and what the rig is doing (displays).
+  std::function<void(const PoseProgress&)> on_pose_progress;
+  std::function<void(const Activity&)> on_activity;
 };
 
 class Sequencer {

@@ -48,7 +48,7 @@
 #include <string>
 #include <vector>
 
-#include "ypsrig/solver/result.hpp"
+#include "ypsrig/foundation/result.hpp"
 
 namespace ypsrig::rig::journal {
 
@@ -315,11 +315,5 @@ class Journal {
   Result<std::int64_t> last_pose_row(RunId run);
   std::unique_ptr<Impl> impl_;
 };
-
-// SHA-256 of a file's bytes as 64 lower-case hex digits (traceability).
-Result<std::string> sha256_file(const std::string& path);
-std::string sha256_hex(const std::string& bytes);
-// The current wall-clock time as ISO-8601 UTC with milliseconds.
-std::string utc_now();
 
 }  // namespace ypsrig::rig::journal

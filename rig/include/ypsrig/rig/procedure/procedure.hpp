@@ -15,6 +15,7 @@
 #include <chrono>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <variant>
 #include <vector>
@@ -110,16 +111,40 @@ enum StepMask : unsigned {
   kInRegister = 1u << 2,
   kInCheck = 1u << 3,
 };
+// Every metric, by identity: the engine samples these; their keys, units and
+// the step kinds that produce them are in the one catalogue (metric_info),
+// which the loader validates a procedure's measurement names against.
+enum class Metric {
+  kPointError,
+  kPointErrorX,
+  kPointErrorY,
+  kPointErrorZ,
+  kPositionError,
+  kAttitudeError,
+  kPointRepeatability,
+  kPositionRepeatability,
+  kLedsSeen,
+  kImageRms,
+  kValidPoses,
+  kCalibrationRms,
+  kRegistrationRms,
+  kDarkLevel,
+  kPeakSnr,
+};
+inline constexpr std::size_t kMetricCount = 15;
 struct MetricInfo {
+  Metric id;
   const char* key;         // e.g. "point_error_mm"
   const char* unit;        // e.g. "mm"
   Statistic default_stat;  // how samples reduce when `stat` is not given
   unsigned steps;          // StepMask bits
   const char* description;
 };
-// The catalogue, for validation and documentation. nullptr when unknown.
+// The catalogue, for validation and documentation, in Metric order.
+std::span<const MetricInfo> metric_catalogue();
+const MetricInfo& metric_info(Metric m);
+// nullptr when unknown.
 const MetricInfo* find_metric(const std::string& key);
-const std::vector<MetricInfo>& metric_catalogue();
 
 // A measurement the step declares. `name` is its key in the file and in the
 // record; `metric` the catalogue entry it measures (the same unless the file

@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "ypsrig/results/server_url.hpp"
-#include "ypsrig/solver/result.hpp"
+#include "ypsrig/foundation/result.hpp"
 
 namespace ypsrig::results {
 

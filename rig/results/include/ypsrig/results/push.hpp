@@ -31,7 +31,7 @@
 
 #include "ypsrig/results/server_url.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
-#include "ypsrig/solver/result.hpp"
+#include "ypsrig/foundation/result.hpp"
 
 namespace ypsrig::results {
 

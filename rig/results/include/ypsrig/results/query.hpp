@@ -35,6 +35,12 @@ struct MeasurementRow {
   std::optional<double> min, max;
   std::string outcome;
   bool marginal = false;
+  // Conformity (schema 3): the expanded uncertainty U (nullopt: none or an
+  // older push), the decision ("accept" | "reject" | "inconclusive" | ""),
+  // and the record's {"uncertainty", "decision"} JSON ("" when not stored).
+  std::optional<double> expanded_uncertainty{};
+  std::string decision{};
+  std::string conformity_json{};
 };
 
 struct RunRow {

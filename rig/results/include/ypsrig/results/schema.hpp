@@ -18,7 +18,7 @@
 
 namespace ypsrig::results {
 
-inline constexpr int kServerSchemaVersion = 2;
+inline constexpr int kServerSchemaVersion = 3;
 
 // The server's schema version (0: no ypsrig schema yet).
 Result<int> server_schema_version(Connection& c);

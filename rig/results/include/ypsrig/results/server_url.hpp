@@ -18,7 +18,7 @@
 #include <string>
 #include <string_view>
 
-#include "ypsrig/solver/result.hpp"
+#include "ypsrig/foundation/result.hpp"
 
 namespace ypsrig::results {
 

@@ -1,4 +1,5 @@
-// ypsrig::Result<T> — the one expected-style result type of the project.
+// ypsrig::Result<T> — the one expected-style result type of the project
+// (foundation: every module uses it; it depends on nothing of ours).
 //
 // Device, I/O and numerical calls return Result<T>: either a value or an Error
 // with a code, whether retrying may help, and where it happened. g++ 12 has
