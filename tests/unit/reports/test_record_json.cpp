@@ -182,7 +182,8 @@ TEST(RecordJson, PoseErrorsFromTruthAndSolved) {
   p.solved = {4, 6, 3, std::cos(a / 2), std::sin(a / 2), 0, 0};
   p.status = "ok";
   EXPECT_DOUBLE_EQ(p.position_error_norm_mm(), 5.0);
-  EXPECT_NEAR(p.rotation_error_rad(), a, 1e-12);
+  constexpr double kRoundOffRad = 1e-12;  // sin/cos of a/2 and back: round-off only
+  EXPECT_NEAR(p.rotation_error_rad(), a, kRoundOffRad);
 }
 
 }  // namespace

@@ -121,7 +121,8 @@ TEST_F(Writers, JunitAsAnIndependentReaderSeesIt) {
   const auto& acc = main["cases"][0];
   EXPECT_EQ(acc["name"], "accuracy");
   const double step_s = static_cast<double>(rec.phases[2].duration_ns()) * 1e-9;
-  EXPECT_NEAR(acc["time"].get<double>(), step_s, 0.001) << "the step's own time";
+  constexpr double kSurefireTimeS = 0.001;  // Surefire times have millisecond resolution
+  EXPECT_NEAR(acc["time"].get<double>(), step_s, kSurefireTimeS) << "the step's own time";
   EXPECT_NE(
       acc["system_out"].get<std::string>().find(
           "point_error_max_mm = " + format_double(rec.phases[2].measurements[0].measured_value)),

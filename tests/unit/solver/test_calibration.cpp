@@ -95,7 +95,8 @@ TEST(Calibration, PhysicalFitRecoversTheTrueParametersWithoutNoise) {
     EXPECT_NEAR(f.theta_rad, t.theta_rad, kRadTol);
     EXPECT_NEAR(f.alpha_rad, t.alpha_rad, kRadTol);
     EXPECT_NEAR(f.beta_rad, t.beta_rad, kRadTol);
-    EXPECT_NEAR(f.k3_per_mm2, t.k3_per_mm2, 1e-3 * std::abs(t.k3_per_mm2));
+    constexpr double kK3RelTol = 1e-3;  // k3 is the weakest parameter: 0.1 % of itself
+    EXPECT_NEAR(f.k3_per_mm2, t.k3_per_mm2, kK3RelTol * std::abs(t.k3_per_mm2));
   }
 }
 

@@ -52,15 +52,17 @@ TEST(Conventions, LedStraightAboveTheOriginLandsOutsideTheCentre) {
     const auto y = s.reading_mm(i, Vec3(0, 0, Z));
     ASSERT_TRUE(y.has_value());
     EXPECT_NEAR(*y, y_expected, kExactTol);
-    EXPECT_NEAR(s.ccd.u_from_y(*y), 1823.5 + (f * c / (Z - f)) / 0.008, 1e-9);
+    constexpr double kPixelTol = 1e-9;  // u ~ 2e3 px from y / 0.008 mm: round-off
+    EXPECT_NEAR(s.ccd.u_from_y(*y), 1823.5 + (f * c / (Z - f)) / 0.008, kPixelTol);
   }
 }
 
 TEST(Conventions, PixelZeroIsTheInnerEnd) {
   const CcdGeometry ccd = CcdGeometry::tcd1304();
   EXPECT_DOUBLE_EQ(ccd.u_from_y(0.0), 1823.5);
-  EXPECT_NEAR(ccd.u_from_y(ccd.half_length_mm()), -0.5, 1e-9);  // inner edge of pixel 0
-  EXPECT_NEAR(ccd.y_from_u(ccd.u_from_y(3.21)), 3.21, 1e-12);
+  constexpr double kPixelTol = 1e-9;                                 // u ~ 2e3 px: round-off only
+  EXPECT_NEAR(ccd.u_from_y(ccd.half_length_mm()), -0.5, kPixelTol);  // inner edge of pixel 0
+  EXPECT_NEAR(ccd.y_from_u(ccd.u_from_y(3.21)), 3.21, kExactTol);
 }
 
 TEST(Conventions, PointMovingTowardsTheUnitOriginSideMovesImageOutwards) {
@@ -81,7 +83,7 @@ TEST(Conventions, Dlt7OfPhysicalEqualsProjection) {
   const UnitModel phys = UnitModel::from_physical(u);
   const UnitModel lin = UnitModel::from_dlt7(dlt7_from_physical(u));
   for (const Vec3& p : {Vec3(100, -200, 1800), Vec3(-300, 50, 2500), Vec3(0, 0, 500)}) {
-    EXPECT_NEAR(*phys.project_mm(p), *lin.project_mm(p), 1e-12);
+    EXPECT_NEAR(*phys.project_mm(p), *lin.project_mm(p), kExactTol);
   }
 }
 
@@ -110,7 +112,7 @@ TEST(Conventions, DistortionRoundTrip) {
   const Vec3 p(150, -400, 1900);
   const double y = *m.project_mm(p);
   const double y_lin = *UnitModel::from_dlt7(m.linear()).project_mm(p);
-  EXPECT_NEAR(m.undistort_mm(y), y_lin, 1e-12);
+  EXPECT_NEAR(m.undistort_mm(y), y_lin, kExactTol);
 }
 
 }  // namespace

@@ -146,15 +146,18 @@ TEST(Pose, DirectMonteCarloReachesTheCramerRaoBound) {
   const double rms_pos = std::sqrt(sq_pos / n), bound_pos = std::sqrt(crb_pos / n);
   const double rms_att = std::sqrt(sq_att / n), bound_att = std::sqrt(crb_att / n);
   const double rms_pos_horn = std::sqrt(sq_pos_horn / n), rms_att_horn = std::sqrt(sq_att_horn / n);
-  EXPECT_NEAR(rms_pos / bound_pos, 1.0, 0.10)
+  constexpr double kCrbRatioTol = 0.10;   // 4.5 sigma of the RMS of 1000 poses (above)
+  constexpr double kCovRatioTol = 0.01;   // covariance vs bound at the estimate: linearisation only
+  constexpr double kChi2RatioTol = 0.12;  // 4.6 sigma of the mean of 1000 chi^2_3 / 3 (below)
+  EXPECT_NEAR(rms_pos / bound_pos, 1.0, kCrbRatioTol)
       << "position rms " << rms_pos << " mm, bound " << bound_pos;
-  EXPECT_NEAR(rms_att / bound_att, 1.0, 0.10)
+  EXPECT_NEAR(rms_att / bound_att, 1.0, kCrbRatioTol)
       << "attitude rms " << rms_att << " rad, bound " << bound_att;
   // The reported covariance is the bound evaluated at the estimate.
-  EXPECT_NEAR(cov_ratio_pos / n, 1.0, 0.01);
+  EXPECT_NEAR(cov_ratio_pos / n, 1.0, kCovRatioTol);
   // 9 readings, 6 parameters: E[rms^2] = sigma^2 (9 - 6) / 9. Over 1000 poses
   // the mean of a chi^2_3 / 3 has a relative standard error of 2.6 %.
-  EXPECT_NEAR(sum_rms2_px / n / (0.05 * 0.05 * 3.0 / 9.0), 1.0, 0.12);
+  EXPECT_NEAR(sum_rms2_px / n / (0.05 * 0.05 * 3.0 / 9.0), 1.0, kChi2RatioTol);
   // Horn ignores how the reconstruction's error is shaped: it must not beat the bound.
   EXPECT_GT(rms_pos_horn, rms_pos);
   RecordProperty("direct_position_rms_mm", std::to_string(rms_pos));
@@ -254,9 +257,10 @@ TEST(Pose, ReportConventions) {
     EXPECT_GE(p.q.w(), 0.0);
     EXPECT_GT(p.yaw_deg, -180.0);
     EXPECT_LE(p.yaw_deg, 180.0);
-    EXPECT_NEAR(std::remainder(p.yaw_deg - yaw_deg, 360.0), 0.0, 1e-9);
-    EXPECT_NEAR(p.pitch_deg, 3.0, 1e-9);
-    EXPECT_NEAR(p.roll_deg, -2.0, 1e-9);
+    constexpr double kAngleDegTol = 1e-9;  // noise-free solve: round-off of the angles
+    EXPECT_NEAR(std::remainder(p.yaw_deg - yaw_deg, 360.0), 0.0, kAngleDegTol);
+    EXPECT_NEAR(p.pitch_deg, 3.0, kAngleDegTol);
+    EXPECT_NEAR(p.roll_deg, -2.0, kAngleDegTol);
     EXPECT_LT((p.q.toRotationMatrix() - T.R).norm(), 1e-12);
   }
   const PoseReport half = report_pose(Rigid{rotation_from_vector(Vec3(0, 0, kPi)), Vec3::Zero()});

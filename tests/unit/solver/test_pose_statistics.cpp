@@ -37,14 +37,15 @@ TEST(PoseErrorStatistics, BandsRelativeErrorsAndRepeatability) {
   const auto st = pose_error_statistics(poses, 50);
   EXPECT_NEAR(st.translation_mm.mean, 0.1, kTol);
   EXPECT_NEAR(st.translation_mm.sd, 0.0, kTol);
-  EXPECT_NEAR(st.rotation_deg.max, 0.01, 1e-9);
+  constexpr double kDegTol = 1e-9;  // degrees from radians: round-off of the conversion
+  EXPECT_NEAR(st.rotation_deg.max, 0.01, kDegTol);
   ASSERT_EQ(st.depth_bands.size(), 2u);
   EXPECT_EQ(st.depth_bands[0].z_from_mm, 0);
   EXPECT_EQ(st.depth_bands[1].z_from_mm, 100);
   EXPECT_EQ(st.depth_bands[1].translation_mm.n, 2);
   // A common offset does not change distances or relative angles.
   EXPECT_NEAR(st.relative_distance_mm.max, 0.0, kTol);
-  EXPECT_NEAR(st.relative_angle_deg.max, 0.0, 1e-9);
+  EXPECT_NEAR(st.relative_angle_deg.max, 0.0, kDegTol);
   ASSERT_EQ(st.repeatability.size(), 2u) << "plan poses 0 and 1, twice each";
   EXPECT_NEAR(st.repeatability[0].position_sd_mm, std::hypot(10.0, 50.0), kTol)
       << "(x, z) = (0, 20) and (20, 120) mm about their mean";

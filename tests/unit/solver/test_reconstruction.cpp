@@ -88,6 +88,7 @@ TEST(Reconstruction, ConditionIsTheTwoNormConditionNumber) {
 TEST(Reconstruction, CrbAgreesWithFiniteDifferenceJacobian) {
   const Sensor s = as_built_sensor();
   const Vec3 p(200, -150, 2000);
+  constexpr double kFdRelTol = 1e-9;  // the O(h^2) error of the central difference, with margin
   const Eigen::MatrixXd J = image_jacobian(s, p);
   const double h = 1e-3;  // mm; central differences, error O(h^2 * y''') ~ 1e-12
   for (int k = 0; k < 3; ++k) {
@@ -95,7 +96,7 @@ TEST(Reconstruction, CrbAgreesWithFiniteDifferenceJacobian) {
     dp(k) = h;
     for (std::size_t i = 0; i < s.size(); ++i) {
       const double fd = (*s.units[i].project_mm(p + dp) - *s.units[i].project_mm(p - dp)) / (2 * h);
-      EXPECT_NEAR(J(static_cast<Eigen::Index>(i), k), fd, 1e-9 * std::max(1.0, std::abs(fd)));
+      EXPECT_NEAR(J(static_cast<Eigen::Index>(i), k), fd, kFdRelTol * std::max(1.0, std::abs(fd)));
     }
   }
 }
@@ -103,6 +104,8 @@ TEST(Reconstruction, CrbAgreesWithFiniteDifferenceJacobian) {
 TEST(Reconstruction, MonteCarloReachesTheCramerRaoBound) {
   // Ideal calibration, LED at 2 m, sigma = 0.05 px: per-axis RMS within 10 %
   // of the bound. 4000 trials give a relative standard error of ~1.1 % on RMS.
+  constexpr double kCrbRatioTol = 0.10;  // 9 sigma of the RMS of 4000 trials
+  constexpr double kCovRatioTol = 0.01;  // covariance vs bound at the solution: linearisation only
   const Sensor s = paper_prototype_sensor();
   const double sigma_mm = 0.05 * s.ccd.pitch_mm;
   const Vec3 p(300, 200, 2000);
@@ -121,13 +124,14 @@ TEST(Reconstruction, MonteCarloReachesTheCramerRaoBound) {
     sq += (r.p_body - p).cwiseAbs2();
     if (t == 0) {
       // The reported covariance is the bound at the solution.
-      for (int k = 0; k < 3; ++k) EXPECT_NEAR(r.covariance(k, k) / crb(k, k), 1.0, 0.01);
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(r.covariance(k, k) / crb(k, k), 1.0, kCovRatioTol);
     }
   }
   const char* axis = "XYZ";
   for (int k = 0; k < 3; ++k) {
     const double rms = std::sqrt(sq(k) / trials), bound = std::sqrt(crb(k, k));
-    EXPECT_NEAR(rms / bound, 1.0, 0.10) << axis[k] << ": rms " << rms << " mm, bound " << bound;
+    EXPECT_NEAR(rms / bound, 1.0, kCrbRatioTol)
+        << axis[k] << ": rms " << rms << " mm, bound " << bound;
   }
 }
 

@@ -28,9 +28,10 @@ TEST(Studies, HeightStudyErrorGrowsWithHeightAndMatchesTheBound) {
   opt.noise_sigma_mm = 0.0004;
   opt.trials = 400;
   const auto pts = reconstruction_error_vs_height(paper_prototype_sensor(), opt);
+  constexpr double kRmsRatioTol = 0.15;  // 4 sigma of the RMS of 400 draws (above)
   for (std::size_t k = 0; k < pts.size(); ++k) {
     for (int a = 0; a < 3; ++a)
-      EXPECT_NEAR(pts[k].rms_error_mm(a) / pts[k].predicted_std_mm(a), 1.0, 0.15)
+      EXPECT_NEAR(pts[k].rms_error_mm(a) / pts[k].predicted_std_mm(a), 1.0, kRmsRatioTol)
           << "z " << pts[k].z_mm << " axis " << a;
     if (k > 0) {
       EXPECT_GT(pts[k].predicted_std_mm.z(), pts[k - 1].predicted_std_mm.z());
@@ -66,7 +67,8 @@ TEST(Studies, AttitudeStudySmallErrorsMatchTheFirstOrderPrediction) {
   opt.trials = 2000;
   const AttitudeStudy s = attitude_error_influence(opt);
   ASSERT_EQ(s.trials.size(), 2000u);
-  EXPECT_NEAR(s.rms_norm_mm / s.predicted_rms_norm_mm, 1.0, 0.08);
+  constexpr double kRmsRatioTol = 0.08;  // 5 sigma of the RMS of 2000 draws (above)
+  EXPECT_NEAR(s.rms_norm_mm / s.predicted_rms_norm_mm, 1.0, kRmsRatioTol);
 }
 
 TEST(Studies, AttitudeStudyLargerVarianceGivesLargerError) {

@@ -54,8 +54,10 @@ TEST(CoverageRadius, Holds95PercentForAnyShape) {
     EXPECT_NEAR(mc_coverage(cov + Mat3::Identity() * 1e-12, r, rng), 0.95, kCoverageTolerance)
         << "eigenvalues " << Eigen::SelfAdjointEigenSolver<Mat3>(cov).eigenvalues().transpose();
   }
-  EXPECT_NEAR(coverage_radius(one_d), 1.96, 0.03) << "1-D: the normal's 1.96";
-  EXPECT_NEAR(coverage_radius(Mat3::Identity()), 2.796, 0.01) << "3-D: sqrt(chi2_3(0.95))";
+  constexpr double kTableTol1d = 0.03;  // 1.96 against the computed radius (its interpolation)
+  constexpr double kTableTol3d = 0.01;  // 2.796 (sqrt of chi2_3 at 95 %), rounded
+  EXPECT_NEAR(coverage_radius(one_d), 1.96, kTableTol1d) << "1-D: the normal's 1.96";
+  EXPECT_NEAR(coverage_radius(Mat3::Identity()), 2.796, kTableTol3d) << "3-D: sqrt(chi2_3(0.95))";
   EXPECT_EQ(coverage_radius(Mat3::Zero()), 0.0);
 }
 
@@ -89,8 +91,9 @@ TEST(PropagatePoseCovariance, AgreesWithMonteCarlo) {
     d.tail<3>() = T.t - T0.t;
     mc += d * d.transpose() / kTrials;
   }
+  constexpr double kTinyVariance = 1e-18;  // absolute floor for a diagonal that is ~0
   for (int k = 0; k < 6; ++k)
-    EXPECT_NEAR(cov(k, k), mc(k, k), kCovarianceRelTolerance * mc(k, k) + 1e-18)
+    EXPECT_NEAR(cov(k, k), mc(k, k), kCovarianceRelTolerance * mc(k, k) + kTinyVariance)
         << "diagonal " << k;
   EXPECT_NEAR(cov.trace(), mc.trace(), kCovarianceRelTolerance * mc.trace());
 }
@@ -139,9 +142,10 @@ TEST(PoseErrorUncertainty, BudgetCombinesInQuadratureToTheStandard) {
   const auto u = pose_error_uncertainty({a, b});
   double sq = 0;
   for (const auto& l : u.position_mm.budget) sq += l.standard * l.standard;
-  EXPECT_NEAR(std::sqrt(sq), u.position_mm.standard, 1e-12);
-  EXPECT_NEAR(u.position_mm.expanded, coverage_radius(Mat3::Identity() * 0.05), 1e-12);
-  EXPECT_NEAR(u.position_mm.expanded, kCoverageFactor * u.position_mm.standard, 1e-12);
+  constexpr double kRoundOff = 1e-12;  // sums and square roots of the same numbers
+  EXPECT_NEAR(std::sqrt(sq), u.position_mm.standard, kRoundOff);
+  EXPECT_NEAR(u.position_mm.expanded, coverage_radius(Mat3::Identity() * 0.05), kRoundOff);
+  EXPECT_NEAR(u.position_mm.expanded, kCoverageFactor * u.position_mm.standard, kRoundOff);
   EXPECT_EQ(u.attitude_rad.budget[1].standard, 0.0) << "the stage term has no rotation here";
 }
 
@@ -160,10 +164,11 @@ TEST(StatisticUncertainty, SystematicSourcesDoNotAverageOut) {
     sum2 += v * v;
   }
   const double mean_over_rms = (sum / 100) / std::sqrt(sum2 / 100);
-  EXPECT_NEAR(random.of("mean")->standard, 0.1 / 10, 1e-12) << "sqrt(n) u / n";
-  EXPECT_NEAR(systematic.of("mean")->standard, 0.1, 1e-12);
-  EXPECT_NEAR(systematic.of("max")->standard, 0.1, 1e-12);
-  EXPECT_NEAR(systematic.of("rms")->standard, 0.1 * mean_over_rms, 1e-12)
+  constexpr double kRoundOff = 1e-12;  // closed forms of the same numbers
+  EXPECT_NEAR(random.of("mean")->standard, 0.1 / 10, kRoundOff) << "sqrt(n) u / n";
+  EXPECT_NEAR(systematic.of("mean")->standard, 0.1, kRoundOff);
+  EXPECT_NEAR(systematic.of("max")->standard, 0.1, kRoundOff);
+  EXPECT_NEAR(systematic.of("rms")->standard, 0.1 * mean_over_rms, kRoundOff)
       << "a common shift d moves the rms by d * mean / rms";
   EXPECT_FALSE(systematic.of("count"));
   EXPECT_FALSE(StatisticUncertainty{}.of("max"));
@@ -179,8 +184,10 @@ TEST(Decide, SimpleAndGuardedDisagreeNearTheLimit) {
   const auto guarded = decide(DecisionRule::kGuarded, 1.0, tol, 2.9, 0.15, 0.3);
   EXPECT_EQ(simple.decision, Decision::kAccept);
   EXPECT_EQ(guarded.decision, Decision::kInconclusive);
-  EXPECT_NEAR(*guarded.acceptance.upper, 2.7, 1e-12);
-  EXPECT_NEAR(simple.pfa, 0.2525, 1e-3) << "Phi(-0.1 / 0.15)";
+  constexpr double kRoundOff = 1e-12;  // 2.9 - 0.2: round-off only
+  constexpr double kPfaTol = 1e-3;     // the expected value is given to 4 digits
+  EXPECT_NEAR(*guarded.acceptance.upper, 2.7, kRoundOff);
+  EXPECT_NEAR(simple.pfa, 0.2525, kPfaTol) << "Phi(-0.1 / 0.15)";
   EXPECT_EQ(decide(DecisionRule::kSimple, 1, tol, 3.1, 0.15, 0.3).decision, Decision::kReject);
   EXPECT_EQ(decide(DecisionRule::kGuarded, 1, tol, 3.1, 0.15, 0.3).decision,
             Decision::kInconclusive);
