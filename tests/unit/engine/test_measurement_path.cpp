@@ -107,8 +107,10 @@ TEST_F(MeasurementPath, AWellModelledSensorPassesAndEveryReadingIsJournaled) {
   EXPECT_EQ(*j->observation_count(run), 8 * 9 * 3) << "9 LEDs x 3 units at every pose";
   const auto poses = *j->poses(run, "static", 1);
   EXPECT_EQ(poses[0].status, "ok");
-  EXPECT_NEAR(poses[0].commanded[0], -50, 1e-12);
-  EXPECT_NEAR(poses[0].actual[0], -50, 0.01) << "settled within the in-position window";
+  constexpr double kStoredMm = 1e-12;     // the plan's value, stored and read back
+  constexpr double kInPositionMm = 0.01;  // the simulated stage settles this close
+  EXPECT_NEAR(poses[0].commanded[0], -50, kStoredMm);
+  EXPECT_NEAR(poses[0].actual[0], -50, kInPositionMm) << "settled within the in-position window";
   // LEDs off and stage stopped at the end.
   EXPECT_TRUE(all_leds_off(rig.leds));
   EXPECT_EQ(rig.stage.poll()->motion, drivers::MotionState::kIdle);

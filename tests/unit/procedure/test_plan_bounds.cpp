@@ -50,7 +50,8 @@ TEST(PlanBounds, AGridByStepEndsAtItsEndDespiteRoundOff) {
       "p.yaml");
   const auto& g = std::get<GridPlan>(std::get<MeasureStep>(p.main[0].body).poses.kind);
   ASSERT_EQ(g.axes[0].values.size(), 4u);
-  EXPECT_NEAR(g.axes[0].values[3], 0.3, 1e-15);  // from + 3 * step, not an accumulated sum
+  constexpr double kOneUlpish = 1e-15;                // 0 + 3 * 0.1 is 0.30000000000000004
+  EXPECT_NEAR(g.axes[0].values[3], 0.3, kOneUlpish);  // from + 3 * step, not an accumulated sum
 }
 
 TEST(PlanBounds, AGridOverTheDefaultMaximumIsRefused) {

@@ -37,7 +37,8 @@ TEST(SensorFile, ShippedPaperPrototypeMatchesTheNominalY) {
     const auto& a = *s.units[i].physical();
     const auto& b = *ref.units[i].physical();
     EXPECT_DOUBLE_EQ(a.c_mm, 55.4);
-    EXPECT_NEAR(a.theta_rad, b.theta_rad, 1e-15);
+    constexpr double kDegToRadTol = 1e-15;  // the file's degrees converted once: round-off
+    EXPECT_NEAR(a.theta_rad, b.theta_rad, kDegToRadTol);
     EXPECT_DOUBLE_EQ(a.f_mm, b.f_mm);
   }
 }
@@ -50,7 +51,8 @@ TEST(SensorFile, ShippedAsBuiltExampleLoadsEveryParameter) {
   EXPECT_DOUBLE_EQ(u.f_mm, 38.38);
   EXPECT_DOUBLE_EQ(u.h_mm, 38.10);
   EXPECT_DOUBLE_EQ(u.y0_mm, 0.20);
-  EXPECT_NEAR(u.beta_rad, solver::deg2rad(-0.3), 1e-15);
+  constexpr double kDegToRadTol = 1e-15;  // the file's degrees converted once: round-off
+  EXPECT_NEAR(u.beta_rad, solver::deg2rad(-0.3), kDegToRadTol);
   EXPECT_DOUBLE_EQ(u.k3_per_mm2, 3.2e-6);
 }
 
