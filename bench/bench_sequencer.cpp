@@ -186,17 +186,16 @@ class TimedStage final : public ypsrig::drivers::Stage {
  public:
   TimedStage(ypsrig::drivers::Stage& inner, double& seconds) : in_(inner), s_(seconds) {}
   std::string name() const override { return in_.name(); }
-  ypsrig::drivers::LifecycleState state() const override { return in_.state(); }
-  ypsrig::Result<void> configure() override {
+  ypsrig::Result<void> on_configure() override {
     return timed(s_, [&] { return in_.configure(); });
   }
-  ypsrig::Result<void> activate() override {
+  ypsrig::Result<void> on_activate() override {
     return timed(s_, [&] { return in_.activate(); });
   }
-  ypsrig::Result<void> deactivate() override {
+  ypsrig::Result<void> on_deactivate() override {
     return timed(s_, [&] { return in_.deactivate(); });
   }
-  ypsrig::Result<void> cleanup() override {
+  ypsrig::Result<void> on_cleanup() override {
     return timed(s_, [&] { return in_.cleanup(); });
   }
   const std::vector<ypsrig::drivers::AxisKind>& axes() const override { return in_.axes(); }
@@ -229,17 +228,16 @@ class TimedLeds final : public ypsrig::drivers::LedBank {
  public:
   TimedLeds(ypsrig::drivers::LedBank& inner, double& seconds) : in_(inner), s_(seconds) {}
   std::string name() const override { return in_.name(); }
-  ypsrig::drivers::LifecycleState state() const override { return in_.state(); }
-  ypsrig::Result<void> configure() override {
+  ypsrig::Result<void> on_configure() override {
     return timed(s_, [&] { return in_.configure(); });
   }
-  ypsrig::Result<void> activate() override {
+  ypsrig::Result<void> on_activate() override {
     return timed(s_, [&] { return in_.activate(); });
   }
-  ypsrig::Result<void> deactivate() override {
+  ypsrig::Result<void> on_deactivate() override {
     return timed(s_, [&] { return in_.deactivate(); });
   }
-  ypsrig::Result<void> cleanup() override {
+  ypsrig::Result<void> on_cleanup() override {
     return timed(s_, [&] { return in_.cleanup(); });
   }
   std::size_t size() const override { return in_.size(); }
@@ -263,17 +261,16 @@ class TimedCcd final : public ypsrig::drivers::LinearCcdArray {
  public:
   TimedCcd(ypsrig::drivers::LinearCcdArray& inner, double& seconds) : in_(inner), s_(seconds) {}
   std::string name() const override { return in_.name(); }
-  ypsrig::drivers::LifecycleState state() const override { return in_.state(); }
-  ypsrig::Result<void> configure() override {
+  ypsrig::Result<void> on_configure() override {
     return timed(s_, [&] { return in_.configure(); });
   }
-  ypsrig::Result<void> activate() override {
+  ypsrig::Result<void> on_activate() override {
     return timed(s_, [&] { return in_.activate(); });
   }
-  ypsrig::Result<void> deactivate() override {
+  ypsrig::Result<void> on_deactivate() override {
     return timed(s_, [&] { return in_.deactivate(); });
   }
-  ypsrig::Result<void> cleanup() override {
+  ypsrig::Result<void> on_cleanup() override {
     return timed(s_, [&] { return in_.cleanup(); });
   }
   std::size_t unit_count() const override { return in_.unit_count(); }

@@ -73,12 +73,11 @@ double ModbusStage::from_map(int axis, double v) const {
 }
 
 Result<void> ModbusStage::require(LifecycleState s, const char* call) const {
-  if (state_ == s) return {};
-  return fail(state_error(config_.name, call, state_, to_string(s)));
+  if (state() == s) return {};
+  return fail(state_error(config_.name, call, state(), to_string(s)));
 }
 
-Result<void> ModbusStage::configure() {
-  if (auto r = require(LifecycleState::kUnconfigured, "configure"); !r) return r;
+Result<void> ModbusStage::on_configure() {
   if (auto r = link_.connect(); !r) return r;
   for (int i = 0; i < static_cast<int>(runs_.size()); ++i) {
     if (auto s = read_axis(i); !s) {
@@ -88,29 +87,21 @@ Result<void> ModbusStage::configure() {
   }
   for (auto& r : runs_) r = AxisRun{};
   reconnects_seen_ = link_.stats().reconnects;
-  state_ = LifecycleState::kConfigured;
   return {};
 }
 
-Result<void> ModbusStage::activate() {
-  if (auto r = require(LifecycleState::kConfigured, "activate"); !r) return r;
+Result<void> ModbusStage::on_activate() {
   for (int i = 0; i < static_cast<int>(runs_.size()); ++i)
     if (auto r = run_steps(config_.map.enable, i, 0.0); !r) return r;
-  state_ = LifecycleState::kActive;
   return {};
 }
 
-Result<void> ModbusStage::deactivate() {
-  if (auto r = require(LifecycleState::kActive, "deactivate"); !r) return r;
-  auto r = stop_all();
-  state_ = LifecycleState::kConfigured;  // commands are refused from here on, even if stop failed
-  return r;
+Result<void> ModbusStage::on_deactivate() {
+  return stop_all();
 }
 
-Result<void> ModbusStage::cleanup() {
-  if (auto r = require(LifecycleState::kConfigured, "cleanup"); !r) return r;
+Result<void> ModbusStage::on_cleanup() {
   link_.close();
-  state_ = LifecycleState::kUnconfigured;
   return {};
 }
 
@@ -270,8 +261,8 @@ bool ModbusStage::eval(const Condition& c, const Snapshot& s) const {
 }
 
 Result<StageStatus> ModbusStage::poll() {
-  if (state_ == LifecycleState::kUnconfigured)
-    return fail(state_error(config_.name, "poll", state_, "configured or active"));
+  if (state() == LifecycleState::kUnconfigured)
+    return fail(state_error(config_.name, "poll", state(), "configured or active"));
   const RegisterMap& map = config_.map;
   StageStatus st;
   bool any_alarm = false, any_homing = false, any_moving = false;
@@ -384,22 +375,8 @@ Result<void> ModbusStage::home() {
 
 Result<void> ModbusStage::move_to(const StagePose& target) {
   if (auto r = require(LifecycleState::kActive, "move_to"); !r) return r;
-  for (AxisKind a : kAllAxes) {
-    const bool present =
-        std::find(config_.axes.begin(), config_.axes.end(), a) != config_.axes.end();
-    const double v = target.get(a);
-    if (!present && v != 0)
-      return fail(
-          Error{ErrorCode::kInvalidArgument,
-                fmt::format("the stage has no axis {} (target {} must be 0)", to_string(a), v),
-                false, config_.name, std::string("axis ") + to_string(a)});
-    if (present && !std::isfinite(v))
-      return fail(Error{ErrorCode::kInvalidArgument, "non-finite target", false, config_.name,
-                        std::string("axis ") + to_string(a)});
-  }
-  if (auto bad = config_.soft_limits.first_violation(target, config_.axes))
-    return fail(
-        soft_limit_error(config_.name, *bad, target.get(*bad), *config_.soft_limits.range[*bad]));
+  if (auto v = validate_target(config_.name, target, config_.axes, config_.soft_limits); !v)
+    return v;
   for (const auto& run : runs_)
     if (run.phase != Phase::kIdle)
       return fail(Error{ErrorCode::kState, "a move or homing is still running", false, config_.name,
@@ -445,8 +422,8 @@ Result<void> ModbusStage::stop() {
 }
 
 Result<void> ModbusStage::quick_stop() {
-  if (state_ == LifecycleState::kUnconfigured)
-    return fail(state_error(config_.name, "quick_stop", state_, "configured or active"));
+  if (state() == LifecycleState::kUnconfigured)
+    return fail(state_error(config_.name, "quick_stop", state(), "configured or active"));
   return stop_all();  // the maps have one stop; drives decelerate at their stop rate
 }
 
@@ -477,39 +454,25 @@ ModbusLedBank::ModbusLedBank(ModbusLedBankConfig config)
   }
 }
 
-Result<void> ModbusLedBank::configure() {
-  if (state_ != LifecycleState::kUnconfigured)
-    return fail(state_error(config_.name, "configure", state_, "unconfigured"));
+Result<void> ModbusLedBank::on_configure() {
   if (auto r = link_.connect(); !r) return r;
   if (auto s = read_coils(); !s) {
     link_.close();
     return fail(s.error());
   }
-  state_ = LifecycleState::kConfigured;
   return {};
 }
 
-Result<void> ModbusLedBank::activate() {
-  if (state_ != LifecycleState::kConfigured)
-    return fail(state_error(config_.name, "activate", state_, "configured"));
-  if (auto r = write_pattern(std::nullopt); !r) return r;
-  state_ = LifecycleState::kActive;
-  return {};
+Result<void> ModbusLedBank::on_activate() {
+  return write_pattern(std::nullopt);
 }
 
-Result<void> ModbusLedBank::deactivate() {
-  if (state_ != LifecycleState::kActive)
-    return fail(state_error(config_.name, "deactivate", state_, "active"));
-  auto r = write_pattern(std::nullopt);
-  state_ = LifecycleState::kConfigured;
-  return r;
+Result<void> ModbusLedBank::on_deactivate() {
+  return write_pattern(std::nullopt);
 }
 
-Result<void> ModbusLedBank::cleanup() {
-  if (state_ != LifecycleState::kConfigured)
-    return fail(state_error(config_.name, "cleanup", state_, "configured"));
+Result<void> ModbusLedBank::on_cleanup() {
   link_.close();
-  state_ = LifecycleState::kUnconfigured;
   return {};
 }
 
@@ -533,8 +496,8 @@ Result<void> ModbusLedBank::write_pattern(std::optional<std::size_t> on) {
 }
 
 Result<void> ModbusLedBank::set_only(std::size_t index) {
-  if (state_ != LifecycleState::kActive)
-    return fail(state_error(config_.name, "set_only", state_, "active"));
+  if (state() != LifecycleState::kActive)
+    return fail(state_error(config_.name, "set_only", state(), "active"));
   if (index >= config_.coils.size())
     return fail(Error{ErrorCode::kInvalidArgument,
                       fmt::format("LED index {} outside 0..{}", index, config_.coils.size() - 1),
@@ -543,14 +506,14 @@ Result<void> ModbusLedBank::set_only(std::size_t index) {
 }
 
 Result<void> ModbusLedBank::all_off() {
-  if (state_ != LifecycleState::kActive)
-    return fail(state_error(config_.name, "all_off", state_, "active"));
+  if (state() != LifecycleState::kActive)
+    return fail(state_error(config_.name, "all_off", state(), "active"));
   return write_pattern(std::nullopt);
 }
 
 Result<std::vector<bool>> ModbusLedBank::read_states() {
-  if (state_ == LifecycleState::kUnconfigured)
-    return fail(state_error(config_.name, "read_states", state_, "configured or active"));
+  if (state() == LifecycleState::kUnconfigured)
+    return fail(state_error(config_.name, "read_states", state(), "configured or active"));
   return read_coils();
 }
 

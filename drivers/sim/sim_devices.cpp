@@ -18,18 +18,6 @@ bool configured_or_active(LifecycleState s) {
   return s == LifecycleState::kConfigured || s == LifecycleState::kActive;
 }
 
-// The four lifecycle transitions are the same for every sim device: `answer`
-// is the device's "is anybody there" check, run only where I/O would happen.
-template <typename Answer>
-Result<void> transition(LifecycleState& state, LifecycleState from, LifecycleState to,
-                        const std::string& device, const char* call, const char* required,
-                        Answer&& answer) {
-  if (state != from) return fail(state_error(device, call, state, required));
-  if (auto a = answer(); !a) return a;
-  state = to;
-  return {};
-}
-
 }  // namespace
 
 // ---------------------------------------------------------------- stage ----
@@ -37,8 +25,8 @@ Result<void> transition(LifecycleState& state, LifecycleState from, LifecycleSta
 SimStage::SimStage(SimWorld& world) : world_(world) {}
 
 Result<void> SimStage::require(LifecycleState s, const char* call) const {
-  if (state_ == s) return {};
-  return fail(state_error(name(), call, state_, to_string(s)));
+  if (state() == s) return {};
+  return fail(state_error(name(), call, state(), to_string(s)));
 }
 
 Result<void> SimStage::answer() {
@@ -47,32 +35,25 @@ Result<void> SimStage::answer() {
   return fail(timeout_error(name(), "stage"));
 }
 
-Result<void> SimStage::configure() {
-  return transition(state_, LifecycleState::kUnconfigured, LifecycleState::kConfigured, name(),
-                    "configure", "unconfigured", [&] { return answer(); });
+// The stage answers (or times out) where the drive would see I/O.
+Result<void> SimStage::on_configure() {
+  return answer();
 }
 
-Result<void> SimStage::activate() {
-  return transition(state_, LifecycleState::kConfigured, LifecycleState::kActive, name(),
-                    "activate", "configured", [&]() -> Result<void> {
-                      if (auto a = answer(); !a) return a;
-                      world_.stage_enable(true);
-                      return {};
-                    });
+Result<void> SimStage::on_activate() {
+  if (auto a = answer(); !a) return a;
+  world_.stage_enable(true);
+  return {};
 }
 
-Result<void> SimStage::deactivate() {
-  return transition(state_, LifecycleState::kActive, LifecycleState::kConfigured, name(),
-                    "deactivate", "active", [&]() -> Result<void> {
-                      if (auto a = answer(); !a) return a;
-                      world_.stage_enable(false);  // decelerates, then holds disabled
-                      return {};
-                    });
+Result<void> SimStage::on_deactivate() {
+  if (auto a = answer(); !a) return a;
+  world_.stage_enable(false);  // decelerates, then holds disabled
+  return {};
 }
 
-Result<void> SimStage::cleanup() {
-  return transition(state_, LifecycleState::kConfigured, LifecycleState::kUnconfigured, name(),
-                    "cleanup", "configured", [] { return Result<void>{}; });
+Result<void> SimStage::on_cleanup() {
+  return {};
 }
 
 const std::vector<AxisKind>& SimStage::axes() const {
@@ -83,8 +64,8 @@ const SoftLimits& SimStage::soft_limits() const {
 }
 
 Result<StageStatus> SimStage::poll() {
-  if (!configured_or_active(state_))
-    return fail(state_error(name(), "poll", state_, "configured or active"));
+  if (!configured_or_active(state()))
+    return fail(state_error(name(), "poll", state(), "configured or active"));
   if (auto a = answer(); !a) return fail(a.error());
   return world_.stage_status();
 }
@@ -97,22 +78,7 @@ Result<void> SimStage::home() {
 
 Result<void> SimStage::move_to(const StagePose& target) {
   if (auto r = require(LifecycleState::kActive, "move_to"); !r) return r;
-  const auto& have = axes();
-  for (AxisKind a : kAllAxes) {
-    const double v = target.get(a);
-    const bool present = std::find(have.begin(), have.end(), a) != have.end();
-    if (!std::isfinite(v))
-      return fail(Error{ErrorCode::kInvalidArgument,
-                        std::string("target ") + to_string(a) + " is not a finite number", false,
-                        name(), std::string("axis ") + to_string(a)});
-    if (!present && v != 0)
-      return fail(Error{ErrorCode::kInvalidArgument,
-                        std::string("target ") + to_string(a) + " = " + std::to_string(v) +
-                            " but this stage has no " + to_string(a) + " axis (must be 0)",
-                        false, name(), std::string("axis ") + to_string(a)});
-  }
-  if (auto bad = soft_limits().first_violation(target, have))
-    return fail(soft_limit_error(name(), *bad, target.get(*bad), *soft_limits().range[*bad]));
+  if (auto v = validate_target(name(), target, axes(), soft_limits()); !v) return v;
   if (auto a = answer(); !a) return a;
   const StageStatus st = world_.stage_status();
   if (!st.homed())
@@ -129,8 +95,8 @@ Result<void> SimStage::stop() {
 }
 
 Result<void> SimStage::quick_stop() {
-  if (!configured_or_active(state_))
-    return fail(state_error(name(), "quick_stop", state_, "configured or active"));
+  if (!configured_or_active(state()))
+    return fail(state_error(name(), "quick_stop", state(), "configured or active"));
   if (auto a = answer(); !a) return a;
   world_.stage_quick_stop();
   return {};
@@ -154,33 +120,27 @@ Result<void> SimLedBank::answer() {
   return fail(timeout_error(name(), "leds"));
 }
 
-Result<void> SimLedBank::configure() {
-  return transition(state_, LifecycleState::kUnconfigured, LifecycleState::kConfigured, name(),
-                    "configure", "unconfigured", [&] { return answer(); });
+Result<void> SimLedBank::on_configure() {
+  return answer();
 }
 
-Result<void> SimLedBank::activate() {
-  return transition(state_, LifecycleState::kConfigured, LifecycleState::kActive, name(),
-                    "activate", "configured", [&] { return answer(); });
+Result<void> SimLedBank::on_activate() {
+  return answer();
 }
 
-Result<void> SimLedBank::deactivate() {
-  return transition(state_, LifecycleState::kActive, LifecycleState::kConfigured, name(),
-                    "deactivate", "active", [&]() -> Result<void> {
-                      if (auto a = answer(); !a) return a;
-                      world_.all_leds_off();
-                      return {};
-                    });
+Result<void> SimLedBank::on_deactivate() {
+  if (auto a = answer(); !a) return a;
+  world_.all_leds_off();
+  return {};
 }
 
-Result<void> SimLedBank::cleanup() {
-  return transition(state_, LifecycleState::kConfigured, LifecycleState::kUnconfigured, name(),
-                    "cleanup", "configured", [] { return Result<void>{}; });
+Result<void> SimLedBank::on_cleanup() {
+  return {};
 }
 
 Result<void> SimLedBank::set_only(std::size_t index) {
-  if (state_ != LifecycleState::kActive)
-    return fail(state_error(name(), "set_only", state_, "active"));
+  if (state() != LifecycleState::kActive)
+    return fail(state_error(name(), "set_only", state(), "active"));
   if (index >= size())
     return fail(Error{ErrorCode::kInvalidArgument,
                       "LED index " + std::to_string(index) + " out of range (the bank has " +
@@ -193,16 +153,16 @@ Result<void> SimLedBank::set_only(std::size_t index) {
 }
 
 Result<void> SimLedBank::all_off() {
-  if (state_ != LifecycleState::kActive)
-    return fail(state_error(name(), "all_off", state_, "active"));
+  if (state() != LifecycleState::kActive)
+    return fail(state_error(name(), "all_off", state(), "active"));
   if (auto a = answer(); !a) return a;
   world_.all_leds_off();
   return {};
 }
 
 Result<std::vector<bool>> SimLedBank::read_states() {
-  if (!configured_or_active(state_))
-    return fail(state_error(name(), "read_states", state_, "configured or active"));
+  if (!configured_or_active(state()))
+    return fail(state_error(name(), "read_states", state(), "configured or active"));
   if (auto a = answer(); !a) return fail(a.error());
   return world_.led_states();
 }
@@ -210,23 +170,6 @@ Result<std::vector<bool>> SimLedBank::read_states() {
 // ------------------------------------------------------------------ CCD ----
 
 SimCcdArray::SimCcdArray(SimWorld& world) : world_(world) {}
-
-Result<void> SimCcdArray::configure() {
-  return transition(state_, LifecycleState::kUnconfigured, LifecycleState::kConfigured, name(),
-                    "configure", "unconfigured", [] { return Result<void>{}; });
-}
-Result<void> SimCcdArray::activate() {
-  return transition(state_, LifecycleState::kConfigured, LifecycleState::kActive, name(),
-                    "activate", "configured", [] { return Result<void>{}; });
-}
-Result<void> SimCcdArray::deactivate() {
-  return transition(state_, LifecycleState::kActive, LifecycleState::kConfigured, name(),
-                    "deactivate", "active", [] { return Result<void>{}; });
-}
-Result<void> SimCcdArray::cleanup() {
-  return transition(state_, LifecycleState::kConfigured, LifecycleState::kUnconfigured, name(),
-                    "cleanup", "configured", [] { return Result<void>{}; });
-}
 
 std::size_t SimCcdArray::unit_count() const {
   return world_.config().sensor_as_built.size();
@@ -239,8 +182,8 @@ std::uint16_t SimCcdArray::full_scale() const {
 }
 
 Result<void> SimCcdArray::set_integration_time(Microseconds t) {
-  if (!configured_or_active(state_))
-    return fail(state_error(name(), "set_integration_time", state_, "configured or active"));
+  if (!configured_or_active(state()))
+    return fail(state_error(name(), "set_integration_time", state(), "configured or active"));
   const IntegrationLimits lim = integration_limits();
   if (t < lim.min || t > lim.max)
     return fail(Error{ErrorCode::kInvalidArgument,
@@ -253,8 +196,8 @@ Result<void> SimCcdArray::set_integration_time(Microseconds t) {
 }
 
 Result<LineSet> SimCcdArray::capture(Nanoseconds timeout) {
-  if (state_ != LifecycleState::kActive)
-    return fail(state_error(name(), "capture", state_, "active"));
+  if (state() != LifecycleState::kActive)
+    return fail(state_error(name(), "capture", state(), "active"));
   Clock& clock = world_.clock();
   const Nanoseconds start = clock.now();
   const Nanoseconds frame = Nanoseconds(integration_) + world_.readout_time();

@@ -1,5 +1,7 @@
 #include "ypsrig/drivers/stage.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 namespace ypsrig::drivers {
@@ -71,6 +73,26 @@ Result<StageStatus> wait_until_settled(Stage& stage, Clock& clock, Nanoseconds t
     }
     clock.sleep_for(period);
   }
+}
+
+Result<void> validate_target(const std::string& device, const StagePose& target,
+                             const std::vector<AxisKind>& axes, const SoftLimits& limits) {
+  for (AxisKind a : kAllAxes) {
+    const double v = target.get(a);
+    const std::string where = std::string("axis ") + to_string(a);
+    if (!std::isfinite(v))
+      return fail(Error{ErrorCode::kInvalidArgument,
+                        std::string("target ") + to_string(a) + " is not a finite number", false,
+                        device, where});
+    if (v != 0 && std::find(axes.begin(), axes.end(), a) == axes.end())
+      return fail(Error{ErrorCode::kInvalidArgument,
+                        std::string("target ") + to_string(a) + " = " + std::to_string(v) +
+                            " but this stage has no " + to_string(a) + " axis (must be 0)",
+                        false, device, where});
+  }
+  if (auto bad = limits.first_violation(target, axes))
+    return fail(soft_limit_error(device, *bad, target.get(*bad), *limits.range[*bad]));
+  return {};
 }
 
 Error soft_limit_error(const std::string& device, AxisKind axis, double value,

@@ -40,7 +40,7 @@ IntegrationLimits UsbCcdArray::integration_limits() const {
 }
 
 std::uint16_t UsbCcdArray::full_scale() const {
-  const int bits = state_ == LifecycleState::kUnconfigured ? 16 : identity_.adc_bits;
+  const int bits = state() == LifecycleState::kUnconfigured ? 16 : identity_.adc_bits;
   return static_cast<std::uint16_t>((1u << bits) - 1u);
 }
 
@@ -50,8 +50,8 @@ Error UsbCcdArray::with_device(Error e) const {
 }
 
 Result<void> UsbCcdArray::require(LifecycleState s, const char* call) const {
-  if (state_ == s) return {};
-  return fail(state_error(name(), call, state_, to_string(s)));
+  if (state() == s) return {};
+  return fail(state_error(name(), call, state(), to_string(s)));
 }
 
 Result<void> UsbCcdArray::require_link(const char* call) const {
@@ -108,8 +108,7 @@ Result<void> UsbCcdArray::arm(std::uint16_t frames) {
   return vendor_out(Request::kArm, frames, {});
 }
 
-Result<void> UsbCcdArray::configure() {
-  if (auto ok = require(LifecycleState::kUnconfigured, "configure"); !ok) return ok;
+Result<void> UsbCcdArray::on_configure() {
   usb::UsbLinkOptions lo = options_.link;
   lo.device_name = name();
   auto link = usb::UsbLink::open(lo);
@@ -142,21 +141,14 @@ Result<void> UsbCcdArray::configure() {
   if (auto ok = send_timing(integration_); !ok) return give_up(ok.error());
   stats_ = {};
   have_sequence_ = false;
-  state_ = LifecycleState::kConfigured;
   return {};
 }
 
-Result<void> UsbCcdArray::activate() {
-  if (auto ok = require(LifecycleState::kConfigured, "activate"); !ok) return ok;
-  if (auto ok = require_link("activate"); !ok) return ok;
-  state_ = LifecycleState::kActive;
-  return {};
+Result<void> UsbCcdArray::on_activate() {
+  return require_link("activate");
 }
 
-Result<void> UsbCcdArray::deactivate() {
-  if (auto ok = require(LifecycleState::kActive, "deactivate"); !ok) return ok;
-  // The device leaves kActive whatever happens: no capture after this.
-  state_ = LifecycleState::kConfigured;
+Result<void> UsbCcdArray::on_deactivate() {
   if (auto ok = require_link("deactivate"); !ok) return ok;
   if (streaming_) {
     link_->stop_stream();
@@ -165,16 +157,14 @@ Result<void> UsbCcdArray::deactivate() {
   return vendor_out(Request::kStop, 0, {});
 }
 
-Result<void> UsbCcdArray::cleanup() {
-  if (auto ok = require(LifecycleState::kConfigured, "cleanup"); !ok) return ok;
+Result<void> UsbCcdArray::on_cleanup() {
   link_.reset();
-  state_ = LifecycleState::kUnconfigured;
   return {};
 }
 
 Result<void> UsbCcdArray::set_integration_time(Microseconds t) {
-  if (state_ == LifecycleState::kUnconfigured) {
-    return fail(state_error(name(), "set_integration_time", state_, "kConfigured or kActive"));
+  if (state() == LifecycleState::kUnconfigured) {
+    return fail(state_error(name(), "set_integration_time", state(), "kConfigured or kActive"));
   }
   if (streaming_) {
     return fail(Error{ErrorCode::kState, "set_integration_time while streaming", false, name(),

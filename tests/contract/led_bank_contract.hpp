@@ -10,6 +10,7 @@
 #include <concepts>
 #include <cstddef>
 
+#include "lifecycle_contract.hpp"
 #include "ypsrig/drivers/led_bank.hpp"
 
 namespace ypsrig::drivers::contract {
@@ -125,9 +126,18 @@ TYPED_TEST_P(LedBankContract, TimeoutIsRetryable) {
   EXPECT_TRUE(b.set_only(0)) << "did not recover";
 }
 
+TYPED_TEST_P(LedBankContract, LifecycleRefusesCallsInTheWrongState) {
+  expect_wrong_state_calls_refused(this->leds());
+}
+
+TYPED_TEST_P(LedBankContract, LifecycleFailureRule) {
+  expect_failure_rule(this->leds(), [this](bool on) { return this->h.inject_timeout(on); });
+}
+
 REGISTER_TYPED_TEST_SUITE_P(LedBankContract, DescribesItselfWithoutIo,
                             EveryCallIsRefusedInTheWrongState, SetOnlyLightsExactlyOne,
                             OutOfRangeIndexChangesNothing, DeactivateSwitchesEverythingOff,
-                            TimeoutIsRetryable);
+                            TimeoutIsRetryable,
+                            LifecycleRefusesCallsInTheWrongState, LifecycleFailureRule);
 
 }  // namespace ypsrig::drivers::contract

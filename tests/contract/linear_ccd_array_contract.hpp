@@ -12,6 +12,7 @@
 #include <concepts>
 #include <cstdint>
 
+#include "lifecycle_contract.hpp"
 #include "ypsrig/drivers/linear_ccd_array.hpp"
 
 namespace ypsrig::drivers::contract {
@@ -29,6 +30,7 @@ concept LinearCcdArrayHarness = std::default_initializable<H> && requires(H h, b
   { h.inject_dropped_frame() } -> std::same_as<bool>;
   // The board stops answering (true) / answers again; false = cannot (skip).
   { h.inject_timeout(b) } -> std::same_as<bool>;
+  // Optional: `bool unplug()`, the board disconnects for good (LifecycleFailureRule).
 };
 
 template <typename H>
@@ -191,11 +193,27 @@ TYPED_TEST_P(LinearCcdArrayContract, DeactivateStopsCapture) {
   EXPECT_EQ(c.state(), LifecycleState::kUnconfigured);
 }
 
+TYPED_TEST_P(LinearCcdArrayContract, LifecycleRefusesCallsInTheWrongState) {
+  expect_wrong_state_calls_refused(this->ccd());
+}
+
+TYPED_TEST_P(LinearCcdArrayContract, LifecycleFailureRule) {
+  // A board that can be unplugged fails its deactivate that way (its
+  // timeout fault reaches only the frame endpoint); otherwise the timeout.
+  if constexpr (requires { this->h.unplug(); }) {
+    expect_failure_rule(
+        this->ccd(), [this](bool on) { return on ? this->h.unplug() : true; }, false);
+  } else {
+    expect_failure_rule(this->ccd(), [this](bool on) { return this->h.inject_timeout(on); });
+  }
+}
+
 REGISTER_TYPED_TEST_SUITE_P(LinearCcdArrayContract, DescribesItselfWithoutIo,
                             EveryCallIsRefusedInTheWrongState,
                             CapturesOneLinePerUnitWithTheRawLayout, SequenceAndTimestampsAdvance,
                             IntegrationTimeOutsideLimitsIsRefused, LightLowersTheRawSignal,
                             DroppedFrameShowsAsASequenceGap, TimeoutIsRetryable,
-                            DeactivateStopsCapture);
+                            DeactivateStopsCapture,
+                            LifecycleRefusesCallsInTheWrongState, LifecycleFailureRule);
 
 }  // namespace ypsrig::drivers::contract

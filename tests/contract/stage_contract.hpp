@@ -19,6 +19,7 @@
 #include <concepts>
 #include <cstdint>
 
+#include "lifecycle_contract.hpp"
 #include "ypsrig/drivers/stage.hpp"
 
 namespace ypsrig::drivers::contract {
@@ -302,6 +303,14 @@ TYPED_TEST_P(StageContract, DeactivateStopsAndDisablesCommands) {
   EXPECT_EQ(s.state(), LifecycleState::kUnconfigured);
 }
 
+TYPED_TEST_P(StageContract, LifecycleRefusesCallsInTheWrongState) {
+  expect_wrong_state_calls_refused(this->stage());
+}
+
+TYPED_TEST_P(StageContract, LifecycleFailureRule) {
+  expect_failure_rule(this->stage(), [this](bool on) { return this->h.inject_timeout(on); });
+}
+
 REGISTER_TYPED_TEST_SUITE_P(StageContract, DescribesItselfWithoutIo,
                             EveryVerbIsRefusedBeforeConfigure, ConfiguredIsReadOnly,
                             MoveBeforeHomingIsRefused, HomesAndMovesToTarget,
@@ -310,6 +319,7 @@ REGISTER_TYPED_TEST_SUITE_P(StageContract, DescribesItselfWithoutIo,
                             StopEndsAMoveEarly, QuickStopHaltsMotion,
                             AlarmIsReportedWithItsCodeAndBlocksMotion,
                             StalledAxisNeverReportsSettledAtTarget, TimeoutIsRetryable,
-                            DeactivateStopsAndDisablesCommands);
+                            DeactivateStopsAndDisablesCommands,
+                            LifecycleRefusesCallsInTheWrongState, LifecycleFailureRule);
 
 }  // namespace ypsrig::drivers::contract

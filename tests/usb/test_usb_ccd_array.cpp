@@ -267,6 +267,10 @@ struct UsbCcdHarness {
     board.set_unresponsive(on);
     return true;
   }
+  bool unplug() {
+    board.disconnect_after(0);
+    return true;
+  }
 };
 
 }  // namespace

@@ -180,11 +180,10 @@ class CcdTimeoutOnceLit final : public drivers::LedBank {
  public:
   CcdTimeoutOnceLit(drivers::LedBank& in, SimWorld& world) : in_(in), world_(world) {}
   std::string name() const override { return in_.name(); }
-  drivers::LifecycleState state() const override { return in_.state(); }
-  Result<void> configure() override { return in_.configure(); }
-  Result<void> activate() override { return in_.activate(); }
-  Result<void> deactivate() override { return in_.deactivate(); }
-  Result<void> cleanup() override { return in_.cleanup(); }
+  Result<void> on_configure() override { return in_.configure(); }
+  Result<void> on_activate() override { return in_.activate(); }
+  Result<void> on_deactivate() override { return in_.deactivate(); }
+  Result<void> on_cleanup() override { return in_.cleanup(); }
   std::size_t size() const override { return in_.size(); }
   const std::vector<std::string>& led_names() const override { return in_.led_names(); }
   Result<void> set_only(std::size_t index) override {
@@ -239,11 +238,10 @@ class TerminateOnSecondMove final : public drivers::Stage {
  public:
   TerminateOnSecondMove(drivers::Stage& in, RunControl& control) : in_(in), control_(control) {}
   std::string name() const override { return in_.name(); }
-  drivers::LifecycleState state() const override { return in_.state(); }
-  Result<void> configure() override { return in_.configure(); }
-  Result<void> activate() override { return in_.activate(); }
-  Result<void> deactivate() override { return in_.deactivate(); }
-  Result<void> cleanup() override { return in_.cleanup(); }
+  Result<void> on_configure() override { return in_.configure(); }
+  Result<void> on_activate() override { return in_.activate(); }
+  Result<void> on_deactivate() override { return in_.deactivate(); }
+  Result<void> on_cleanup() override { return in_.cleanup(); }
   const std::vector<drivers::AxisKind>& axes() const override { return in_.axes(); }
   const drivers::SoftLimits& soft_limits() const override { return in_.soft_limits(); }
   Result<drivers::StageStatus> poll() override {

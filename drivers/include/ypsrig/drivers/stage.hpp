@@ -34,7 +34,7 @@
 namespace ypsrig::drivers {
 
 // A drive alarm. Codes are the drive's own (e.g. Oriental AZ alarm codes);
-// the simulator uses the codes of sim/faults.hpp.
+// the simulator uses kAlarmStall / kAlarmOverTravel of sim/sim_world.hpp.
 struct StageAlarm {
   AxisKind axis = AxisKind::kX;
   std::uint32_t code = 0;  // never 0 for an active alarm
@@ -100,6 +100,14 @@ Result<StageStatus> wait_until_settled(
     Stage& stage, Clock& clock, Nanoseconds timeout,
     Nanoseconds period = std::chrono::milliseconds(10),
     const std::function<std::optional<Error>()>& interrupted = {});
+
+// The checks every move_to() makes before anything is sent, in this order,
+// axis by axis in kinematic order over ALL six axes: a non-finite value (on
+// any axis, present or not), a non-zero value on an axis the stage does not
+// have; then the soft limits of the stage's `axes`. The first failure is
+// kInvalidArgument with Error::where "axis <name>" or "soft limit <name>".
+Result<void> validate_target(const std::string& device, const StagePose& target,
+                             const std::vector<AxisKind>& axes, const SoftLimits& limits);
 
 // The error move_to() returns for a target outside the soft limits.
 Error soft_limit_error(const std::string& device, AxisKind axis, double value,

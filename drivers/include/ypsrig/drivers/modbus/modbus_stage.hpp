@@ -62,11 +62,6 @@ class ModbusStage final : public Stage {
   ~ModbusStage() override;
 
   std::string name() const override { return config_.name; }
-  LifecycleState state() const override { return state_; }
-  Result<void> configure() override;
-  Result<void> activate() override;
-  Result<void> deactivate() override;
-  Result<void> cleanup() override;
 
   const std::vector<AxisKind>& axes() const override { return config_.axes; }
   const SoftLimits& soft_limits() const override { return config_.soft_limits; }
@@ -82,6 +77,10 @@ class ModbusStage final : public Stage {
   const ModbusLink& link() const { return link_; }
 
  private:
+  Result<void> on_configure() override;
+  Result<void> on_activate() override;
+  Result<void> on_deactivate() override;
+  Result<void> on_cleanup() override;
   enum class Phase { kIdle, kAwaitStart, kRunning };
   struct AxisRun {
     Phase phase = Phase::kIdle;
@@ -106,7 +105,6 @@ class ModbusStage final : public Stage {
   ModbusStageConfig config_;
   Clock& clock_;
   ModbusLink link_;
-  LifecycleState state_ = LifecycleState::kUnconfigured;
   std::vector<AxisRun> runs_;
   std::uint64_t reconnects_seen_ = 0;
   int homed_bit_ = -1;
@@ -130,11 +128,6 @@ class ModbusLedBank final : public LedBank {
   // No I/O. Throws std::invalid_argument on an inconsistent config.
   explicit ModbusLedBank(ModbusLedBankConfig config);
   std::string name() const override { return config_.name; }
-  LifecycleState state() const override { return state_; }
-  Result<void> configure() override;
-  Result<void> activate() override;
-  Result<void> deactivate() override;
-  Result<void> cleanup() override;
   std::size_t size() const override { return config_.coils.size(); }
   const std::vector<std::string>& led_names() const override { return config_.names; }
   Result<void> set_only(std::size_t index) override;
@@ -144,11 +137,14 @@ class ModbusLedBank final : public LedBank {
   const ModbusLink& link() const { return link_; }
 
  private:
+  Result<void> on_configure() override;
+  Result<void> on_activate() override;
+  Result<void> on_deactivate() override;
+  Result<void> on_cleanup() override;
   Result<void> write_pattern(std::optional<std::size_t> on);
   Result<std::vector<bool>> read_coils();  // any state; the link must be up
   ModbusLedBankConfig config_;
   ModbusLink link_;
-  LifecycleState state_ = LifecycleState::kUnconfigured;
   int first_ = 0;
   bool contiguous_ = false;
 };

@@ -27,11 +27,6 @@ class SimStage final : public Stage {
  public:
   explicit SimStage(SimWorld& world);
   std::string name() const override { return "sim stage"; }
-  LifecycleState state() const override { return state_; }
-  Result<void> configure() override;
-  Result<void> activate() override;
-  Result<void> deactivate() override;
-  Result<void> cleanup() override;
 
   const std::vector<AxisKind>& axes() const override;
   const SoftLimits& soft_limits() const override;
@@ -43,22 +38,20 @@ class SimStage final : public Stage {
   Result<void> reset_alarm() override;
 
  private:
+  Result<void> on_configure() override;
+  Result<void> on_activate() override;
+  Result<void> on_deactivate() override;
+  Result<void> on_cleanup() override;
   Result<void> require(LifecycleState s, const char* call) const;
   Result<void> answer();  // kTimeout (after waiting) when the world says the stage is silent
 
   SimWorld& world_;
-  LifecycleState state_ = LifecycleState::kUnconfigured;
 };
 
 class SimLedBank final : public LedBank {
  public:
   explicit SimLedBank(SimWorld& world);
   std::string name() const override { return "sim leds"; }
-  LifecycleState state() const override { return state_; }
-  Result<void> configure() override;
-  Result<void> activate() override;
-  Result<void> deactivate() override;
-  Result<void> cleanup() override;
 
   std::size_t size() const override { return names_.size(); }
   const std::vector<std::string>& led_names() const override { return names_; }
@@ -67,22 +60,20 @@ class SimLedBank final : public LedBank {
   Result<std::vector<bool>> read_states() override;
 
  private:
+  Result<void> on_configure() override;
+  Result<void> on_activate() override;
+  Result<void> on_deactivate() override;
+  Result<void> on_cleanup() override;
   Result<void> answer();
 
   SimWorld& world_;
   std::vector<std::string> names_;
-  LifecycleState state_ = LifecycleState::kUnconfigured;
 };
 
 class SimCcdArray final : public LinearCcdArray {
  public:
   explicit SimCcdArray(SimWorld& world);
   std::string name() const override { return "sim ccd"; }
-  LifecycleState state() const override { return state_; }
-  Result<void> configure() override;
-  Result<void> activate() override;
-  Result<void> deactivate() override;
-  Result<void> cleanup() override;
 
   std::size_t unit_count() const override;
   const solver::CcdGeometry& geometry() const override;
@@ -93,8 +84,12 @@ class SimCcdArray final : public LinearCcdArray {
   Result<LineSet> capture(Nanoseconds timeout) override;
 
  private:
+  Result<void> on_configure() override { return {}; }
+  Result<void> on_activate() override { return {}; }
+  Result<void> on_deactivate() override { return {}; }
+  Result<void> on_cleanup() override { return {}; }
+
   SimWorld& world_;
-  LifecycleState state_ = LifecycleState::kUnconfigured;
   Microseconds integration_{std::chrono::milliseconds(5)};
   std::uint64_t sequence_ = 0;  // the board's counter (lost sets consume numbers)
   std::uint64_t last_delivered_ = 0;

@@ -74,11 +74,6 @@ class UsbCcdArray final : public LinearCcdArray {
   ~UsbCcdArray() override;
 
   std::string name() const override;
-  LifecycleState state() const override { return state_; }
-  Result<void> configure() override;
-  Result<void> activate() override;
-  Result<void> deactivate() override;
-  Result<void> cleanup() override;
 
   std::size_t unit_count() const override { return options_.expected_units; }
   const solver::CcdGeometry& geometry() const override { return options_.geometry; }
@@ -105,6 +100,10 @@ class UsbCcdArray final : public LinearCcdArray {
   UsbCaptureStats stats() const { return stats_; }
 
  private:
+  Result<void> on_configure() override;
+  Result<void> on_activate() override;
+  Result<void> on_deactivate() override;
+  Result<void> on_cleanup() override;
   Result<void> vendor_out(usb::Request r, std::uint16_t value, std::span<const std::uint8_t> data);
   Result<std::vector<std::uint8_t>> vendor_in(usb::Request r, std::size_t length);
   Result<void> send_timing(Microseconds t);
@@ -120,7 +119,6 @@ class UsbCcdArray final : public LinearCcdArray {
   UsbCcdArrayOptions options_;
   Clock& clock_;
   std::unique_ptr<usb::UsbLink> link_;
-  LifecycleState state_ = LifecycleState::kUnconfigured;
   Microseconds integration_;
   usb::Identity identity_;
   usb::FrameGeometry frame_geometry_;
