@@ -1,0 +1,180 @@
+// SimWorld's CCD: the line sets, rendered per unit on the render pool.
+#include "sim_world_impl.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+namespace ypsrig::drivers::sim {
+
+// ---------------------------------------------------------- the pool ----
+
+RenderPool::RenderPool(std::size_t workers) {
+  for (std::size_t i = 0; i < workers; ++i) threads_.emplace_back([this] { work(); });
+}
+
+RenderPool::~RenderPool() {
+  {
+    std::lock_guard lock(m_);
+    stop_ = true;
+  }
+  wake_.notify_all();
+  for (auto& t : threads_) t.join();
+}
+
+void RenderPool::run(std::size_t count, const std::function<void(std::size_t)>& job) {
+  if (threads_.empty() || count < 2) {
+    for (std::size_t i = 0; i < count; ++i) job(i);
+    return;
+  }
+  {
+    std::lock_guard lock(m_);
+    job_ = &job;
+    count_ = count;
+    next_ = 0;
+    unfinished_ = count;
+    ++generation_;
+  }
+  wake_.notify_all();
+  drain();
+  std::unique_lock lock(m_);
+  done_.wait(lock, [this] { return unfinished_ == 0; });
+  job_ = nullptr;
+}
+
+void RenderPool::drain() {
+  for (;;) {
+    const std::function<void(std::size_t)>* job;
+    std::size_t i;
+    {
+      std::lock_guard lock(m_);
+      if (next_ >= count_) return;
+      i = next_++;
+      job = job_;
+    }
+    (*job)(i);
+    std::lock_guard lock(m_);
+    if (--unfinished_ == 0) done_.notify_all();
+  }
+}
+
+void RenderPool::work() {
+  std::uint64_t seen = 0;
+  for (;;) {
+    {
+      std::unique_lock lock(m_);
+      wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+      if (stop_) return;
+      seen = generation_;
+    }
+    drain();
+  }
+}
+
+// ------------------------------------------------------------------ CCD ----
+
+Nanoseconds SimWorld::readout_time() const {
+  const double s = 4.0 * config_.sensor_as_built.ccd.raw_elements / config_.optics.master_clock_hz;
+  return Nanoseconds(static_cast<Nanoseconds::rep>(std::llround(s * 1e9)));
+}
+
+
+namespace {
+Vec3 mirror(const Vec3& p, const Vec3& point, const Vec3& normal) {
+  const Vec3 n = normal.normalized();
+  return p - 2.0 * (p - point).dot(n) * n;
+}
+}  // namespace
+
+RenderedLines SimWorld::render_lines(Microseconds integration) {
+  std::lock_guard lock(mu_);
+  const double t = seconds(clock_.now());
+  impl_->update(t);
+  const SimOptics& o = config_.optics;
+  const solver::Sensor& sensor = config_.sensor_as_built;
+  const Rigid T_body_world = true_world_body(config_, impl_->axes, t).inverse();
+  const std::uint64_t n = impl_->renders++;
+
+  // Which LEDs emit, and how much (flicker drawn per line set).
+  std::mt19937_64 flicker(stream_seed(config_.seed, kFlickerStream, n));
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::vector<double> emit(config_.leds.size(), 0.0);
+  for (std::size_t i = 0; i < config_.leds.size(); ++i) {
+    const double draw = uni(flicker);  // drawn for every LED: a stable stream
+    if (!impl_->led_on[i]) continue;
+    const LedFault& f = impl_->led_fault[i];
+    double k = config_.leds[i].brightness;
+    switch (f.kind) {
+      case LedFaultKind::kNone:
+        break;
+      case LedFaultKind::kDead:
+        k = 0;
+        break;
+      case LedFaultKind::kWeak:
+        k *= f.weak_factor;
+        break;
+      case LedFaultKind::kFlickering:
+        if (draw < f.flicker_off_probability) k = 0;
+        break;
+    }
+    emit[i] = k * o.led_intensity_e_per_s;
+  }
+  std::vector<solver::LineEmitter> emitters;
+  for (std::size_t i = 0; i < emit.size(); ++i) {
+    if (emit[i] <= 0) continue;
+    const Vec3& p = config_.leds[i].position_world_mm;
+    emitters.push_back({T_body_world.apply(p), emit[i], o.led_diameter_mm});
+  }
+  for (const auto& m : impl_->mirrors) {
+    if (m.led >= emit.size() || emit[m.led] <= 0) continue;
+    const Vec3 ghost =
+        mirror(config_.leds[m.led].position_world_mm, m.plane_point_world_mm, m.plane_normal_world);
+    emitters.push_back(
+        {T_body_world.apply(ghost), emit[m.led] * m.relative_intensity, o.led_diameter_mm});
+  }
+
+  solver::RenderConditions rc;
+  rc.integration_s = seconds(integration);
+  rc.ambient_e_per_px_per_s = impl_->ambient;
+  rc.optics = o.lens;
+  rc.stray = impl_->lens_ghost;
+
+  const auto& ccd = sensor.ccd;
+  const std::size_t units = sensor.size();
+  RenderedLines out;
+  out.lines.assign(units, std::vector<std::uint16_t>(static_cast<std::size_t>(ccd.raw_elements)));
+  impl_->expected.resize(units);
+  std::vector<char> saturated(units, 0);
+  // One job per unit, each on its own buffers and noise stream.
+  auto render_unit = [&](std::size_t u) {
+    const solver::Tcd1304Electronics& el = impl_->unit_electronics[u];
+    std::vector<double>& e = impl_->expected[u];  // reused: no allocation per line
+    e.resize(static_cast<std::size_t>(ccd.effective_pixels));
+    solver::expected_electrons(sensor.units[u], ccd, emitters, rc, el, impl_->fixed_patterns[u], e);
+    for (const auto& s : impl_->stray) {
+      if (s.unit != u || s.sigma_px <= 0) continue;
+      for (int j = 0; j < ccd.effective_pixels; ++j) {
+        const double z = (j - s.center_px) / s.sigma_px;
+        e[j] += s.peak_e_per_px_per_s * rc.integration_s * std::exp(-0.5 * z * z);
+      }
+    }
+    std::mt19937_64 rng(stream_seed(config_.seed, kCcdUnitStream + u, n));
+    solver::render_raw_line_from_expected(e, ccd, rc, el, rng, out.lines[u]);
+    for (double v : e)
+      if (v >= el.full_well_e) {
+        saturated[u] = 1;
+        break;
+      }
+  };
+  if (!impl_->pool) {
+    const std::size_t cores = std::max(1u, std::thread::hardware_concurrency());
+    const std::size_t threads =
+        std::min(units, config_.render_threads > 0 ? config_.render_threads : cores);
+    impl_->pool = std::make_unique<RenderPool>(threads > 0 ? threads - 1 : 0);
+  }
+  impl_->pool->run(units, render_unit);
+  out.saturated = std::any_of(saturated.begin(), saturated.end(), [](char c) { return c != 0; });
+  return out;
+}
+
+}  // namespace ypsrig::drivers::sim
