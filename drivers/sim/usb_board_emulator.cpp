@@ -6,6 +6,8 @@
 #include <cmath>
 #include <utility>
 
+#include "ypsrig/foundation/little_endian.hpp"
+
 namespace ypsrig::drivers::sim {
 namespace {
 
@@ -17,8 +19,7 @@ constexpr std::uint8_t kGetDescriptor = 0x06;
 constexpr std::uint8_t kStringDescriptor = 0x03;
 
 void put16(std::vector<std::uint8_t>& v, std::uint16_t x) {
-  v.push_back(static_cast<std::uint8_t>(x));
-  v.push_back(static_cast<std::uint8_t>(x >> 8));
+  little_endian::append(v, x);
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cstring>
 
+#include "ypsrig/foundation/little_endian.hpp"
+
 namespace ypsrig::drivers::usb {
 namespace {
 
@@ -18,29 +20,12 @@ constexpr std::array<std::uint32_t, 256> make_crc_table() {
 constexpr auto kCrcTable = make_crc_table();
 
 // Little-endian field access at a byte offset; callers check the length first.
-void put16(std::uint8_t* p, std::uint16_t v) {
-  p[0] = static_cast<std::uint8_t>(v);
-  p[1] = static_cast<std::uint8_t>(v >> 8);
-}
-void put32(std::uint8_t* p, std::uint32_t v) {
-  for (int i = 0; i < 4; ++i) p[i] = static_cast<std::uint8_t>(v >> (8 * i));
-}
-void put64(std::uint8_t* p, std::uint64_t v) {
-  for (int i = 0; i < 8; ++i) p[i] = static_cast<std::uint8_t>(v >> (8 * i));
-}
-std::uint16_t get16(const std::uint8_t* p) {
-  return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
-}
-std::uint32_t get32(const std::uint8_t* p) {
-  std::uint32_t v = 0;
-  for (int i = 3; i >= 0; --i) v = (v << 8) | p[i];
-  return v;
-}
-std::uint64_t get64(const std::uint8_t* p) {
-  std::uint64_t v = 0;
-  for (int i = 7; i >= 0; --i) v = (v << 8) | p[i];
-  return v;
-}
+constexpr auto put16 = little_endian::store<std::uint16_t>;
+constexpr auto put32 = little_endian::store<std::uint32_t>;
+constexpr auto put64 = little_endian::store<std::uint64_t>;
+constexpr auto get16 = little_endian::load<std::uint16_t>;
+constexpr auto get32 = little_endian::load<std::uint32_t>;
+constexpr auto get64 = little_endian::load<std::uint64_t>;
 
 Error protocol_error(std::string message, std::string where) {
   return Error{ErrorCode::kProtocol, std::move(message), false, "ccd board", std::move(where)};

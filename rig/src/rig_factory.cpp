@@ -6,6 +6,7 @@
 
 #include "ypsrig/drivers/sim/sim_devices.hpp"
 #include "ypsrig/drivers/usb/usb_ccd_array.hpp"
+#include "ypsrig/foundation/little_endian.hpp"
 #include "ypsrig/rig/config/usb_ccd_config.hpp"
 #include "ypsrig/rig/modbus_devices.hpp"
 
@@ -30,9 +31,9 @@ class SimRigState final : public drivers::RigStateSnapshots {
 
   Result<std::vector<std::uint8_t>> save_state() override {
     std::vector<std::uint8_t> out;
-    put(out, kMagic, 4);
-    put(out, kVersion, 4);
-    put(out, static_cast<std::uint64_t>(clock_.now().count()), 8);
+    little_endian::append(out, kMagic);
+    little_endian::append(out, kVersion);
+    little_endian::append(out, static_cast<std::uint64_t>(clock_.now().count()));
     const auto w = world_.save_state();
     out.insert(out.end(), w.begin(), w.end());
     return out;
@@ -40,12 +41,13 @@ class SimRigState final : public drivers::RigStateSnapshots {
 
   Result<void> restore_state(std::span<const std::uint8_t> token) override {
     constexpr std::size_t kHeader = 16;
-    if (token.size() < kHeader || get(token, 0, 4) != kMagic)
+    if (token.size() < kHeader || little_endian::load<std::uint32_t>(token.data()) != kMagic)
       return bad("not a simulated rig's state token");
-    if (const auto v = get(token, 4, 4); v != kVersion)
+    if (const auto v = little_endian::load<std::uint32_t>(token.data() + 4); v != kVersion)
       return bad("token version " + std::to_string(v) + ", this build reads version " +
                  std::to_string(kVersion));
-    const auto saved = static_cast<std::int64_t>(get(token, 8, 8));
+    const auto saved =
+        static_cast<std::int64_t>(little_endian::load<std::uint64_t>(token.data() + 8));
     // The world's snapshot is checked before the clock moves.
     const auto world = token.subspan(kHeader);
     if (auto r = world_.restore_state(world); !r) return r;
@@ -60,18 +62,9 @@ class SimRigState final : public drivers::RigStateSnapshots {
   }
 
  private:
-  static constexpr std::uint64_t kMagic = 0x52535059;  // "YPSR"
-  static constexpr std::uint64_t kVersion = 1;
+  static constexpr std::uint32_t kMagic = 0x52535059;  // "YPSR"
+  static constexpr std::uint32_t kVersion = 1;
 
-  static void put(std::vector<std::uint8_t>& out, std::uint64_t v, int bytes) {
-    for (int i = 0; i < bytes; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-  }
-  static std::uint64_t get(std::span<const std::uint8_t> in, std::size_t at, int bytes) {
-    std::uint64_t v = 0;
-    for (int i = 0; i < bytes; ++i)
-      v |= std::uint64_t(in[at + static_cast<std::size_t>(i)]) << (8 * i);
-    return v;
-  }
   static Result<void> bad(const std::string& why) {
     return fail(Error{ErrorCode::kInvalidArgument, "sim rig state: " + why, false, "sim rig",
                       "restore_state"});

@@ -12,6 +12,8 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "ypsrig/foundation/little_endian.hpp"
+
 namespace ypsrig::emulation {
 namespace {
 
@@ -76,9 +78,10 @@ struct EmulatedUsbBus::Device {
   void submit_control(Urb u) {
     usbdevfs_urb* f = u.fields();
     const std::uint8_t* b = u.buffer->data;
-    drivers::sim::UsbSetup s{b[0], b[1], static_cast<std::uint16_t>(b[2] | b[3] << 8),
-                             static_cast<std::uint16_t>(b[4] | b[5] << 8),
-                             static_cast<std::uint16_t>(b[6] | b[7] << 8)};
+    // The setup packet's wValue, wIndex, wLength are little-endian (USB 2.0, 9.3).
+    drivers::sim::UsbSetup s{b[0], b[1], little_endian::load<std::uint16_t>(b + 2),
+                             little_endian::load<std::uint16_t>(b + 4),
+                             little_endian::load<std::uint16_t>(b + 6)};
     const bool in = (s.request_type & 0x80) != 0;
     const std::size_t room = static_cast<std::size_t>(f->buffer_length) - 8;
     std::span<const std::uint8_t> out;
