@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "../tests/support/kinematic_devices.hpp"
 #include "ypsrig/drivers/modbus/modbus_link.hpp"
 #include "ypsrig/drivers/modbus/modbus_stage.hpp"
 #include "ypsrig/drivers/sim/modbus_sim_server.hpp"

@@ -147,7 +147,8 @@ struct AxisState {
 };
 
 // The body's true pose at t: motor positions plus the carriage errors.
-inline Rigid true_world_body(const SimWorldConfig& c, const std::vector<AxisState>& axes, double t) {
+inline Rigid true_world_body(const SimWorldConfig& c, const std::vector<AxisState>& axes,
+                             double t) {
   StagePose q;
   for (const auto& s : axes) q.set(s.axis, s.motor(t) + s.repeat_offset);
   return c.T_world_base * c.stage.true_kinematics.T_base_flange(q) * c.T_flange_body;

@@ -14,12 +14,14 @@ namespace ypsrig::rig {
 
 namespace {
 
-[[noreturn]] void unsupported(const std::optional<YamlNode>& device, const std::string& driver,
-                              const char* section) {
-  const std::string expected = std::string("a driver this build supports for '") + section +
-                               "' ('sim'; '" + driver + "' is not built in yet)";
+// A kind the section does not take: the loader refuses it, so only a
+// description built by hand (or a usb ccd without its mapping) gets here.
+[[noreturn]] void unsupported(const std::optional<YamlNode>& device, DriverKind kind,
+                              const char* section, const char* supported) {
+  const std::string expected =
+      std::string("a driver of '") + section + "' (" + supported + ")";
   if (device) device->at("driver").fail(expected);
-  throw ConfigError({}, std::string(section) + ".driver", driver, expected);
+  throw ConfigError({}, std::string(section) + ".driver", to_string(kind), expected);
 }
 
 // The simulated rig's state: the world's snapshot and the clock's reading.
@@ -82,7 +84,8 @@ RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options
     // A real driver (e.g. a Modbus stage in front of `ypsrig sim serve`) waits
     // and times out in real time: never let a shared simulated clock run faster.
     const bool real_driver =
-        rig.stage.driver != "sim" || rig.leds.driver != "sim" || rig.ccd.driver != "sim";
+        rig.stage.kind != DriverKind::kSim || rig.leds.kind != DriverKind::kSim ||
+        rig.ccd.kind != DriverKind::kSim;
     const double scale =
         real_driver ? std::max(options.sim_clock_scale, 1.0) : options.sim_clock_scale;
     auto sim_clock = std::make_unique<drivers::SimClock>(scale);
@@ -93,25 +96,38 @@ RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options
   } else {
     d.clock = std::make_unique<drivers::SteadyClock>();
   }
-  if (rig.stage.driver == "sim")
-    d.stage = std::make_unique<drivers::sim::SimStage>(*d.world);
-  else if (rig.stage.driver == "modbus")
-    d.stage = build_modbus_stage(rig.stage, *d.clock);
-  else
-    unsupported(rig.stage.node, rig.stage.driver, "stage");
-  if (rig.leds.driver == "sim")
-    d.leds = std::make_unique<drivers::sim::SimLedBank>(*d.world);
-  else if (rig.leds.driver == "modbus")
-    d.leds = build_modbus_leds(rig.leds);
-  else
-    unsupported(rig.leds.node, rig.leds.driver, "leds");
-  if (rig.ccd.driver == "sim")
-    d.ccd = std::make_unique<drivers::sim::SimCcdArray>(*d.world);
-  else if (rig.ccd.driver == "usb" && rig.ccd.node)
-    d.ccd =
-        std::make_unique<drivers::UsbCcdArray>(parse_usb_ccd(*rig.ccd.node, rig.sensor), *d.clock);
-  else
-    unsupported(rig.ccd.node, rig.ccd.driver, "ccd");
+  switch (rig.stage.kind) {
+    case DriverKind::kSim:
+      d.stage = std::make_unique<drivers::sim::SimStage>(*d.world);
+      break;
+    case DriverKind::kModbus:
+      d.stage = build_modbus_stage(rig.stage, *d.clock);
+      break;
+    case DriverKind::kUsb:
+      unsupported(rig.stage.node, rig.stage.kind, "stage", "'modbus' or 'sim'");
+  }
+  switch (rig.leds.kind) {
+    case DriverKind::kSim:
+      d.leds = std::make_unique<drivers::sim::SimLedBank>(*d.world);
+      break;
+    case DriverKind::kModbus:
+      d.leds = build_modbus_leds(rig.leds);
+      break;
+    case DriverKind::kUsb:
+      unsupported(rig.leds.node, rig.leds.kind, "leds", "'modbus' or 'sim'");
+  }
+  switch (rig.ccd.kind) {
+    case DriverKind::kSim:
+      d.ccd = std::make_unique<drivers::sim::SimCcdArray>(*d.world);
+      break;
+    case DriverKind::kUsb:
+      if (!rig.ccd.node) unsupported(rig.ccd.node, rig.ccd.kind, "ccd", "'usb' needs its mapping");
+      d.ccd = std::make_unique<drivers::UsbCcdArray>(parse_usb_ccd(*rig.ccd.node, rig.sensor),
+                                                     *d.clock);
+      break;
+    case DriverKind::kModbus:
+      unsupported(rig.ccd.node, rig.ccd.kind, "ccd", "'sim' or 'usb'");
+  }
   return d;
 }
 
@@ -135,7 +151,7 @@ solver::StageMotion stage_motion(const RigDescription& rig) {
 }
 
 drivers::Nanoseconds line_set_readout(const RigDescription& rig, const RigDevices& devices) {
-  return rig.ccd.driver == "sim" && devices.world ? devices.world->readout_time()
+  return rig.ccd.kind == DriverKind::kSim && devices.world ? devices.world->readout_time()
                                                   : drivers::Nanoseconds{0};
 }
 

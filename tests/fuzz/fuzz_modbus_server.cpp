@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/kinematic_devices.hpp"
 #include "ypsrig/drivers/sim/modbus_register_engine.hpp"
 #include "ypsrig/rig/config/register_map_file.hpp"
 

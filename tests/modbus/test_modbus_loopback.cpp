@@ -9,8 +9,10 @@
 #include <memory>
 #include <thread>
 
+#include "../support/kinematic_devices.hpp"
 #include "ypsrig/drivers/modbus/codec.hpp"
 #include "ypsrig/drivers/modbus/modbus_link.hpp"
+#include "ypsrig/drivers/modbus/modbus_led_bank.hpp"
 #include "ypsrig/drivers/modbus/modbus_stage.hpp"
 #include "ypsrig/drivers/sim/modbus_sim_server.hpp"
 #include "ypsrig/rig/config/register_map_file.hpp"
@@ -375,7 +377,9 @@ TEST_P(StageOnEveryMap, MovesToTargetInMmAndRad) {
   constexpr double kCountMm = 0.01, kCountRad = 0.01 * kPi / 180;
   EXPECT_NEAR(st->actual.x_mm, 12.5, kCountMm);
   EXPECT_NEAR(st->actual.yaw_rad, 0.25, kCountRad);
-  EXPECT_NEAR(rig.server.devices.axis(1).position, 0.25 * 180 / kPi, 0.01) << "the drive in deg";
+  constexpr double kCountDeg = 0.01;  // the same count, in the drive's degrees
+  EXPECT_NEAR(rig.server.devices.axis(1).position, 0.25 * 180 / kPi, kCountDeg)
+      << "the drive in deg";
 }
 
 TEST_P(StageOnEveryMap, MoveOutsideSoftLimitsIsRefusedBeforeAnythingIsWritten) {
@@ -472,7 +476,8 @@ TEST(ModbusStage, FirstPollAfterTheTriggerReportsMotionThenSettlesAtTarget) {
   EXPECT_EQ(first->motion, MotionState::kMoving);
   auto st = ypsrig::drivers::wait_until_settled(*rig.stage, rig.clock, 5s);
   ASSERT_TRUE(st);
-  EXPECT_NEAR(st->actual.x_mm, 30, 0.01);
+  constexpr double kCountTol = 0.01;  // mm: one count of the map
+  EXPECT_NEAR(st->actual.x_mm, 30, kCountTol);
 }
 
 TEST(ModbusStage, ServerRestartMidMoveReconnectsAndResumes) {
@@ -497,7 +502,8 @@ TEST(ModbusStage, ServerRestartMidMoveReconnectsAndResumes) {
   auto st = ypsrig::drivers::wait_until_settled(stage, clock, 5s);
   ASSERT_TRUE(st) << st.error().describe();
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 5s);
-  EXPECT_NEAR(st->actual.x_mm, 50, 0.01) << "the move was re-issued after the reconnect";
+  constexpr double kCountTol = 0.01;  // mm: one count of the map
+  EXPECT_NEAR(st->actual.x_mm, 50, kCountTol) << "the move was re-issued after the reconnect";
   EXPECT_GE(stage.link().stats().reconnects, 1u);
 }
 

@@ -24,6 +24,7 @@
 #include "../contract/stage_contract.hpp"
 #include "sim_serve_process.hpp"
 #include "ypsrig/drivers/modbus/modbus_link.hpp"
+#include "ypsrig/drivers/modbus/modbus_led_bank.hpp"
 #include "ypsrig/drivers/modbus/modbus_stage.hpp"
 #include "ypsrig/rig/config/register_map_file.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
@@ -334,8 +335,10 @@ TEST(Interop, RtuThroughASocatPtyPair) {
   target.yaw_rad = -0.2;
   auto st = home_and_move(stage, clock, target);
   ASSERT_TRUE(st) << st.error().describe();
-  EXPECT_NEAR(st->actual.x_mm, 10, 0.01);
-  EXPECT_NEAR(st->actual.yaw_rad, -0.2, 1e-3);
+  // One count of the sim map (0.01 mm); the yaw through degrees: 0.01 deg = 1.7e-4 rad.
+  constexpr double kRtuMmTol = 0.01, kRtuRadTol = 1e-3;
+  EXPECT_NEAR(st->actual.x_mm, 10, kRtuMmTol);
+  EXPECT_NEAR(st->actual.yaw_rad, -0.2, kRtuRadTol);
   server.stop();
   pair.stop();
   std::filesystem::remove_all(dir);
@@ -365,7 +368,8 @@ TEST(SimServe, KilledAndRestartedMidMoveTheStageResumes) {
   auto st = ypsrig::drivers::wait_until_settled(stage, clock, 15s);
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 15s) << "bounded";
   ASSERT_TRUE(st) << "no resume: " << st.error().describe();
-  EXPECT_NEAR(st->actual.x_mm, 150, 0.01) << "the move was re-issued after reconnecting";
+  constexpr double kCountTol = 0.01;  // mm: one count of the sim map
+  EXPECT_NEAR(st->actual.x_mm, 150, kCountTol) << "the move was re-issued after reconnecting";
   EXPECT_GE(stage.link().stats().reconnects, 1u);
 }
 

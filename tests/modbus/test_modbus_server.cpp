@@ -23,6 +23,7 @@
 #include <thread>
 #include <vector>
 
+#include "../support/kinematic_devices.hpp"
 #include "sim_serve_process.hpp"
 #include "ypsrig/drivers/sim/modbus_register_engine.hpp"
 #include "ypsrig/rig/config/register_map_file.hpp"

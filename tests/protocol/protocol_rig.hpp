@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "umockdev_board.hpp"
+#include "ypsrig/drivers/modbus/modbus_led_bank.hpp"
 #include "ypsrig/drivers/modbus/modbus_stage.hpp"
 #include "ypsrig/drivers/sim/modbus_sim_server.hpp"
 #include "ypsrig/drivers/sim/sim_world.hpp"

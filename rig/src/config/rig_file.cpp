@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <set>
+#include <span>
 
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/rig/config/file_kind.hpp"
@@ -168,27 +169,29 @@ drivers::StagePose parse_axis_values(const YamlNode& n, const std::vector<AxisKi
   return q;
 }
 
-const std::set<std::string> kStageDrivers = {"sim", "modbus"};
-const std::set<std::string> kLedDrivers = {"sim", "modbus"};
-const std::set<std::string> kCcdDrivers = {"sim", "usb"};
+constexpr DriverKind kStageDrivers[] = {DriverKind::kModbus, DriverKind::kSim};
+constexpr DriverKind kLedDrivers[] = {DriverKind::kModbus, DriverKind::kSim};
+constexpr DriverKind kCcdDrivers[] = {DriverKind::kSim, DriverKind::kUsb};
 
-std::string parse_driver(const YamlNode& device, const std::set<std::string>& allowed) {
+// `allowed` in the alphabetical order of the names (the error lists them so).
+DriverKind parse_driver(const YamlNode& device, std::span<const DriverKind> allowed) {
   const YamlNode d = device.at("driver");
   const std::string v = d.as_string();
-  if (!allowed.count(v)) {
-    std::string list;
-    for (const auto& a : allowed) list += (list.empty() ? "" : " or ") + std::string("'") + a + "'";
-    d.fail(list);
-  }
-  return v;
+  for (DriverKind k : allowed)
+    if (v == to_string(k)) return k;
+  std::string list;
+  for (DriverKind k : allowed)
+    list += (list.empty() ? "" : " or ") + std::string("'") + to_string(k) + "'";
+  d.fail(list);
 }
 
 StageDescription parse_stage(const YamlNode& n) {
   n.expect_map();
   StageDescription s;
-  s.driver = parse_driver(n, kStageDrivers);
+  s.kind = parse_driver(n, kStageDrivers);
+  s.driver = to_string(s.kind);
   s.node = n;
-  if (s.driver == "sim")
+  if (s.kind == DriverKind::kSim)
     n.expect_keys({"driver", "axes", "soft_limits", "travel", "dynamics", "kinematic_errors",
                    "power_on", "home"});
   const YamlNode axes = n.at("axes");
@@ -208,7 +211,7 @@ StageDescription parse_stage(const YamlNode& n) {
     if (!s.soft_limits.range[a])
       limits.fail(std::string("a soft limit for every axis (missing: ") + drivers::to_string(a) +
                   (drivers::is_prismatic(a) ? "" : "_deg") + ")");
-  if (s.driver != "sim") return s;
+  if (s.kind != DriverKind::kSim) return s;
 
   drivers::sim::SimStageSpec spec;
   spec.axes = s.axes;
@@ -264,9 +267,10 @@ drivers::sim::LedFault parse_led_fault(const YamlNode& n) {
 LedsDescription parse_leds(const YamlNode& n, const std::string& base_dir) {
   n.expect_map();
   LedsDescription d;
-  d.driver = parse_driver(n, kLedDrivers);
+  d.kind = parse_driver(n, kLedDrivers);
+  d.driver = to_string(d.kind);
   d.node = n;
-  if (d.driver == "sim") n.expect_keys({"driver", "positions", "faults"});
+  if (d.kind == DriverKind::kSim) n.expect_keys({"driver", "positions", "faults"});
   const YamlNode pos = n.at("positions");
   if (pos.is_scalar()) {
     const std::string file = resolve(base_dir, pos.as_string("a CSV path or a list of LEDs"));
@@ -373,9 +377,10 @@ drivers::sim::SimOptics parse_optics(const YamlNode& n) {
 CcdDescription parse_ccd_device(const YamlNode& n) {
   n.expect_map();
   CcdDescription d;
-  d.driver = parse_driver(n, kCcdDrivers);
+  d.kind = parse_driver(n, kCcdDrivers);
+  d.driver = to_string(d.kind);
   d.node = n;
-  if (d.driver == "sim") d.sim_optics = parse_optics(n);
+  if (d.kind == DriverKind::kSim) d.sim_optics = parse_optics(n);
   return d;
 }
 
@@ -519,6 +524,18 @@ RigDescription parse_rig(const YamlNode& root, const std::string& base_dir) {
   auto res = parse_rig_all(root, base_dir);
   if (!res.errors.empty()) throw res.errors.front();
   return std::move(res.rig);
+}
+
+const char* to_string(DriverKind k) {
+  switch (k) {
+    case DriverKind::kSim:
+      return "sim";
+    case DriverKind::kModbus:
+      return "modbus";
+    case DriverKind::kUsb:
+      return "usb";
+  }
+  return "?";
 }
 
 RigDescription load_rig_file(const std::string& path) {

@@ -61,7 +61,8 @@ TEST(Kinematics, YawPivotOffsetMovesTheFlangeOnACircle) {
   StagePose q;
   q.yaw_rad = deg2rad(180);
   // Rotating 180 deg about a pivot at x = 5 carries the flange origin to x = 10.
-  EXPECT_NEAR((k.T_base_flange(q).t - Vec3(10, 0, 0)).norm(), 0, 1e-9);
+  constexpr double kRotationTol = 1e-9;  // mm: cos/sin of pi are off by ~1e-16, times 5 mm
+  EXPECT_NEAR((k.T_base_flange(q).t - Vec3(10, 0, 0)).norm(), 0, kRotationTol);
   q.yaw_rad = 0;
   EXPECT_NEAR(k.T_base_flange(q).t.norm(), 0, kExactTol) << "no offset at zero";
 }

@@ -86,7 +86,8 @@ TEST(SimStageMotion, TrapezoidCruisesAtMaxVelocityAndEndsOnTime) {
   r.clock.advance(100ms);
   const double x2 = r.axis(*r.stage.poll(), AxisKind::kX).position;
   // Two encoder readings 0.1 s apart: quantisation (0.5 um) limits the speed to +-0.01 mm/s.
-  EXPECT_NEAR((x2 - x1) / 0.1, 50.0, 0.01);
+  constexpr double kSpeedTol = 0.01;  // mm/s
+  EXPECT_NEAR((x2 - x1) / 0.1, 50.0, kSpeedTol);
   r.clock.advance(1950ms);  // 4.05 s
   EXPECT_TRUE(r.axis(*r.stage.poll(), AxisKind::kX).moving);
   r.clock.advance(200ms);  // 4.25 s
@@ -127,7 +128,8 @@ TEST(SimStageMotion, EncoderReadingsAreQuantised) {
     for (const auto& a : st.axes) {
       const double res = r.world.config().stage.dynamics[a.axis].encoder_resolution;
       const double counts = a.position / res;
-      EXPECT_NEAR(counts, std::round(counts), 1e-6) << to_string(a.axis) << " " << a.position;
+      constexpr double kCountTol = 1e-6;  // counts: a position / resolution round-off, no more
+      EXPECT_NEAR(counts, std::round(counts), kCountTol) << to_string(a.axis) << " " << a.position;
     }
   }
 }
@@ -208,7 +210,8 @@ TEST(SimStageMotion, OverTravelStopsAtTheHardwareLimitWithAnAlarm) {
   r.clock.advance(10s);
   const StageStatus st = *r.stage.poll();
   EXPECT_EQ(r.axis(st, AxisKind::kX).alarm_code, kAlarmOverTravel);
-  EXPECT_NEAR(st.actual.x_mm, 220, 0.05) << "stopped at the travel limit";
+  constexpr double kStopTol = 0.05;  // mm: the in-position window and encoder steps at the stop
+  EXPECT_NEAR(st.actual.x_mm, 220, kStopTol) << "stopped at the travel limit";
 }
 
 // ---- LEDs and lines ---------------------------------------------------------
@@ -230,7 +233,8 @@ TEST(SimLines, LineImageLandsWhereTheAsBuiltUnitSeesTheTrueLed) {
     ASSERT_EQ(pk.status, solver::PeakStatus::kOk) << solver::to_string(pk.status);
     const double u_true = c.sensor_as_built.ccd.u_from_y(*c.sensor_as_built.reading_mm(u, p));
     // A bright line at SNR > 100 is found to ~0.05 px; 0.3 px is a geometry error.
-    EXPECT_NEAR(pk.u_px, u_true, 0.3) << "unit " << u + 1;
+    constexpr double kPeakTol = 0.3;  // px
+    EXPECT_NEAR(pk.u_px, u_true, kPeakTol) << "unit " << u + 1;
     worst_nominal = std::max(worst_nominal,
                              std::abs(pk.u_px - nominal.ccd.u_from_y(*nominal.reading_mm(u, p))));
   }
@@ -268,7 +272,8 @@ TEST(SimLines, WeakLedEmitsItsFraction) {
   const auto weak = r.peak(r.capture(), 0);
   ASSERT_EQ(full.status, solver::PeakStatus::kOk);
   // Amplitudes at SNR ~100 carry ~1 % noise; 0.03 covers it and the fit.
-  EXPECT_NEAR(weak.amplitude / full.amplitude, 0.25, 0.03);
+  constexpr double kRatioTol = 0.03;
+  EXPECT_NEAR(weak.amplitude / full.amplitude, 0.25, kRatioTol);
 }
 
 TEST(SimLines, FlickeringLedIsSometimesDark) {
@@ -296,10 +301,13 @@ TEST(SimLines, StrayLightRaisesOnlyItsUnit) {
   // 2e5 e/px/s * 5 ms over a Gaussian of sigma 300 px: 1000 e peak, mean over
   // 3648 px = 1000 * 300 * sqrt(2 pi) / 3648 = 206 e = 343 ADU.
   const double expected_adu = 1000 * 300 * std::sqrt(2 * solver::kPi) / 3648 / 0.6;
+  constexpr double kRelativeLightTol = 0.05;  // of the expected rise: noise and the tails' clipping
   EXPECT_NEAR(mean_light(after.lines[1], g) - mean_light(before.lines[1], g), expected_adu,
-              0.05 * expected_adu);
-  for (std::size_t u : {0u, 2u})  // read noise 100 ADU / sqrt(3648 px): 2 ADU per mean
-    EXPECT_NEAR(mean_light(after.lines[u], g), mean_light(before.lines[u], g), 10) << u;
+              kRelativeLightTol * expected_adu);
+  // Read noise 100 ADU / sqrt(3648 px): 2 ADU per mean; 10 ADU = 5 sigma.
+  constexpr double kUnchangedTol = 10;  // ADU
+  for (std::size_t u : {0u, 2u})
+    EXPECT_NEAR(mean_light(after.lines[u], g), mean_light(before.lines[u], g), kUnchangedTol) << u;
 }
 
 TEST(SimLines, AmbientLightRaisesTheBackground) {
@@ -310,7 +318,8 @@ TEST(SimLines, AmbientLightRaisesTheBackground) {
   r.world.set_ambient(2e5 + r.world.config().optics.ambient_e_per_px_per_s);
   const double after = mean_light(r.capture().lines[0], g);
   const double expected_adu = 2e5 * 0.005 / 0.6;  // e/px/s * s / (e/ADU)
-  EXPECT_NEAR(after - before, expected_adu, 0.05 * expected_adu);
+  constexpr double kRelativeAmbientTol = 0.05;  // of the expected rise: shot and read noise
+  EXPECT_NEAR(after - before, expected_adu, kRelativeAmbientTol * expected_adu);
 }
 
 TEST(SimLines, MirrorReflectionAddsAGhostPeak) {

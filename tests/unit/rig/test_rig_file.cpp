@@ -290,6 +290,21 @@ TEST(RigFactory, UsbBoardIsBuiltWithoutTouchingTheBus) {
 namespace ypsrig::rig {
 namespace {
 
+// The driver kind is parsed once; its spelling stays the file's.
+TEST(RigFile, DriverKindsAreParsedOnce) {
+  const auto hw =
+      load_rig_file(std::string(YPSRIG_SOURCE_DIR) + "/fixtures/rigs/example-hardware.yaml");
+  EXPECT_EQ(hw.stage.kind, DriverKind::kModbus);
+  EXPECT_EQ(hw.leds.kind, DriverKind::kModbus);
+  EXPECT_EQ(hw.ccd.kind, DriverKind::kUsb);
+  const auto sim = load_rig_file(std::string(YPSRIG_SOURCE_DIR) + "/fixtures/rigs/sim.yaml");
+  EXPECT_EQ(sim.stage.kind, DriverKind::kSim);
+  EXPECT_EQ(sim.leds.kind, DriverKind::kSim);
+  EXPECT_EQ(sim.ccd.kind, DriverKind::kSim);
+  for (DriverKind k : {DriverKind::kSim, DriverKind::kModbus, DriverKind::kUsb})
+    EXPECT_STRNE(to_string(k), "?");
+}
+
 TEST(RigFactory, ShippedHardwareExampleBuildsWithoutIo) {
   const auto rig =
       load_rig_file(std::string(YPSRIG_SOURCE_DIR) + "/fixtures/rigs/example-hardware.yaml");

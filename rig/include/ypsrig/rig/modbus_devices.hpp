@@ -13,6 +13,7 @@
 #include <memory>
 
 #include "ypsrig/drivers/clock.hpp"
+#include "ypsrig/drivers/modbus/modbus_led_bank.hpp"
 #include "ypsrig/drivers/modbus/modbus_stage.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
 

@@ -1,7 +1,8 @@
 // The simulated drives and LEDs behind the Modbus simulator server
-// (ModbusSimServer, RegisterEngine): the ServedDevices interface, a
-// self-contained kinematic drive set, the SimWorld adapter, and the server's
-// scaled real-time clock. Simulation only; never used by a real driver.
+// (ModbusSimServer, RegisterEngine): the ServedDevices interface, the
+// SimWorld adapter, and the server's scaled real-time clock (the tests' own
+// kinematic drive set is tests/support/kinematic_devices.hpp). Simulation
+// only; never used by a real driver.
 #pragma once
 
 #include <array>
@@ -51,48 +52,6 @@ class ServedDevices {
   // Simulator truth: the sensor body's pose in the world, [x, y, z] mm and
   // quaternion [w, x, y, z]; nullopt when the devices have no sensor.
   virtual std::optional<std::array<double, 7>> true_body_pose() = 0;
-};
-
-// A self-contained simulated drive set: constant-speed axes in real time with
-// a minimum busy time (so the busy edge is always visible to a poller), LED
-// states, alarm and stall faults. Thread-safe.
-class KinematicDevices final : public ServedDevices {
- public:
-  KinematicDevices(int axes, int leds,
-                   std::chrono::milliseconds min_busy = std::chrono::milliseconds(100));
-  int axis_count() const override { return static_cast<int>(axes_.size()); }
-  int led_count() const override { return static_cast<int>(leds_.size()); }
-  AxisState axis(int i) override;
-  void move(int i, double target, double speed) override;
-  void home(int i) override;
-  void stop(int i) override;
-  void reset_alarm(int i) override;
-  void enable(int i) override;
-  void set_led(int i, bool on) override;
-  bool led(int i) override;
-  void arm_alarm(int i, std::chrono::milliseconds after, int code) override;
-  void arm_stall(int i) override;
-  void clear_faults() override;
-  void commit() override {}
-  std::optional<std::array<double, 7>> true_body_pose() override { return std::nullopt; }
-
- private:
-  using Clock = std::chrono::steady_clock;
-  struct Axis {
-    double start = 0, target = 0, speed = 1, stall_at = 0;
-    Clock::time_point t0{}, busy_until{};
-    bool moving = false, alarm = false, homed = false, enabled = true, stalled = false;
-    int alarm_code = 0;
-    std::optional<std::chrono::milliseconds> alarm_after;
-    int armed_code = 0;
-    bool stall_armed = false;
-    double pos = 0;
-  };
-  void advance(Axis& a, Clock::time_point now);
-  std::mutex mutex_;
-  std::chrono::milliseconds min_busy_;
-  std::vector<Axis> axes_;
-  std::vector<bool> leds_;
 };
 
 // The simulated world's stage and LEDs (SimWorld) as served devices: axis i

@@ -27,11 +27,17 @@
 
 namespace ypsrig::rig {
 
+// The implementation a device section names (`driver:`), parsed once by the
+// loader; code branches on the kind, never on the spelling.
+enum class DriverKind { kSim, kModbus, kUsb };
+const char* to_string(DriverKind k);  // "sim", "modbus", "usb" (as in the rig file)
+
 struct StageDescription {
-  std::string driver;                   // "sim" | "modbus"
+  DriverKind kind = DriverKind::kSim;   // kSim | kModbus
+  std::string driver;                   // the file's spelling of `kind`, for messages
   std::vector<drivers::AxisKind> axes;  // kinematic order
   drivers::SoftLimits soft_limits;      // mm / rad; one range per axis (required)
-  // driver == "sim": dynamics, travel, TRUE geometry errors, power-on and home.
+  // kind == kSim: dynamics, travel, TRUE geometry errors, power-on and home.
   // (axes and soft_limits are copied in.)
   std::optional<drivers::sim::SimStageSpec> sim;
   std::optional<YamlNode> node;  // the `stage` mapping, for the driver's own keys
@@ -46,14 +52,16 @@ struct LedDescription {
 };
 
 struct LedsDescription {
-  std::string driver;                // "sim" | "modbus"
+  DriverKind kind = DriverKind::kSim;  // kSim | kModbus
+  std::string driver;                  // the file's spelling of `kind`
   std::vector<LedDescription> leds;  // index = LedBank index
   std::optional<YamlNode> node;
 };
 
 struct CcdDescription {
-  std::string driver;                                 // "sim" | "usb"
-  std::optional<drivers::sim::SimOptics> sim_optics;  // driver == "sim"
+  DriverKind kind = DriverKind::kSim;                 // kSim | kUsb
+  std::string driver;                                 // the file's spelling of `kind`
+  std::optional<drivers::sim::SimOptics> sim_optics;  // kind == kSim
   std::optional<YamlNode> node;
 };
 
@@ -102,7 +110,8 @@ struct RigDescription {
   UncertaintyDescription uncertainty{};  // all zero without an `uncertainty` section
 
   bool any_sim() const {
-    return stage.driver == "sim" || leds.driver == "sim" || ccd.driver == "sim";
+    return stage.kind == DriverKind::kSim || leds.kind == DriverKind::kSim ||
+           ccd.kind == DriverKind::kSim;
   }
 };
 
