@@ -6,6 +6,7 @@
 
 #include "ypsrig/drivers/sim/sim_devices.hpp"
 #include "ypsrig/drivers/usb/usb_ccd_array.hpp"
+#include "ypsrig/foundation/little_endian.hpp"
 #include "ypsrig/rig/config/usb_ccd_config.hpp"
 #include "ypsrig/rig/modbus_devices.hpp"
 
@@ -13,12 +14,14 @@ namespace ypsrig::rig {
 
 namespace {
 
-[[noreturn]] void unsupported(const std::optional<YamlNode>& device, const std::string& driver,
-                              const char* section) {
-  const std::string expected = std::string("a driver this build supports for '") + section +
-                               "' ('sim'; '" + driver + "' is not built in yet)";
+// A kind the section does not take: the loader refuses it, so only a
+// description built by hand (or a usb ccd without its mapping) gets here.
+[[noreturn]] void unsupported(const std::optional<YamlNode>& device, DriverKind kind,
+                              const char* section, const char* supported) {
+  const std::string expected =
+      std::string("a driver of '") + section + "' (" + supported + ")";
   if (device) device->at("driver").fail(expected);
-  throw ConfigError({}, std::string(section) + ".driver", driver, expected);
+  throw ConfigError({}, std::string(section) + ".driver", to_string(kind), expected);
 }
 
 // The simulated rig's state: the world's snapshot and the clock's reading.
@@ -30,9 +33,9 @@ class SimRigState final : public drivers::RigStateSnapshots {
 
   Result<std::vector<std::uint8_t>> save_state() override {
     std::vector<std::uint8_t> out;
-    put(out, kMagic, 4);
-    put(out, kVersion, 4);
-    put(out, static_cast<std::uint64_t>(clock_.now().count()), 8);
+    little_endian::append(out, kMagic);
+    little_endian::append(out, kVersion);
+    little_endian::append(out, static_cast<std::uint64_t>(clock_.now().count()));
     const auto w = world_.save_state();
     out.insert(out.end(), w.begin(), w.end());
     return out;
@@ -40,12 +43,13 @@ class SimRigState final : public drivers::RigStateSnapshots {
 
   Result<void> restore_state(std::span<const std::uint8_t> token) override {
     constexpr std::size_t kHeader = 16;
-    if (token.size() < kHeader || get(token, 0, 4) != kMagic)
+    if (token.size() < kHeader || little_endian::load<std::uint32_t>(token.data()) != kMagic)
       return bad("not a simulated rig's state token");
-    if (const auto v = get(token, 4, 4); v != kVersion)
+    if (const auto v = little_endian::load<std::uint32_t>(token.data() + 4); v != kVersion)
       return bad("token version " + std::to_string(v) + ", this build reads version " +
                  std::to_string(kVersion));
-    const auto saved = static_cast<std::int64_t>(get(token, 8, 8));
+    const auto saved =
+        static_cast<std::int64_t>(little_endian::load<std::uint64_t>(token.data() + 8));
     // The world's snapshot is checked before the clock moves.
     const auto world = token.subspan(kHeader);
     if (auto r = world_.restore_state(world); !r) return r;
@@ -60,18 +64,9 @@ class SimRigState final : public drivers::RigStateSnapshots {
   }
 
  private:
-  static constexpr std::uint64_t kMagic = 0x52535059;  // "YPSR"
-  static constexpr std::uint64_t kVersion = 1;
+  static constexpr std::uint32_t kMagic = 0x52535059;  // "YPSR"
+  static constexpr std::uint32_t kVersion = 1;
 
-  static void put(std::vector<std::uint8_t>& out, std::uint64_t v, int bytes) {
-    for (int i = 0; i < bytes; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-  }
-  static std::uint64_t get(std::span<const std::uint8_t> in, std::size_t at, int bytes) {
-    std::uint64_t v = 0;
-    for (int i = 0; i < bytes; ++i)
-      v |= std::uint64_t(in[at + static_cast<std::size_t>(i)]) << (8 * i);
-    return v;
-  }
   static Result<void> bad(const std::string& why) {
     return fail(Error{ErrorCode::kInvalidArgument, "sim rig state: " + why, false, "sim rig",
                       "restore_state"});
@@ -89,7 +84,8 @@ RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options
     // A real driver (e.g. a Modbus stage in front of `ypsrig sim serve`) waits
     // and times out in real time: never let a shared simulated clock run faster.
     const bool real_driver =
-        rig.stage.driver != "sim" || rig.leds.driver != "sim" || rig.ccd.driver != "sim";
+        rig.stage.kind != DriverKind::kSim || rig.leds.kind != DriverKind::kSim ||
+        rig.ccd.kind != DriverKind::kSim;
     const double scale =
         real_driver ? std::max(options.sim_clock_scale, 1.0) : options.sim_clock_scale;
     auto sim_clock = std::make_unique<drivers::SimClock>(scale);
@@ -100,25 +96,38 @@ RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options
   } else {
     d.clock = std::make_unique<drivers::SteadyClock>();
   }
-  if (rig.stage.driver == "sim")
-    d.stage = std::make_unique<drivers::sim::SimStage>(*d.world);
-  else if (rig.stage.driver == "modbus")
-    d.stage = build_modbus_stage(rig.stage, *d.clock);
-  else
-    unsupported(rig.stage.node, rig.stage.driver, "stage");
-  if (rig.leds.driver == "sim")
-    d.leds = std::make_unique<drivers::sim::SimLedBank>(*d.world);
-  else if (rig.leds.driver == "modbus")
-    d.leds = build_modbus_leds(rig.leds);
-  else
-    unsupported(rig.leds.node, rig.leds.driver, "leds");
-  if (rig.ccd.driver == "sim")
-    d.ccd = std::make_unique<drivers::sim::SimCcdArray>(*d.world);
-  else if (rig.ccd.driver == "usb" && rig.ccd.node)
-    d.ccd =
-        std::make_unique<drivers::UsbCcdArray>(parse_usb_ccd(*rig.ccd.node, rig.sensor), *d.clock);
-  else
-    unsupported(rig.ccd.node, rig.ccd.driver, "ccd");
+  switch (rig.stage.kind) {
+    case DriverKind::kSim:
+      d.stage = std::make_unique<drivers::sim::SimStage>(*d.world);
+      break;
+    case DriverKind::kModbus:
+      d.stage = build_modbus_stage(rig.stage, *d.clock);
+      break;
+    case DriverKind::kUsb:
+      unsupported(rig.stage.node, rig.stage.kind, "stage", "'modbus' or 'sim'");
+  }
+  switch (rig.leds.kind) {
+    case DriverKind::kSim:
+      d.leds = std::make_unique<drivers::sim::SimLedBank>(*d.world);
+      break;
+    case DriverKind::kModbus:
+      d.leds = build_modbus_leds(rig.leds);
+      break;
+    case DriverKind::kUsb:
+      unsupported(rig.leds.node, rig.leds.kind, "leds", "'modbus' or 'sim'");
+  }
+  switch (rig.ccd.kind) {
+    case DriverKind::kSim:
+      d.ccd = std::make_unique<drivers::sim::SimCcdArray>(*d.world);
+      break;
+    case DriverKind::kUsb:
+      if (!rig.ccd.node) unsupported(rig.ccd.node, rig.ccd.kind, "ccd", "'usb' needs its mapping");
+      d.ccd = std::make_unique<drivers::UsbCcdArray>(parse_usb_ccd(*rig.ccd.node, rig.sensor),
+                                                     *d.clock);
+      break;
+    case DriverKind::kModbus:
+      unsupported(rig.ccd.node, rig.ccd.kind, "ccd", "'sim' or 'usb'");
+  }
   return d;
 }
 
@@ -142,7 +151,7 @@ solver::StageMotion stage_motion(const RigDescription& rig) {
 }
 
 drivers::Nanoseconds line_set_readout(const RigDescription& rig, const RigDevices& devices) {
-  return rig.ccd.driver == "sim" && devices.world ? devices.world->readout_time()
+  return rig.ccd.kind == DriverKind::kSim && devices.world ? devices.world->readout_time()
                                                   : drivers::Nanoseconds{0};
 }
 
