@@ -1,5 +1,7 @@
 #include "ypsrig/solver/line_render.hpp"
 
+#include "line_profile_math.hpp"
+
 #include <Eigen/Core>
 #include <algorithm>
 #include <array>
@@ -139,6 +141,17 @@ std::optional<LineImage> line_image(const UnitModel& unit, const CcdGeometry& cc
   const double F = f * Df / (f + Df);  // focuses Df at f: F·Df/(Df - F) = f
   LineImage img;
   img.u_px = ccd.u_from_y(*y);
+  if (!emitter.v_body_mm_per_s.isZero()) {
+    const Vec3 half_path = 0.5 * c.integration_s * emitter.v_body_mm_per_s;
+    const auto y_start = unit.project_mm(emitter.p_body_mm - half_path);
+    const auto y_end = unit.project_mm(emitter.p_body_mm + half_path);
+    if (!y_start || !y_end || !sight(unit, emitter.p_body_mm - half_path, f, *y_start) ||
+        !sight(unit, emitter.p_body_mm + half_path, f, *y_end))
+      return std::nullopt;
+    const double u_start = ccd.u_from_y(*y_start), u_end = ccd.u_from_y(*y_end);
+    img.u_px = 0.5 * (u_start + u_end);
+    img.smear_px = u_end - u_start;
+  }
   img.emitter_width_px = emitter.diameter_mm * f / D / ccd.pitch_mm;
   img.blur_px = c.optics.aperture_mm * std::abs(1.0 - f / F + f / D) / ccd.pitch_mm;
   img.psf_sigma_px = c.optics.psf_sigma_px;
@@ -148,9 +161,57 @@ std::optional<LineImage> line_image(const UnitModel& unit, const CcdGeometry& cc
   return img;
 }
 
+namespace {
+
+// The smeared profile: as the static one below, with the kernel's cumulative
+// that of box(blur) * box(smear) * Gaussian, evaluated point by point (no
+// stepped exponentials: the smeared path is not the simulator's hot path).
+void add_smeared_profile_e(const LineImage& img, std::span<double> out) {
+  const int n = static_cast<int>(out.size());
+  const double sigma = img.psf_sigma_px, b = img.blur_px, re = 0.5 * img.emitter_width_px;
+  const double l = std::abs(img.smear_px);
+  const double kernel_reach = 0.5 * (b + l) + 6.0 * sigma + 1.0;
+  const double reach = re + kernel_reach;
+  const int lo = std::max(0, static_cast<int>(std::floor(img.u_px - reach)));
+  const int hi = std::min(n - 1, static_cast<int>(std::ceil(img.u_px + reach)));
+  if (lo > hi) return;
+  // The node spacing of the static path: the smear box's sharp ends do not
+  // smooth the quadrature's ripple (only the Gaussian does), so it does not
+  // count here.
+  const double smooth = std::sqrt(sigma * sigma + b * b / 12.0);
+  const int nodes =
+      re > 0 ? std::clamp(static_cast<int>(std::ceil(4.0 * re / smooth)) + 1, 1, 512) : 1;
+  double wsum = 0;
+  for (int k = 1; k <= nodes; ++k) {
+    const double s = std::sin(k * std::numbers::pi / (nodes + 1));
+    wsum += s * s;
+  }
+  // A blur below 1e-4 px is dropped, as on the static path.
+  auto cumulative = [&](double x) { return detail::box_box_gauss_cumulative(x, b, l, sigma); };
+  for (int k = 1; k <= nodes; ++k) {
+    const double ang = k * std::numbers::pi / (nodes + 1);
+    const double w = std::sin(ang) * std::sin(ang) / wsum * img.electrons;
+    const double centre = img.u_px + (re > 0 ? re * std::cos(ang) : 0.0);
+    const int jlo = std::max(lo, static_cast<int>(std::floor(centre - kernel_reach)));
+    const int jhi = std::min(hi, static_cast<int>(std::ceil(centre + kernel_reach)));
+    double prev = cumulative(jlo - 0.5 - centre);
+    for (int j = jlo; j <= jhi; ++j) {
+      const double next = cumulative(j + 0.5 - centre);
+      out[static_cast<std::size_t>(j)] += w * (next - prev);
+      prev = next;
+    }
+  }
+}
+
+}  // namespace
+
 void add_line_profile_e(const LineImage& img, std::span<double> out) {
   const int n = static_cast<int>(out.size());
   if (!(img.electrons > 0) || n == 0) return;
+  if (std::abs(img.smear_px) >= kMinSmearPx) {
+    add_smeared_profile_e(img, out);
+    return;
+  }
   const double sigma = img.psf_sigma_px, b = img.blur_px, re = 0.5 * img.emitter_width_px;
   // Phi(-6) = 1e-9: the kernel's mass left out, far below the ~1e-6 the
   // quadrature is exact to.

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <numeric>
@@ -54,6 +55,113 @@ TEST(LineRender, ProfileHoldsAllElectronsOfTheImage) {
   double m1 = 0;
   for (std::size_t j = 0; j < e.size(); ++j) m1 += static_cast<double>(j) * e[j];
   EXPECT_NEAR(m1 / sum, img->u_px, 1e-6);
+}
+
+// ---- exposure smear: moments of the smeared profile ----
+
+// Central moments of a profile (px): total, centroid, variance.
+struct ProfileMoments {
+  double sum = 0, mean = 0, var = 0;
+};
+ProfileMoments profile_moments(const std::vector<double>& e) {
+  ProfileMoments m;
+  for (std::size_t j = 0; j < e.size(); ++j) {
+    m.sum += e[j];
+    m.mean += static_cast<double>(j) * e[j];
+  }
+  m.mean /= m.sum;
+  for (std::size_t j = 0; j < e.size(); ++j) {
+    const double d = static_cast<double>(j) - m.mean;
+    m.var += d * d * e[j] / m.sum;
+  }
+  return m;
+}
+
+std::vector<double> profile(const LineImage& img) {
+  std::vector<double> e(3648, 0.0);
+  add_line_profile_e(img, e);
+  return e;
+}
+
+// The smear's moments are exact in closed form; what is left is the erf and
+// quadrature round-off and the pixel-sampling alias (~3e-9 px² at 1 px PSF).
+constexpr double kSmearMomentTolPx = 1e-6;
+constexpr double kSmearVarianceTolPx2 = 1e-5;
+
+TEST(LineRenderSmear, CentroidStaysAndSecondMomentGrowsByLSquaredOverTwelve) {
+  // Focused, defocused, strongly blurred, and a point image without blur.
+  const std::array<LineImage, 4> shapes{LineImage{1800.3, 1e5, 16.2, 3.5, 1.0},
+                                        LineImage{1800.7, 1e5, 2.4, 0.0, 1.0},
+                                        LineImage{1800.1, 1e5, 35.9, 19.2, 1.0},
+                                        LineImage{1800.5, 1e5, 0.0, 0.0, 1.7}};
+  for (const auto& still : shapes) {
+    const ProfileMoments m0 = profile_moments(profile(still));
+    for (const double smear : {0.01, 0.5, 3.0, -7.0, 20.0, 60.0}) {
+      SCOPED_TRACE(testing::Message() << "width " << still.emitter_width_px << " blur "
+                                      << still.blur_px << " smear " << smear);
+      LineImage moving = still;
+      moving.smear_px = smear;
+      const ProfileMoments m = profile_moments(profile(moving));
+      EXPECT_NEAR(m.sum, still.electrons, kProfileSumRelTol * still.electrons);
+      // u_px is the mean of the start and end centres: the centroid.
+      EXPECT_NEAR(m.mean, still.u_px, kSmearMomentTolPx);
+      EXPECT_NEAR(m.var - m0.var, smear * smear / 12.0, kSmearVarianceTolPx2);
+    }
+  }
+}
+
+TEST(LineRenderSmear, ClosedFormMatchesTheMeanOfShiftedStaticProfiles) {
+  // An independent check of the two-box closed form: the exposure as 4000
+  // sub-steps of the static profile (midpoint rule, error ~ L² f''/(24 K²)).
+  constexpr int kSubSteps = 4000;
+  constexpr double kSubStepTolRel = 1e-5;  // of the peak pixel
+  const LineImage still{1800.3, 1e5, 16.2, 3.5, 1.0};
+  for (const double smear : {0.3, 6.0, 25.0}) {
+    LineImage moving = still;
+    moving.smear_px = smear;
+    const auto closed = profile(moving);
+    std::vector<double> stepped(closed.size(), 0.0);
+    LineImage sub = still;
+    sub.electrons = still.electrons / kSubSteps;
+    for (int k = 0; k < kSubSteps; ++k) {
+      sub.u_px = still.u_px + smear * ((k + 0.5) / kSubSteps - 0.5);
+      add_line_profile_e(sub, stepped);
+    }
+    const double peak = *std::max_element(closed.begin(), closed.end());
+    for (std::size_t j = 0; j < closed.size(); ++j)
+      ASSERT_NEAR(closed[j], stepped[j], kSubStepTolRel * peak) << "pixel " << j << " smear " << smear;
+  }
+}
+
+TEST(LineRenderSmear, ZeroSmearIsTheStaticPathAndTinySmearIsDrawnStatic) {
+  const LineImage still{1800.3, 1e5, 16.2, 3.5, 1.0};
+  LineImage tiny = still;
+  tiny.smear_px = 0.5 * kMinSmearPx;
+  EXPECT_EQ(profile(still), profile(tiny));
+}
+
+TEST(LineRenderSmear, MovingEmitterSmearsBetweenItsStartAndEndProjections) {
+  Scene s;
+  s.conditions.integration_s = 0.01;
+  LineEmitter led = s.leds[0];
+  led.v_body_mm_per_s = Vec3(0, 300, 0);  // 3 mm per exposure along unit 0's e_y
+  const auto img = line_image(s.sensor.units[0], s.sensor.ccd, led, s.conditions);
+  ASSERT_TRUE(img);
+  LineEmitter at = led;
+  at.v_body_mm_per_s = Vec3::Zero();
+  at.p_body_mm = led.p_body_mm - 0.5 * s.conditions.integration_s * led.v_body_mm_per_s;
+  const double u_start = line_image(s.sensor.units[0], s.sensor.ccd, at, s.conditions)->u_px;
+  at.p_body_mm = led.p_body_mm + 0.5 * s.conditions.integration_s * led.v_body_mm_per_s;
+  const double u_end = line_image(s.sensor.units[0], s.sensor.ccd, at, s.conditions)->u_px;
+  EXPECT_NEAR(img->u_px, 0.5 * (u_start + u_end), 1e-9);
+  EXPECT_NEAR(img->smear_px, u_end - u_start, 1e-9);
+  EXPECT_GT(std::abs(img->smear_px), 5.0);  // 3 mm at 2 m through f = 38: ~7 px
+  const ProfileMoments m = profile_moments(profile(*img));
+  EXPECT_NEAR(m.mean, 0.5 * (u_start + u_end), kSmearMomentTolPx);
+  // The static image and brightness are those at mid-exposure.
+  const auto mid = line_image(s.sensor.units[0], s.sensor.ccd, s.leds[0], s.conditions);
+  EXPECT_DOUBLE_EQ(img->electrons, mid->electrons);
+  EXPECT_EQ(mid->smear_px, 0.0);
 }
 
 TEST(LineRender, InFocusImageIsEmitterSizedAndDefocusWidens) {

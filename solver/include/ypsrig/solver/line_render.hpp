@@ -13,9 +13,18 @@
 //     aperture width along the measuring direction and F the focal length
 //     that focuses LensOptics::focus_distance_mm at f (F = f·Df/(f + Df));
 //   - a Gaussian point spread (aberrations, diffraction, charge diffusion);
+//   - the exposure smear: a box of width |LineImage::smear_px| when the image
+//     moves along the CCD during the integration (constant rate; see
+//     LineEmitter::v_body_mm_per_s);
 //   - the pixel aperture (100 % fill factor, 1 px box).
 // It is evaluated in closed form (erf) over a Gauss–Chebyshev quadrature of
-// the semi-ellipse, so expected values are exact to ~1e-6 of the signal.
+// the semi-ellipse, so expected values are exact to ~1e-6 of the signal. The
+// smear is integrated analytically too (the second antiderivative of the
+// Gaussian's CDF at the corners of the two boxes), not by sub-steps, so a
+// smeared image's centroid is exactly the mean of its start and end centres
+// and its second central moment exactly the static one plus smear²/12 (up to
+// the pixel-sampling alias, ~exp(-2 pi² sigma²) = 3e-9 at sigma = 1 px). A
+// smear below kMinSmearPx is drawn static: the static path is unchanged.
 //
 // Photometry: LineEmitter::intensity_e_per_s is the number of photoelectrons
 // per second that the emitter's whole line image collects on a unit at 1 m
@@ -98,9 +107,12 @@ struct LensOptics {
 
 // One light source in front of the sensor.
 struct LineEmitter {
-  Vec3 p_body_mm = Vec3::Zero();
+  Vec3 p_body_mm = Vec3::Zero();   // at mid-exposure
   double intensity_e_per_s = 5e7;  // e⁻/s of the whole line image at 1 m on axis
   double diameter_mm = 5.0;        // emitting disc (an LED's lens or diffuser)
+  // Velocity of the emitter relative to the sensor, body frame (the sensor's
+  // motion seen from the sensor), during the exposure. Zero: a static image.
+  Vec3 v_body_mm_per_s = Vec3::Zero();
 };
 
 // A stray reflection (lens barrel, window): a dimmer, blurred copy of each
@@ -121,20 +133,37 @@ struct RenderConditions {
 
 // The noise-free line image of one emitter on one unit (pixels).
 struct LineImage {
-  double u_px = 0;              // centre (SENSOR_MODEL.md pixel coordinate)
+  // Centre (SENSOR_MODEL.md pixel coordinate); with smear, the mean of the
+  // centres at the start and the end of the exposure (= the centroid).
+  double u_px = 0;
   double electrons = 0;         // total over the whole image, before PRNU
   double emitter_width_px = 0;  // diameter of the emitter's image s·f/D
   double blur_px = 0;           // defocus box width
   double psf_sigma_px = 1.0;    // Gaussian point spread
+  // Exposure smear: centre at the end of the exposure - centre at its start
+  // (px; the centre moves at a constant rate in between). The profile is the
+  // static one convolved with a box of width |smear_px|.
+  double smear_px = 0;
 };
+
+// A smear shorter than this (px) is drawn static: its second moment
+// smear²/12 < 1e-7 px², and the two-box closed form would lose digits to
+// cancellation (its terms are divided by blur·smear).
+inline constexpr double kMinSmearPx = 1e-3;
 
 // Checks the domain of the inputs (integration >= 10 µs, positive widths and
 // gains, ADC bits 8..16, dark level inside the ADC range, ...).
 Result<void> validate_render_inputs(const CcdGeometry& ccd, const RenderConditions& conditions,
                                     const Tcd1304Electronics& electronics);
 
-// The line image of one emitter; nullopt when it is behind the lens.
-// (The image may lie partly or wholly off the CCD.)
+// The line image of one emitter; nullopt when it is behind the lens (at
+// mid-exposure or at either end of a moving emitter's exposure). The image
+// may lie partly or wholly off the CCD. A moving emitter (v_body_mm_per_s)
+// is projected at the start and the end of the exposure, p ∓ v·T/2: u_px is
+// the mean of the two centres and smear_px their difference (the image is
+// taken to move at a constant rate between them: the projection's curvature,
+// ~u''·(vT)²/8, is neglected); width, blur and electrons are those at
+// mid-exposure (no change of brightness during the exposure).
 std::optional<LineImage> line_image(const UnitModel& unit, const CcdGeometry& ccd,
                                     const LineEmitter& emitter, const RenderConditions& conditions);
 
