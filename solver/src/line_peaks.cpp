@@ -8,6 +8,8 @@
 
 #include <Eigen/Dense>
 
+#include "line_profile_math.hpp"
+
 namespace ypsrig::solver {
 
 const char* to_string(PeakMethod m) {
@@ -38,6 +40,8 @@ const char* to_string(PeakStatus s) {
       return "too_wide";
     case PeakStatus::kClipped:
       return "clipped";
+    case PeakStatus::kSmeared:
+      return "smeared";
   }
   return "?";
 }
@@ -207,6 +211,91 @@ double matched_filter(std::span<const float> s, double u0, const Template& tp) {
     if (std::abs(step) < 1e-4) break;
   }
   return u;
+}
+
+// Weighted least-squares fit of the pixel-integrated profile
+//   m_j = bg + A (C(j + 1/2 - u) - C(j - 1/2 - u)),
+// C the cumulative of box(w) * box(l) * N(0, s²) (a trapezoid with Gaussian
+// edges: the told smear is l's start, and a free l also takes up the
+// rounding of a semi-elliptic or defocused image that one box misses), over
+// [lo, hi], with weights 1 / (noise² + max(0, m_j - bg) / gain) from the
+// current model (shot noise; gain e⁻/ADU, 0: white). Lightly damped
+// Gauss–Newton on (u, A, bg, w, l, s), forward differences for the
+// derivatives. For a symmetric line the shape parameters are orthogonal to u
+// in the Fisher information, so freeing them costs u no precision.
+struct ProfileFit {
+  double u, A, bg, w, l, s;
+};
+
+constexpr int kMaxFitPx = 256;
+// The second box is fitted only on a line this many edge sigmas wide (a
+// trapezoid the data can tell from a box); narrower, it stays the told smear.
+constexpr double kFreeSecondBoxEdges = 6.0;  // wider windows keep the matched filter's u
+
+// free_w / free_l false: w / l stay as given (a narrow line, whose box
+// widths the data cannot tell from the Gaussian's: a free parameter there is
+// a flat direction that noise wanders along).
+void fit_profile(std::span<const float> sig, int lo, int hi, double noise, double gain,
+                 bool free_w, bool free_l, ProfileFit& p) {
+  const int m = hi - lo + 1;
+  if (m < 8 || m > kMaxFitPx) return;
+  constexpr double kH = 1e-4;  // px: forward differences
+  constexpr int kP = 6;
+  using Vec = Eigen::Matrix<double, kP, 1>;
+  using Mat = Eigen::Matrix<double, kP, kP>;
+  // The cumulative at the m + 1 pixel edges, at p and at p + h along u, w, l,
+  // s; a pixel is the difference of its two edges (each edge computed once).
+  std::array<std::array<double, kMaxFitPx + 1>, 5> edge;
+  for (int it = 0; it < 8; ++it) {
+    for (int k = 0; k <= m; ++k) {
+      const double x = lo - 0.5 + k - p.u;
+      const auto kk = static_cast<std::size_t>(k);
+      edge[0][kk] = detail::box_box_gauss_cumulative(x, p.w, p.l, p.s);
+      edge[1][kk] = detail::box_box_gauss_cumulative(x - kH, p.w, p.l, p.s);
+      edge[2][kk] = detail::box_box_gauss_cumulative(x, p.w + kH, p.l, p.s);
+      edge[3][kk] = detail::box_box_gauss_cumulative(x, p.w, p.l + kH, p.s);
+      edge[4][kk] = detail::box_box_gauss_cumulative(x, p.w, p.l, p.s + kH);
+    }
+    Mat JtJ = Mat::Zero();
+    Vec Jtr = Vec::Zero();
+    for (int k = 0; k < m; ++k) {
+      const auto k0 = static_cast<std::size_t>(k), k1 = k0 + 1;
+      const double base = edge[0][k1] - edge[0][k0];
+      const double mj = p.A * base;
+      const double v = noise * noise + (gain > 0 ? std::max(0.0, mj) / gain : 0.0);
+      const double r = sig[static_cast<std::size_t>(lo + k)] - (p.bg + mj);
+      Vec d;
+      d[0] = p.A * ((edge[1][k1] - edge[1][k0]) - base) / kH;
+      d[1] = base;
+      d[2] = 1.0;
+      for (std::size_t q = 2; q < 5; ++q)
+        d[static_cast<Eigen::Index>(q + 1)] = p.A * ((edge[q][k1] - edge[q][k0]) - base) / kH;
+      JtJ.selfadjointView<Eigen::Lower>().rankUpdate(d, 1.0 / v);
+      Jtr += d * (r / v);
+    }
+    Mat H = JtJ.selfadjointView<Eigen::Lower>();
+    // Damping: the box widths' derivatives vanish at 0 (even in w and l) and
+    // coincide at w = l (the kernel is symmetric in them).
+    for (int k = 0; k < kP; ++k) H(k, k) = H(k, k) * (1.0 + 1e-3) + 1e-9;
+    for (int k : {3, 4})
+      if (!(k == 3 ? free_w : free_l)) {
+        H.row(k).setZero();
+        H.col(k).setZero();
+        H(k, k) = 1.0;
+        Jtr[k] = 0;
+      }
+    const Vec step = H.ldlt().solve(Jtr);
+    if (!step.allFinite()) return;
+    p.u += std::clamp(step[0], -1.0, 1.0);
+    p.A += step[1];
+    p.bg += step[2];
+    p.w = std::clamp(p.w + std::clamp(step[3], -2.0, 2.0), 0.0, 1.0 * m);
+    p.l = std::clamp(p.l + std::clamp(step[4], -2.0, 2.0), 0.0, 1.0 * m);
+    p.s = std::clamp(p.s + std::clamp(step[5], -0.5, 0.5), 0.3, 0.5 * m);
+    if (std::abs(step[0]) < 1e-5 && std::abs(step[3]) < 1e-3 && std::abs(step[4]) < 1e-3 &&
+        std::abs(step[5]) < 1e-3)
+      return;
+  }
 }
 
 }  // namespace
@@ -391,6 +480,26 @@ PeakResult find_peak_in(std::span<const float> s, const Blocks& bl, const PeakOp
       Template tp{0.5 * fwhm, edge_sigma};
       if (fwhm < 2.5 * edge_sigma) tp = Template{0.0, std::max(0.5, fwhm / 2.3548)};
       res.u_px = matched_filter(s, u0, tp);
+      // The template's shape refined by the weighted profile fit (the told
+      // smear as a second box): the efficient estimate of u.
+      const double smear = std::abs(opt.smear_px);
+      const double w0 = tp.half_w > 0 ? std::max(0.0, 2.0 * tp.half_w - smear) : 0.0;
+      ProfileFit fit{res.u_px, 0, bg, w0, smear, tp.sigma};
+      {
+        double peak_frac = 0;
+        for (int j = static_cast<int>(std::floor(res.u_px)) - 1;
+             j <= static_cast<int>(std::floor(res.u_px)) + 2; ++j)
+          peak_frac = std::max(peak_frac,
+                               detail::box_box_gauss_cumulative(j + 0.5 - res.u_px, w0, smear,
+                                                                tp.sigma) -
+                                   detail::box_box_gauss_cumulative(j - 0.5 - res.u_px, w0,
+                                                                    smear, tp.sigma));
+        fit.A = res.amplitude / std::max(peak_frac, 1e-6);
+      }
+      fit_profile(s, std::max(0, lo - kFlankPx), std::min(n - 1, hi + kFlankPx), noise,
+                  opt.gain_e_per_adu, tp.half_w > 0, w0 + smear > kFreeSecondBoxEdges * tp.sigma,
+                  fit);
+      if (std::isfinite(fit.u) && std::abs(fit.u - res.u_px) < 2.0) res.u_px = fit.u;
       break;
     }
   }
@@ -443,6 +552,8 @@ PeakResult find_peak_in(std::span<const float> s, const Blocks& bl, const PeakOp
     res.status = PeakStatus::kMultiple;
   else if (res.snr < opt.min_snr)
     res.status = PeakStatus::kTooDim;
+  else if (std::abs(opt.smear_px) > opt.max_smear_px)
+    res.status = PeakStatus::kSmeared;
   else
     res.status = PeakStatus::kOk;
   return res;

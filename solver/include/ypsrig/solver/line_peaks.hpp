@@ -16,10 +16,17 @@
 //                  a box of the measured width convolved with a Gaussian of
 //                  the measured edge sharpness (a Gaussian for narrow lines),
 //                  pixel-integrated; the correlation peak is found by Newton
-//                  iterations on its derivative. It is the maximum-likelihood
-//                  position for a line of that shape in white noise, weights
-//                  the edges where the position information is, and ignores a
-//                  constant background. See bench/bench_lines.cpp and
+//                  iterations on its derivative. That start is then refined
+//                  by a weighted least-squares fit of the template's family
+//                  box(w) * box(l) * Gaussian(s) (a trapezoid with Gaussian
+//                  edges; l starts at the told smear_px) with position,
+//                  amplitude, background and shape free, each pixel weighted
+//                  by its shot + background noise (gain_e_per_adu): the
+//                  maximum-likelihood position for a line of that family,
+//                  within 1.05x the Cramér–Rao bound of the renderer's shapes,
+//                  static (every emitter width, defocus and SNR 20..200 of
+//                  tests/unit/lines) and smeared up to kMaxSmearPx. Cost: a
+//                  few hundred µs per line (bench/bench_lines.cpp). See
 //                  tests/unit/lines/ for the measurements behind the choice.
 //
 // Verdicts (PeakStatus), in order of precedence: kNone (nothing above
@@ -27,7 +34,8 @@
 // pixels at the saturation level), kTooWide (FWHM > max_width_px),
 // kMultiple (another peak outside the chosen one's support, at least
 // second_peak_fraction of its amplitude and above detect_snr), kTooDim
-// (SNR < min_snr), kOk. With several peaks the brightest is chosen: a
+// (SNR < min_snr), kSmeared (the told |smear_px| > max_smear_px: the line
+// moved too far during the exposure to trust its position), kOk. With several peaks the brightest is chosen: a
 // reflection has lost light at the reflecting surface and is blurred, so the
 // direct image is the brightest; a second lit LED is a procedure fault that
 // the status reports either way. u is computed for every status but kNone.
@@ -50,9 +58,17 @@ namespace ypsrig::solver {
 enum class PeakMethod { kCentroid, kGaussianFit, kMatchedFilter };
 const char* to_string(PeakMethod m);
 
-enum class PeakStatus { kOk, kNone, kTooDim, kSaturated, kMultiple, kTooWide, kClipped };
-// "ok", "none", "too_dim", "saturated", "multiple", "too_wide", "clipped".
+enum class PeakStatus { kOk, kNone, kTooDim, kSaturated, kMultiple, kTooWide, kClipped, kSmeared };
+// "ok", "none", "too_dim", "saturated", "multiple", "too_wide", "clipped",
+// "smeared".
 const char* to_string(PeakStatus s);
+
+// The longest smear (px) at which kMatchedFilter is validated within 1.05x
+// the smeared shape's Cramér–Rao bound at peak SNR >= 20 (told the smear;
+// told 0, its free trapezoid takes up a smear to the same length on the
+// tests' shapes). Beyond it, at peak SNR 20 a long flat line's fit has
+// outliers (1.1-1.4x at 40 px).
+inline constexpr double kMaxSmearPx = 20.0;
 
 struct PeakOptions {
   PeakMethod method = PeakMethod::kMatchedFilter;
@@ -69,6 +85,19 @@ struct PeakOptions {
   double max_width_px = 60.0;         // FWHM above this: kTooWide
   double second_peak_fraction = 0.1;  // of the chosen peak's amplitude
   int edge_margin_px = 1;             // support within this of a CCD end: kClipped
+  // Expected exposure smear, px (centre at the end of the exposure - at its
+  // start; the sign does not matter): the caller knows the stage velocity.
+  // kMatchedFilter's profile fit convolves its template with a box of this
+  // width. Told 0 on a smeared line, the fit's free width absorbs the smear
+  // (see kMaxSmearPx).
+  double smear_px = 0;
+  // |smear_px| above this: kSmeared. Default kMaxSmearPx, the longest smear
+  // at which the precision is validated.
+  double max_smear_px = kMaxSmearPx;
+  // Electrons per ADU (Tcd1304Electronics::gain_e_per_adu): the profile fit
+  // weights each pixel by 1 / (noise² + signal / gain), its shot noise.
+  // 0: equal weights (white noise).
+  double gain_e_per_adu = 0.6;
 };
 
 struct PeakResult {
@@ -112,7 +141,8 @@ Result<PeakResult> process_line(std::span<const std::uint16_t> raw, const CcdGeo
                                 LineScratch& scratch);
 
 // Cramér–Rao bound on u (px, standard deviation) for a line image of known
-// shape with unknown position, amplitude and background, under the renderer's
+// shape (smeared too: LineImage::smear_px, the derivative taken of the
+// smeared profile) with unknown position, amplitude and background, under the renderer's
 // noise (shot noise of light, ambient and dark signal, read noise,
 // quantisation; Gaussian approximation). The dark reference's noise is a
 // common offset absorbed by the background.
