@@ -9,6 +9,8 @@
 #include <boost/random/lagged_fibonacci.hpp>
 #include <boost/random/normal_distribution.hpp>
 #include <boost/random/taus88.hpp>
+#include <algorithm>
+#include <cmath>
 #include <ext/random>
 #include <random>
 #include <vector>
@@ -78,6 +80,114 @@ void BM_ProcessLineWithDark(benchmark::State& state) {
                           static_cast<std::int64_t>(sizeof(std::uint16_t)));
 }
 BENCHMARK(BM_ProcessLineWithDark);
+
+// ---- smeared lines (issue 18) ----
+
+// The defocused LED of tests/unit/lines (16 px image, 3.5 px blur) at peak
+// SNR snr, smeared by smear_px, on a 512-px CCD (the finder's cost does not
+// depend on the CCD's length beyond the block scan).
+struct SmearBench {
+  CcdGeometry ccd;
+  RenderConditions cond;
+  Tcd1304Electronics e;
+  LineImage img{256, 1, 16.245, 3.496, 1.0};
+  std::vector<std::vector<double>> expected;  // at 10 sub-pixel phases
+  static constexpr int kPhases = 10;
+  SmearBench(double smear_px, double snr) {
+    ccd.effective_pixels = 512;
+    ccd.raw_elements = ccd.leading_elements + 512 + 14;
+    cond.ambient_e_per_px_per_s = 2e4;
+    const double bg = (e.dark_current_e_per_s + cond.ambient_e_per_px_per_s) * cond.integration_s;
+    img.smear_px = smear_px;
+    std::vector<double> unit(512, 0.0);
+    add_line_profile_e(img, unit);
+    img.electrons =
+        snr * std::sqrt(pixel_variance_e2(bg, e)) / *std::max_element(unit.begin(), unit.end());
+    for (int k = 0; k < kPhases; ++k) {
+      LineImage at = img;
+      at.u_px = 256 + static_cast<double>(k) / kPhases;
+      expected.emplace_back(512, bg);
+      add_line_profile_e(at, expected.back());
+    }
+  }
+  double u_true(int i) const { return 256 + static_cast<double>(i % kPhases) / kPhases; }
+};
+
+// Precision ratio table: std of u over the smeared shape's Cramér–Rao bound,
+// 4000 seeded lines per row (the ratio known to 1/sqrt(8000) = 1.1 %), the
+// finder told the smear (told_0 = 1: told 0). Counters: std_over_crb, crb_px.
+void BM_SmearPrecision(benchmark::State& state) {
+  const double smear = static_cast<double>(state.range(0));
+  const double snr = static_cast<double>(state.range(1));
+  const bool told_0 = state.range(2) != 0;
+  const SmearBench b(smear, snr);
+  constexpr int kTrials = 4000;
+  PeakOptions opt;
+  opt.smear_px = told_0 ? 0.0 : smear;
+  LineScratch scratch(b.ccd);
+  std::vector<std::uint16_t> raw(static_cast<std::size_t>(b.ccd.raw_elements));
+  double ratio = 0, crb = position_crb_px(b.img, b.ccd, b.cond, b.e);
+  for (auto _ : state) {
+    std::mt19937_64 rng(1818);
+    double s1 = 0, s2 = 0;
+    for (int i = 0; i < kTrials; ++i) {
+      render_raw_line_from_expected(b.expected[static_cast<std::size_t>(i % SmearBench::kPhases)],
+                                    b.ccd, b.cond, b.e, rng, raw);
+      const double err = process_line(raw, b.ccd, {}, opt, scratch)->u_px - b.u_true(i);
+      s1 += err;
+      s2 += err * err;
+    }
+    const double mean = s1 / kTrials;
+    ratio = std::sqrt(s2 / kTrials - mean * mean) / crb;
+  }
+  state.counters["std_over_crb"] = ratio;
+  state.counters["crb_px"] = crb;
+}
+BENCHMARK(BM_SmearPrecision)
+    ->ArgNames({"smear_px", "snr", "told_0"})
+    ->ArgsProduct({{0, 2, 5, 10, 20, 30, 40}, {20, 60, 200}, {0}})
+    ->Args({5, 60, 1})
+    ->Args({10, 60, 1})
+    ->Args({20, 60, 1})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
+
+// Time per smeared line through process_line (the profile fit's cost).
+void BM_ProcessSmearedLine(benchmark::State& state) {
+  const double smear = static_cast<double>(state.range(0));
+  const SmearBench b(smear, 60);
+  PeakOptions opt;
+  opt.smear_px = smear;
+  LineScratch scratch(b.ccd);
+  std::mt19937_64 rng(7);
+  std::vector<std::vector<std::uint16_t>> lines;
+  for (int k = 0; k < 64; ++k) {
+    lines.emplace_back(static_cast<std::size_t>(b.ccd.raw_elements));
+    render_raw_line_from_expected(b.expected[static_cast<std::size_t>(k % SmearBench::kPhases)],
+                                  b.ccd, b.cond, b.e, rng, lines.back());
+  }
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const auto r = process_line(lines[i], b.ccd, {}, opt, scratch);
+    benchmark::DoNotOptimize(r);
+    i = (i + 1) % lines.size();
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_ProcessSmearedLine)->ArgName("smear_px")->Arg(0)->Arg(5)->Arg(20)->Unit(
+    benchmark::kMicrosecond);
+
+// The smeared renderer (closed form, point by point) against the static one.
+void BM_RenderSmearedProfile(benchmark::State& state) {
+  LineImage img{1800.3, 1e5, 16.245, 3.496, 1.0, static_cast<double>(state.range(0))};
+  std::vector<double> e(3648, 0.0);
+  for (auto _ : state) {
+    add_line_profile_e(img, e);
+    benchmark::DoNotOptimize(e.data());
+  }
+}
+BENCHMARK(BM_RenderSmearedProfile)->ArgName("smear_px")->Arg(0)->Arg(5)->Arg(20)->Unit(
+    benchmark::kMicrosecond);
 
 // The renderer (simulator cost per unit line).
 void BM_RenderLine(benchmark::State& state) {

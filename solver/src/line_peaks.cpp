@@ -228,6 +228,7 @@ struct ProfileFit {
 };
 
 constexpr int kMaxFitPx = 256;
+constexpr double kFitStopPx = 1e-4;
 // The second box is fitted only on a line this many edge sigmas wide (a
 // trapezoid the data can tell from a box); narrower, it stays the told smear.
 constexpr double kFreeSecondBoxEdges = 6.0;  // wider windows keep the matched filter's u
@@ -292,9 +293,9 @@ void fit_profile(std::span<const float> sig, int lo, int hi, double noise, doubl
     p.w = std::clamp(p.w + std::clamp(step[3], -2.0, 2.0), 0.0, 1.0 * m);
     p.l = std::clamp(p.l + std::clamp(step[4], -2.0, 2.0), 0.0, 1.0 * m);
     p.s = std::clamp(p.s + std::clamp(step[5], -0.5, 0.5), 0.3, 0.5 * m);
-    if (std::abs(step[0]) < 1e-5 && std::abs(step[3]) < 1e-3 && std::abs(step[4]) < 1e-3 &&
-        std::abs(step[5]) < 1e-3)
-      return;
+    // Only u matters: stop once its step is a hundredth of the smallest bound
+    // the tests meet (~0.01 px), whatever the shape's flat directions do.
+    if (it >= 1 && std::abs(step[0]) < kFitStopPx) return;
   }
 }
 

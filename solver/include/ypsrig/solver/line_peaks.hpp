@@ -25,9 +25,11 @@
 //                  maximum-likelihood position for a line of that family,
 //                  within 1.05x the Cramér–Rao bound of the renderer's shapes,
 //                  static (every emitter width, defocus and SNR 20..200 of
-//                  tests/unit/lines) and smeared up to kMaxSmearPx. Cost: a
-//                  few hundred µs per line (bench/bench_lines.cpp). See
-//                  tests/unit/lines/ for the measurements behind the choice.
+//                  tests/unit/lines) and smeared up to kMaxSmearPx. Cost:
+//                  ~130 µs per static line, ~330 µs smeared by 20 px (the
+//                  fit's erf calls; bench/bench_lines.cpp, 2.4 GHz core)
+//                  against ~5 µs for kCentroid. See tests/unit/lines/ for the
+//                  measurements behind the choice.
 //
 // Verdicts (PeakStatus), in order of precedence: kNone (nothing above
 // detect_snr), kClipped (the image runs off a CCD end), kSaturated (>= 2
