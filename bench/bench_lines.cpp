@@ -6,10 +6,10 @@
 // Run: build/bench/bench_lines [--benchmark_filter=Gaussian|Render]
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <boost/random/lagged_fibonacci.hpp>
 #include <boost/random/normal_distribution.hpp>
 #include <boost/random/taus88.hpp>
-#include <algorithm>
 #include <cmath>
 #include <ext/random>
 #include <random>
@@ -174,8 +174,12 @@ void BM_ProcessSmearedLine(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_ProcessSmearedLine)->ArgName("smear_px")->Arg(0)->Arg(5)->Arg(20)->Unit(
-    benchmark::kMicrosecond);
+BENCHMARK(BM_ProcessSmearedLine)
+    ->ArgName("smear_px")
+    ->Arg(0)
+    ->Arg(5)
+    ->Arg(20)
+    ->Unit(benchmark::kMicrosecond);
 
 // The smeared renderer (closed form, point by point) against the static one.
 void BM_RenderSmearedProfile(benchmark::State& state) {
@@ -186,8 +190,12 @@ void BM_RenderSmearedProfile(benchmark::State& state) {
     benchmark::DoNotOptimize(e.data());
   }
 }
-BENCHMARK(BM_RenderSmearedProfile)->ArgName("smear_px")->Arg(0)->Arg(5)->Arg(20)->Unit(
-    benchmark::kMicrosecond);
+BENCHMARK(BM_RenderSmearedProfile)
+    ->ArgName("smear_px")
+    ->Arg(0)
+    ->Arg(5)
+    ->Arg(20)
+    ->Unit(benchmark::kMicrosecond);
 
 // The renderer (simulator cost per unit line).
 void BM_RenderLine(benchmark::State& state) {

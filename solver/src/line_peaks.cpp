@@ -236,8 +236,8 @@ constexpr double kFreeSecondBoxEdges = 6.0;  // wider windows keep the matched f
 // free_w / free_l false: w / l stay as given (a narrow line, whose box
 // widths the data cannot tell from the Gaussian's: a free parameter there is
 // a flat direction that noise wanders along).
-void fit_profile(std::span<const float> sig, int lo, int hi, double noise, double gain,
-                 bool free_w, bool free_l, ProfileFit& p) {
+void fit_profile(std::span<const float> sig, int lo, int hi, double noise, double gain, bool free_w,
+                 bool free_l, ProfileFit& p) {
   const int m = hi - lo + 1;
   if (m < 8 || m > kMaxFitPx) return;
   constexpr double kH = 1e-4;  // px: forward differences
@@ -490,11 +490,10 @@ PeakResult find_peak_in(std::span<const float> s, const Blocks& bl, const PeakOp
         double peak_frac = 0;
         for (int j = static_cast<int>(std::floor(res.u_px)) - 1;
              j <= static_cast<int>(std::floor(res.u_px)) + 2; ++j)
-          peak_frac = std::max(peak_frac,
-                               detail::box_box_gauss_cumulative(j + 0.5 - res.u_px, w0, smear,
-                                                                tp.sigma) -
-                                   detail::box_box_gauss_cumulative(j - 0.5 - res.u_px, w0,
-                                                                    smear, tp.sigma));
+          peak_frac = std::max(
+              peak_frac,
+              detail::box_box_gauss_cumulative(j + 0.5 - res.u_px, w0, smear, tp.sigma) -
+                  detail::box_box_gauss_cumulative(j - 0.5 - res.u_px, w0, smear, tp.sigma));
         fit.A = res.amplitude / std::max(peak_frac, 1e-6);
       }
       fit_profile(s, std::max(0, lo - kFlankPx), std::min(n - 1, hi + kFlankPx), noise,

@@ -48,8 +48,8 @@ Outcome measure(const Case& c, int trials = kTrials) {
   img.electrons = 1;
   std::vector<double> unit(512, 0.0);
   add_line_profile_e(img, unit);
-  img.electrons = c.snr * std::sqrt(pixel_variance_e2(bg, e)) /
-                  *std::max_element(unit.begin(), unit.end());
+  img.electrons =
+      c.snr * std::sqrt(pixel_variance_e2(bg, e)) / *std::max_element(unit.begin(), unit.end());
   Outcome out;
   out.crb = position_crb_px(img, ccd, cond, e);
   std::vector<std::vector<double>> expected;
@@ -78,8 +78,8 @@ Outcome measure(const Case& c, int trials = kTrials) {
   out.std = trials > 0 ? std::sqrt(s2 / trials - mean * mean) : 0.0;
   out.ratio = out.std / out.crb;
   std::cout << c.name << " smear " << c.shape.smear_px << " told " << c.told_smear_px << " snr "
-            << c.snr << ": std " << out.std << " px, crb " << out.crb << " px, ratio "
-            << out.ratio << "\n";
+            << c.snr << ": std " << out.std << " px, crb " << out.crb << " px, ratio " << out.ratio
+            << "\n";
   return out;
 }
 

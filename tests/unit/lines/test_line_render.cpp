@@ -90,10 +90,9 @@ constexpr double kSmearVarianceTolPx2 = 1e-5;
 
 TEST(LineRenderSmear, CentroidStaysAndSecondMomentGrowsByLSquaredOverTwelve) {
   // Focused, defocused, strongly blurred, and a point image without blur.
-  const std::array<LineImage, 4> shapes{LineImage{1800.3, 1e5, 16.2, 3.5, 1.0},
-                                        LineImage{1800.7, 1e5, 2.4, 0.0, 1.0},
-                                        LineImage{1800.1, 1e5, 35.9, 19.2, 1.0},
-                                        LineImage{1800.5, 1e5, 0.0, 0.0, 1.7}};
+  const std::array<LineImage, 4> shapes{
+      LineImage{1800.3, 1e5, 16.2, 3.5, 1.0}, LineImage{1800.7, 1e5, 2.4, 0.0, 1.0},
+      LineImage{1800.1, 1e5, 35.9, 19.2, 1.0}, LineImage{1800.5, 1e5, 0.0, 0.0, 1.7}};
   for (const auto& still : shapes) {
     const ProfileMoments m0 = profile_moments(profile(still));
     for (const double smear : {0.01, 0.5, 3.0, -7.0, 20.0, 60.0}) {
@@ -129,7 +128,8 @@ TEST(LineRenderSmear, ClosedFormMatchesTheMeanOfShiftedStaticProfiles) {
     }
     const double peak = *std::max_element(closed.begin(), closed.end());
     for (std::size_t j = 0; j < closed.size(); ++j)
-      ASSERT_NEAR(closed[j], stepped[j], kSubStepTolRel * peak) << "pixel " << j << " smear " << smear;
+      ASSERT_NEAR(closed[j], stepped[j], kSubStepTolRel * peak)
+          << "pixel " << j << " smear " << smear;
   }
 }
 

@@ -37,10 +37,11 @@
 // kMultiple (another peak outside the chosen one's support, at least
 // second_peak_fraction of its amplitude and above detect_snr), kTooDim
 // (SNR < min_snr), kSmeared (the told |smear_px| > max_smear_px: the line
-// moved too far during the exposure to trust its position), kOk. With several peaks the brightest is chosen: a
-// reflection has lost light at the reflecting surface and is blurred, so the
-// direct image is the brightest; a second lit LED is a procedure fault that
-// the status reports either way. u is computed for every status but kNone.
+// moved too far during the exposure to trust its position), kOk. With
+// several peaks the brightest is chosen: a reflection has lost light at the
+// reflecting surface and is blurred, so the direct image is the brightest; a
+// second lit LED is a procedure fault that the status reports either way. u
+// is computed for every status but kNone.
 //
 // Hot path: process_line / find_peak do not allocate (the caller owns a
 // LineScratch); thread safety: pure functions, one scratch per thread.
@@ -51,8 +52,8 @@
 #include <span>
 #include <vector>
 
-#include "ypsrig/solver/line_render.hpp"
 #include "ypsrig/foundation/result.hpp"
+#include "ypsrig/solver/line_render.hpp"
 #include "ypsrig/solver/unit_model.hpp"
 
 namespace ypsrig::solver {
