@@ -123,6 +123,7 @@ void BM_SmearPrecision(benchmark::State& state) {
   const SmearBench b(smear, snr);
   constexpr int kTrials = 4000;
   PeakOptions opt;
+  opt.profile_fit = true;
   opt.smear_px = told_0 ? 0.0 : smear;
   LineScratch scratch(b.ccd);
   std::vector<std::uint16_t> raw(static_cast<std::size_t>(b.ccd.raw_elements));
@@ -157,6 +158,7 @@ void BM_ProcessSmearedLine(benchmark::State& state) {
   const double smear = static_cast<double>(state.range(0));
   const SmearBench b(smear, 60);
   PeakOptions opt;
+  opt.profile_fit = true;
   opt.smear_px = smear;
   LineScratch scratch(b.ccd);
   std::mt19937_64 rng(7);

@@ -481,6 +481,7 @@ PeakResult find_peak_in(std::span<const float> s, const Blocks& bl, const PeakOp
       Template tp{0.5 * fwhm, edge_sigma};
       if (fwhm < 2.5 * edge_sigma) tp = Template{0.0, std::max(0.5, fwhm / 2.3548)};
       res.u_px = matched_filter(s, u0, tp);
+      if (!opt.profile_fit && opt.smear_px == 0) break;
       // The template's shape refined by the weighted profile fit (the told
       // smear as a second box): the efficient estimate of u.
       const double smear = std::abs(opt.smear_px);

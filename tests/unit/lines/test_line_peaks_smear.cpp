@@ -63,6 +63,7 @@ Outcome measure(const Case& c, int trials = kTrials) {
   LineScratch scratch(ccd);
   std::vector<std::uint16_t> raw(static_cast<std::size_t>(ccd.raw_elements));
   PeakOptions opt;
+  opt.profile_fit = true;
   opt.smear_px = c.told_smear_px;
   double s1 = 0, s2 = 0;
   for (int i = 0; i < trials; ++i) {
@@ -138,6 +139,7 @@ TEST(LinePeaksSmear, LineSmearedBeyondTheMaximumIsFlagged) {
   render_raw_line_from_expected(expected, ccd, cond, e, rng, raw);
   LineScratch scratch(ccd);
   PeakOptions opt;
+  opt.profile_fit = true;
   opt.smear_px = 30.0;
   const auto flagged = process_line(raw, ccd, {}, opt, scratch).value();
   EXPECT_EQ(flagged.status, PeakStatus::kSmeared) << to_string(flagged.status);

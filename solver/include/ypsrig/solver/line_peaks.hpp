@@ -16,8 +16,9 @@
 //                  a box of the measured width convolved with a Gaussian of
 //                  the measured edge sharpness (a Gaussian for narrow lines),
 //                  pixel-integrated; the correlation peak is found by Newton
-//                  iterations on its derivative. That start is then refined
-//                  by a weighted least-squares fit of the template's family
+//                  iterations on its derivative (~5 µs a line). With
+//                  PeakOptions::profile_fit, or a told smear_px != 0, that
+//                  start is then refined by a weighted least-squares fit of the template's family
 //                  box(w) * box(l) * Gaussian(s) (a trapezoid with Gaussian
 //                  edges; l starts at the told smear_px) with position,
 //                  amplitude, background and shape free, each pixel weighted
@@ -94,6 +95,12 @@ struct PeakOptions {
   // width. Told 0 on a smeared line, the fit's free width absorbs the smear
   // (see kMaxSmearPx).
   double smear_px = 0;
+  // kMatchedFilter: refine by the weighted profile fit even when smear_px is
+  // 0 (within 1.05x the Cramér–Rao bound on every static shape of
+  // tests/unit/lines, against up to 1.17x without; ~25x the cost). Off by
+  // default: the rig's capture path keeps the fast filter (issue 19's
+  // throughput); a told smear turns the fit on by itself.
+  bool profile_fit = false;
   // |smear_px| above this: kSmeared. Default kMaxSmearPx, the longest smear
   // at which the precision is validated.
   double max_smear_px = kMaxSmearPx;
