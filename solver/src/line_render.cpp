@@ -88,6 +88,28 @@ Error bad(const std::string& where, const std::string& message) {
   return Error{ErrorCode::kInvalidArgument, message, false, {}, where};
 }
 
+// Gauss–Chebyshev (second kind) nodes for a semi-ellipse of half-width re
+// (px), spaced well below the smoothing width sqrt(sigma² + b²/12) so the
+// quadrature ripple is negligible: node k = 1..count sits at u + re·cos(θ_k)
+// with weight sin²θ_k / wsum. A smear box does not count in the spacing: its
+// sharp ends do not smooth the ripple, only the Gaussian and blur do.
+struct EllipseNodes {
+  int count = 1;
+  double wsum = 0;
+  double angle(int k) const { return k * std::numbers::pi / (count + 1); }
+};
+
+EllipseNodes ellipse_nodes(double re, double sigma, double b) {
+  EllipseNodes q;
+  const double smooth = std::sqrt(sigma * sigma + b * b / 12.0);
+  q.count = re > 0 ? std::clamp(static_cast<int>(std::ceil(4.0 * re / smooth)) + 1, 1, 512) : 1;
+  for (int k = 1; k <= q.count; ++k) {
+    const double s = std::sin(q.angle(k));
+    q.wsum += s * s;
+  }
+  return q;
+}
+
 }  // namespace
 
 Result<void> validate_render_inputs(const CcdGeometry& ccd, const RenderConditions& c,
@@ -175,22 +197,12 @@ void add_smeared_profile_e(const LineImage& img, std::span<double> out) {
   const int lo = std::max(0, static_cast<int>(std::floor(img.u_px - reach)));
   const int hi = std::min(n - 1, static_cast<int>(std::ceil(img.u_px + reach)));
   if (lo > hi) return;
-  // The node spacing of the static path: the smear box's sharp ends do not
-  // smooth the quadrature's ripple (only the Gaussian does), so it does not
-  // count here.
-  const double smooth = std::sqrt(sigma * sigma + b * b / 12.0);
-  const int nodes =
-      re > 0 ? std::clamp(static_cast<int>(std::ceil(4.0 * re / smooth)) + 1, 1, 512) : 1;
-  double wsum = 0;
-  for (int k = 1; k <= nodes; ++k) {
-    const double s = std::sin(k * std::numbers::pi / (nodes + 1));
-    wsum += s * s;
-  }
+  const EllipseNodes q = ellipse_nodes(re, sigma, b);
   // A blur below 1e-4 px is dropped, as on the static path.
   auto cumulative = [&](double x) { return detail::box_box_gauss_cumulative(x, b, l, sigma); };
-  for (int k = 1; k <= nodes; ++k) {
-    const double ang = k * std::numbers::pi / (nodes + 1);
-    const double w = std::sin(ang) * std::sin(ang) / wsum * img.electrons;
+  for (int k = 1; k <= q.count; ++k) {
+    const double ang = q.angle(k);
+    const double w = std::sin(ang) * std::sin(ang) / q.wsum * img.electrons;
     const double centre = img.u_px + (re > 0 ? re * std::cos(ang) : 0.0);
     const int jlo = std::max(lo, static_cast<int>(std::floor(centre - kernel_reach)));
     const int jhi = std::min(hi, static_cast<int>(std::ceil(centre + kernel_reach)));
@@ -220,20 +232,11 @@ void add_line_profile_e(const LineImage& img, std::span<double> out) {
   const int lo = std::max(0, static_cast<int>(std::floor(img.u_px - reach)));
   const int hi = std::min(n - 1, static_cast<int>(std::ceil(img.u_px + reach)));
   if (lo > hi) return;
-  // Gauss–Chebyshev (second kind) nodes for the semi-ellipse, spaced well
-  // below the smoothing width so the quadrature ripple is negligible.
-  const double smooth = std::sqrt(sigma * sigma + b * b / 12.0);
-  const int nodes =
-      re > 0 ? std::clamp(static_cast<int>(std::ceil(4.0 * re / smooth)) + 1, 1, 512) : 1;
-  double wsum = 0;
-  for (int k = 1; k <= nodes; ++k) {
-    const double s = std::sin(k * std::numbers::pi / (nodes + 1));
-    wsum += s * s;
-  }
+  const EllipseNodes q = ellipse_nodes(re, sigma, b);
   const bool tiny_blur = b < 1e-4;
-  for (int k = 1; k <= nodes; ++k) {
-    const double ang = k * std::numbers::pi / (nodes + 1);
-    const double w = std::sin(ang) * std::sin(ang) / wsum * img.electrons;
+  for (int k = 1; k <= q.count; ++k) {
+    const double ang = q.angle(k);
+    const double w = std::sin(ang) * std::sin(ang) / q.wsum * img.electrons;
     const double centre = img.u_px + (re > 0 ? re * std::cos(ang) : 0.0);
     // Beyond kernel_reach on either side this node's kernel is 0 (1) to
     // within 1e-9: only the pixels inside it change.

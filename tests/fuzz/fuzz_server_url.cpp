@@ -16,10 +16,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     return 0;
   }
   const auto& pw = u->password;
-  // Only a password that cannot appear by itself in the parts that are shown
-  // (e.g. host "db.xsecret:543" and port for password "secret:543").
-  const std::string shown =
-      u->user + "@" + u->host + ":" + std::to_string(u->port) + "/" + u->dbname;
+  // Only a password that cannot appear by itself in what is shown: the parts
+  // and the fixed text around them (e.g. host "db.xsecret:543" and port for
+  // password "secret:543", or password "stgresq" inside the scheme).
+  const std::string shown = "postgresql://" + u->user + "@" + u->host + ":" +
+                            std::to_string(u->port) + "/" + u->dbname + "?host=";
   const bool distinct = pw.size() >= 6 && shown.find(pw) == std::string::npos;
   if (distinct) {
     bool in_params = false;

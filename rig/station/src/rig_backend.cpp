@@ -40,25 +40,22 @@ std::string prompt_pattern(const std::vector<rig::procedure::Step>& steps, const
   return "";
 }
 
+// The operator's words where they say more than the engine's token
+// (to_string(ActivityKind)): the pose, the LED.
 std::string activity_text(const rig::ActivityEvent& a) {
   using rig::engine::ActivityKind;
   switch (a.kind) {
-    case ActivityKind::kHoming:
-      return "homing";
     case ActivityKind::kMoving:
-      return a.pose > 0 ? "moving to pose " + std::to_string(a.pose) : "moving";
+      if (a.pose > 0) return "moving to pose " + std::to_string(a.pose);
+      break;
     case ActivityKind::kCapturingDark:
       return "capturing";
     case ActivityKind::kFlashing:
       return a.led_name.empty() ? "LED " + std::to_string(a.led + 1) : "LED " + a.led_name;
-    case ActivityKind::kSolving:
-      return "solving";
-    case ActivityKind::kWaiting:
-      return "waiting";
-    case ActivityKind::kPrompt:
-      return "prompt";
+    default:
+      break;
   }
-  return "idle";
+  return rig::engine::to_string(a.kind);
 }
 
 // RunSession's events as the station's.
