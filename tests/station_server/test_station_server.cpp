@@ -29,10 +29,13 @@ namespace websocket = beast::websocket;
 namespace net = boost::asio;
 
 // A WebSocket viewer of /api/events: a thread reads every message until the
-// server closes or close() is called.
+// server closes or close() is called. A Beast stream takes no read and write
+// from two threads at once, so a viewer that sends is made with reading off
+// and starts its reader only after its last send().
 class Viewer {
  public:
-  explicit Viewer(unsigned short port, const std::string& origin = "") : ws_(ioc_) {
+  explicit Viewer(unsigned short port, const std::string& origin = "", bool reading = true)
+      : ws_(ioc_) {
     net::ip::tcp::endpoint ep(net::ip::make_address("127.0.0.1"), port);
     beast::get_lowest_layer(ws_).connect(ep);
     const std::string host = "127.0.0.1:" + std::to_string(port);
@@ -42,11 +45,14 @@ class Viewer {
     beast::error_code ec;
     ws_.handshake(host, "/api/events", ec);
     accepted_ = !ec;
-    if (accepted_) reader_ = std::thread([this] { read(); });
+    if (reading) start_reading();
   }
   ~Viewer() { close(); }
 
   bool accepted() const { return accepted_; }
+  void start_reading() {
+    if (accepted_ && !reader_.joinable()) reader_ = std::thread([this] { read(); });
+  }
   // Waits until a state message satisfies `pred`; returns that state.
   template <typename Pred>
   std::optional<json> wait_for(Pred pred) {
@@ -66,7 +72,7 @@ class Viewer {
     std::lock_guard lock(mutex_);
     return messages_.size();
   }
-  // Sends `bytes` as one text message.
+  // Sends `bytes` as one text message (only before start_reading()).
   beast::error_code send(const std::string& bytes) {
     beast::error_code ec;
     ws_.write(net::buffer(bytes), ec);
@@ -502,11 +508,14 @@ TEST_F(StationServer, ViewersGetTheCurrentStateAndEveryChange) {
     EXPECT_EQ((*end)["verdict"]["outcome"], "PASS");
   }
   // What a viewer sends is ignored ...
-  EXPECT_FALSE(first.send("hello"));
+  Viewer talker(port_, "", /*reading=*/false);
+  ASSERT_TRUE(talker.accepted());
+  EXPECT_FALSE(talker.send("hello"));
   EXPECT_EQ(state()["busy"], false);
   // ... and a message over the limit closes it.
-  (void)first.send(std::string(8 * 1024, 'x'));
-  EXPECT_TRUE(first.ended());
+  (void)talker.send(std::string(8 * 1024, 'x'));
+  talker.start_reading();
+  EXPECT_TRUE(talker.ended());
 }
 
 TEST_F(StationServer, ChangesAreCoalesced) {

@@ -43,6 +43,9 @@ struct EmulatedUsbBus::Device {
   std::deque<Urb> waiting;  // bulk IN URBs with no data yet (NAK)
   std::deque<Urb> done;     // completed, to be reaped in order
   mutable std::mutex mu;    // counters only: the lists live on umockdev's worker thread
+  // Held by the worker for each whole ioctl and by ~EmulatedUsbBus before it
+  // releases the lists: the hand-over of the lists to the main thread.
+  std::mutex io_mu;
   UrbCounters counters;
 
   void complete(Urb u, int status, std::size_t actual) {
@@ -218,7 +221,9 @@ struct EmulatedUsbBus::Device {
   }
 
   static gboolean on_ioctl(UMockdevIoctlBase*, UMockdevIoctlClient* client, gpointer self) {
-    return static_cast<Device*>(self)->handle(client);
+    auto* d = static_cast<Device*>(self);
+    std::lock_guard lock(d->io_mu);
+    return d->handle(client);
   }
 };
 
@@ -246,6 +251,7 @@ EmulatedUsbBus::~EmulatedUsbBus() {
     umockdev_testbed_detach_ioctl(impl_->testbed, d->devnode.c_str(), nullptr);
   }
   for (auto& d : impl_->devices) {
+    std::lock_guard lock(d->io_mu);
     for (auto& u : d->waiting) release(u);
     for (auto& u : d->done) release(u);
     g_object_unref(d->handler);
