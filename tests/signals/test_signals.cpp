@@ -129,14 +129,7 @@ class Signals : public ::testing::Test {
                                  (dir_ / "events").string()},
         dir_ / "serve.out");
     static const std::regex re("listening on 127\\.0\\.0\\.1:([0-9]+)");
-    const auto end = Clock::now() + 10s;
-    while (Clock::now() < end) {
-      std::smatch m;
-      const std::string out = ypsrig::testing::slurp(dir_ / "serve.out");
-      if (std::regex_search(out, m, re)) return std::stoi(m[1]);
-      std::this_thread::sleep_for(10ms);
-    }
-    return 0;
+    return ypsrig::testing::wait_for_number(dir_ / "serve.out", re, 10s);
   }
 
   // The pose (1-based) whose move or capture the signal interrupts.

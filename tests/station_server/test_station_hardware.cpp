@@ -56,14 +56,7 @@ std::string rig_text(int port) {
 
 // The first `re` group in the file, once it appears (0 after kPatience).
 int wait_for_port(const fs::path& file, const std::regex& re) {
-  const auto end = Clock::now() + kPatience;
-  while (Clock::now() < end) {
-    std::smatch m;
-    const std::string out = ypsrig::testing::slurp(file);
-    if (std::regex_search(out, m, re)) return std::stoi(m[1]);
-    std::this_thread::sleep_for(10ms);
-  }
-  return 0;
+  return ypsrig::testing::wait_for_number(file, re, kPatience);
 }
 
 // How many `kind` lines (with `value`) sim serve's --events file has.

@@ -5,11 +5,14 @@
 #include <sys/wait.h>
 
 #include <array>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <string>
+#include <thread>
 
 namespace ypsrig::testing {
 
@@ -40,6 +43,20 @@ inline std::string slurp(const std::filesystem::path& p) {
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+// The first group of `re` in `file` (a child's output, read again every
+// 10 ms) as a number, e.g. the port a server printed; 0 after `patience`.
+inline int wait_for_number(const std::filesystem::path& file, const std::regex& re,
+                           std::chrono::milliseconds patience) {
+  const auto end = std::chrono::steady_clock::now() + patience;
+  while (std::chrono::steady_clock::now() < end) {
+    std::smatch m;
+    const std::string out = slurp(file);
+    if (std::regex_search(out, m, re)) return std::stoi(m[1]);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return 0;
 }
 
 }  // namespace ypsrig::testing
