@@ -48,8 +48,8 @@ std::vector<rig::ConfigError> validate_file(const std::string& path, std::ostrea
         auto res = rig::parse_rig_all(doc, dir);
         const auto& r = res.rig;
         if (res.errors.empty())
-          out << path << ": ok (rig '" << r.name << "': stage " << r.stage.driver << ", leds "
-              << r.leds.driver << ", ccd " << r.ccd.driver << ")\n";
+          out << path << ": ok (rig '" << r.name << "': stage " << rig::to_string(r.stage.kind) << ", leds "
+              << rig::to_string(r.leds.kind) << ", ccd " << rig::to_string(r.ccd.kind) << ")\n";
         return res.errors;
       }
       case rig::FileKind::kSensor: {

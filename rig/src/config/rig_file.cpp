@@ -189,7 +189,6 @@ StageDescription parse_stage(const YamlNode& n) {
   n.expect_map();
   StageDescription s;
   s.kind = parse_driver(n, kStageDrivers);
-  s.driver = to_string(s.kind);
   s.node = n;
   if (s.kind == DriverKind::kSim)
     n.expect_keys({"driver", "axes", "soft_limits", "travel", "dynamics", "kinematic_errors",
@@ -268,7 +267,6 @@ LedsDescription parse_leds(const YamlNode& n, const std::string& base_dir) {
   n.expect_map();
   LedsDescription d;
   d.kind = parse_driver(n, kLedDrivers);
-  d.driver = to_string(d.kind);
   d.node = n;
   if (d.kind == DriverKind::kSim) n.expect_keys({"driver", "positions", "faults"});
   const YamlNode pos = n.at("positions");
@@ -378,7 +376,6 @@ CcdDescription parse_ccd_device(const YamlNode& n) {
   n.expect_map();
   CcdDescription d;
   d.kind = parse_driver(n, kCcdDrivers);
-  d.driver = to_string(d.kind);
   d.node = n;
   if (d.kind == DriverKind::kSim) d.sim_optics = parse_optics(n);
   return d;

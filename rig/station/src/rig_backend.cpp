@@ -150,7 +150,8 @@ void RigBackend::probe_devices() {
     auto devices = rig::build_rig(desc);
     const std::pair<const char*, drivers::Device*> all[] = {
         {"stage", devices.stage.get()}, {"leds", devices.leds.get()}, {"ccd", devices.ccd.get()}};
-    const std::string drivers[] = {desc.stage.driver, desc.leds.driver, desc.ccd.driver};
+    const std::string drivers[] = {rig::to_string(desc.stage.kind), rig::to_string(desc.leds.kind),
+                                   rig::to_string(desc.ccd.kind)};
     for (std::size_t i = 0; i < 3; ++i) {
       auto r = all[i].second->configure();
       status.push_back(

@@ -22,7 +22,7 @@ constexpr double kConversionTol = 1e-12;
 TEST(RigFile, SimRigLoadsCompletely) {
   const RigDescription r = load_rig_file(kRigs + "/sim.yaml");
   EXPECT_EQ(r.name, "sim-paper-prototype");
-  EXPECT_EQ(r.stage.driver, "sim");
+  EXPECT_STREQ(to_string(r.stage.kind), "sim");
   ASSERT_EQ(r.stage.axes.size(), 4u);
   EXPECT_EQ(r.stage.axes[3], AxisKind::kYaw);
   ASSERT_TRUE(r.stage.soft_limits.range[AxisKind::kYaw]);
@@ -308,9 +308,9 @@ TEST(RigFile, DriverKindsAreParsedOnce) {
 TEST(RigFactory, ShippedHardwareExampleBuildsWithoutIo) {
   const auto rig =
       load_rig_file(std::string(YPSRIG_SOURCE_DIR) + "/fixtures/rigs/example-hardware.yaml");
-  EXPECT_EQ(rig.stage.driver, "modbus");
-  EXPECT_EQ(rig.leds.driver, "modbus");
-  EXPECT_EQ(rig.ccd.driver, "usb");
+  EXPECT_STREQ(to_string(rig.stage.kind), "modbus");
+  EXPECT_STREQ(to_string(rig.leds.kind), "modbus");
+  EXPECT_STREQ(to_string(rig.ccd.kind), "usb");
   EXPECT_FALSE(rig.any_sim());
   auto devices = build_rig(rig);
   EXPECT_NE(devices.stage, nullptr);

@@ -34,7 +34,6 @@ const char* to_string(DriverKind k);  // "sim", "modbus", "usb" (as in the rig f
 
 struct StageDescription {
   DriverKind kind = DriverKind::kSim;   // kSim | kModbus
-  std::string driver;                   // the file's spelling of `kind`, for messages
   std::vector<drivers::AxisKind> axes;  // kinematic order
   drivers::SoftLimits soft_limits;      // mm / rad; one range per axis (required)
   // kind == kSim: dynamics, travel, TRUE geometry errors, power-on and home.
@@ -53,14 +52,12 @@ struct LedDescription {
 
 struct LedsDescription {
   DriverKind kind = DriverKind::kSim;  // kSim | kModbus
-  std::string driver;                  // the file's spelling of `kind`
   std::vector<LedDescription> leds;  // index = LedBank index
   std::optional<YamlNode> node;
 };
 
 struct CcdDescription {
   DriverKind kind = DriverKind::kSim;                 // kSim | kUsb
-  std::string driver;                                 // the file's spelling of `kind`
   std::optional<drivers::sim::SimOptics> sim_optics;  // kind == kSim
   std::optional<YamlNode> node;
 };
