@@ -218,8 +218,8 @@ std::string to_html(const Record& r) {
     o << "<h2>Log</h2><table><tr><th>Time</th><th>Level</th><th>Source</th><th>Message</th></tr>";
     for (const auto& l : r.log_records)
       o << "<tr><td>" << iso_utc(l.timestamp_millis) << "</td><td class=\"" << level_class(l.level)
-        << "\">" << esc(l.level) << "</td><td>" << esc(l.logger) << "</td><td>" << esc(l.message)
-        << "</td></tr>";
+        << "\">" << to_string(l.level) << "</td><td>" << esc(l.logger) << "</td><td>"
+        << esc(l.message) << "</td></tr>";
     o << "</table>\n";
   }
   o << "</body></html>\n";

@@ -77,7 +77,7 @@ std::vector<Band> depth_bands(const Record& r, const std::vector<Sample>& s);
 
 // The limits with the marginal band: "[0, 3]; marginal above 2.8".
 std::string limits_text(const Limits& l);
-const char* level_class(const std::string& level);
+const char* level_class(LogLevel level);
 // The calibration in use at the start of the run, beside the verdict.
 void calibration_block(std::ostringstream& o, const Record& r);
 // Every sensor model and X/Y the run measured with, in the order they took effect.

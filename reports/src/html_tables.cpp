@@ -47,8 +47,8 @@ std::string limits_text(const Limits& l) {
   return s;
 }
 
-const char* level_class(const std::string& level) {
-  return level == "ERROR" ? "error" : level == "WARNING" ? "marg" : "";
+const char* level_class(LogLevel level) {
+  return level == LogLevel::kError ? "error" : level == LogLevel::kWarning ? "marg" : "";
 }
 
 // The calibration in use at the start of the run, beside the verdict.

@@ -32,28 +32,37 @@ J arr(const std::array<double, N>& a) {
 }
 
 // OpenHTF's log records carry Python logging's numeric levels.
-int log_level_number(const std::string& level) {
-  if (level == "DEBUG") return 10;
-  if (level == "INFO") return 20;
-  if (level == "WARNING") return 30;
-  if (level == "ERROR") return 40;
-  if (level == "CRITICAL") return 50;
+int log_level_number(LogLevel level) {
+  switch (level) {
+    case LogLevel::kNotSet:
+      return 0;
+    case LogLevel::kDebug:
+      return 10;
+    case LogLevel::kInfo:
+      return 20;
+    case LogLevel::kWarning:
+      return 30;
+    case LogLevel::kError:
+      return 40;
+    case LogLevel::kCritical:
+      return 50;
+  }
   return 0;
 }
-std::string log_level_name(int level) {
+LogLevel log_level_of_number(std::int64_t level) {
   switch (level) {
     case 10:
-      return "DEBUG";
+      return LogLevel::kDebug;
     case 20:
-      return "INFO";
+      return LogLevel::kInfo;
     case 30:
-      return "WARNING";
+      return LogLevel::kWarning;
     case 40:
-      return "ERROR";
+      return LogLevel::kError;
     case 50:
-      return "CRITICAL";
+      return LogLevel::kCritical;
     default:
-      return "NOTSET";
+      return LogLevel::kNotSet;
   }
 }
 
@@ -341,11 +350,16 @@ struct Reader {
     return j.get<bool>();
   }
   Outcome outcome() const {
-    try {
-      return outcome_from_string(str());
-    } catch (const std::invalid_argument&) {
-      bad("PASS, FAIL, ERROR, ABORTED, TIMEOUT, RUNNING, SKIP or UNSET");
-    }
+    const auto o = j.is_string() ? parse_outcome(j.get<std::string>()) : std::nullopt;
+    if (!o) bad("PASS, FAIL, ERROR, ABORTED, TIMEOUT, RUNNING, SKIP or UNSET");
+    return *o;
+  }
+  // OpenHTF's number, or the level's name.
+  LogLevel log_level() const {
+    if (!j.is_string()) return log_level_of_number(integer());
+    const auto l = parse_log_level(j.get<std::string>());
+    if (!l) bad("a log level number or NOTSET, DEBUG, INFO, WARNING, ERROR or CRITICAL");
+    return *l;
   }
   template <std::size_t N>
   std::array<double, N> numbers() const {
@@ -416,7 +430,7 @@ PoseSample read_pose(const Reader& r) {
     const auto o = obs.at(i);
     p.observations.push_back({static_cast<int>(o.at("led").integer()),
                               static_cast<int>(o.at("unit").integer()), o.at("u_px").number(),
-                              o.at("residual_px").number(), o.at("status").str()});
+                              o.at("status").str(), o.at("residual_px").number()});
   }
   return p;
 }
@@ -623,10 +637,8 @@ Record from_json(const std::string& text) {
   const auto lg = r.at("log_records");
   for (std::size_t i = 0; i < lg.size(); ++i) {
     const auto l = lg.at(i);
-    const auto level = l.at("level");
-    rec.log_records.push_back(
-        {level.j.is_string() ? level.str() : log_level_name(static_cast<int>(level.integer())),
-         l.at("logger_name").str(), l.at("message").str(), l.at("timestamp_millis").integer()});
+    rec.log_records.push_back({l.at("level").log_level(), l.at("logger_name").str(),
+                               l.at("message").str(), l.at("timestamp_millis").integer()});
   }
   const auto leds = x.at("leds_world_mm");
   for (std::size_t i = 0; i < leds.size(); ++i)

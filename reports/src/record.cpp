@@ -19,36 +19,6 @@ namespace {
 constexpr double kDepthBandMm = 50.0;
 }  // namespace
 
-const char* to_string(Outcome o) {
-  switch (o) {
-    case Outcome::kPass:
-      return "PASS";
-    case Outcome::kFail:
-      return "FAIL";
-    case Outcome::kError:
-      return "ERROR";
-    case Outcome::kAborted:
-      return "ABORTED";
-    case Outcome::kTimeout:
-      return "TIMEOUT";
-    case Outcome::kRunning:
-      return "RUNNING";
-    case Outcome::kSkip:
-      return "SKIP";
-    case Outcome::kUnset:
-      return "UNSET";
-  }
-  return "UNSET";
-}
-
-Outcome outcome_from_string(const std::string& s) {
-  for (Outcome o : {Outcome::kPass, Outcome::kFail, Outcome::kError, Outcome::kAborted,
-                    Outcome::kTimeout, Outcome::kRunning, Outcome::kSkip, Outcome::kUnset})
-    if (s == to_string(o)) return o;
-  throw std::invalid_argument(
-      "outcome '" + s + "': expected PASS, FAIL, ERROR, ABORTED, TIMEOUT, RUNNING, SKIP or UNSET");
-}
-
 Unit unit_for(const std::string& suffix) {
   // UNECE Recommendation 20 codes (the ones OpenHTF's units module uses).
   static const std::map<std::string, std::pair<std::string, std::string>> kUnits = {

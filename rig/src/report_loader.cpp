@@ -1,6 +1,6 @@
+#include "ypsrig/rig/report_loader.hpp"
 #include "ypsrig/foundation/digest.hpp"
 #include "ypsrig/foundation/utc.hpp"
-#include "ypsrig/rig/report_loader.hpp"
 
 #include <cmath>
 #include <filesystem>
@@ -131,22 +131,6 @@ std::string logger_of(const std::string& step) {
 
 }  // namespace
 
-reports::Outcome to_report_outcome(journal::Outcome o) {
-  switch (o) {
-    case journal::Outcome::kPass:
-      return reports::Outcome::kPass;
-    case journal::Outcome::kFail:
-      return reports::Outcome::kFail;
-    case journal::Outcome::kError:
-      return reports::Outcome::kError;
-    case journal::Outcome::kAborted:
-      return reports::Outcome::kAborted;
-    case journal::Outcome::kRunning:
-      return reports::Outcome::kRunning;
-  }
-  return reports::Outcome::kUnset;
-}
-
 Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
                                     const RecordLoadOptions& options) {
   auto summary = j.run(run);
@@ -172,7 +156,7 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
   r.station_id = id.station;
   r.start_time_millis = ypsrig::parse_iso_utc(id.started_utc).value_or(0);
   r.end_time_millis = ypsrig::parse_iso_utc(summary->finished_utc).value_or(r.start_time_millis);
-  r.outcome = to_report_outcome(summary->outcome);
+  r.outcome = summary->outcome;
   if (!summary->message.empty())
     r.outcome_details.push_back({reports::to_string(r.outcome), summary->message});
   r.metadata = {{"run_id", std::to_string(run)},
@@ -271,7 +255,7 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
         r.sensor_units = unit_infos(f, false);
         in_use.push_back({0, rig.sensor});
         r.log_records.push_back(
-            {"WARNING", "ypsrig.report",
+            {reports::LogLevel::kWarning, "ypsrig.report",
              "journal version 1: groups, LEDs and the sensor model are read from the procedure "
              "and rig files now (the nominal sensor" +
                  std::string(!id.sensor_sha256.empty() &&
@@ -281,7 +265,7 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
                  "), not from the run",
              r.end_time_millis});
       } catch (const std::exception& e) {
-        r.log_records.push_back({"WARNING", "ypsrig.report",
+        r.log_records.push_back({reports::LogLevel::kWarning, "ypsrig.report",
                                  std::string("rig file not loaded: ") + e.what(),
                                  r.end_time_millis});
       }
@@ -302,7 +286,7 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
     p.kind = s.kind;
     p.group = !s.group.empty() ? s.group : groups.contains(s.step) ? groups[s.step] : "";
     p.attempt = s.attempt;
-    p.outcome = timed_out(s) ? reports::Outcome::kTimeout : to_report_outcome(s.outcome);
+    p.outcome = timed_out(s) ? reports::Outcome::kTimeout : s.outcome;
     if (p.outcome == reports::Outcome::kTimeout && r.outcome == reports::Outcome::kError)
       r.outcome = reports::Outcome::kTimeout;  // OpenHTF: the test timed out
     p.message = s.message;
@@ -328,7 +312,7 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
       out.units = reports::unit_for(m.unit);
       out.limits = {m.min, m.max, m.equals, m.tolerance, m.marginal_band};
       out.statistic = m.statistic;
-      out.outcome = to_report_outcome(m.outcome);
+      out.outcome = m.outcome;
       out.marginal = m.marginal;
       out.retry_count = m.attempt - 1;
       if (m.uncertainty) {
@@ -354,8 +338,7 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
       q.t_ns = ps.t_ns;
       q.position_uncertainty_mm = ps.position_uncertainty_mm;
       q.rotation_uncertainty_rad = ps.attitude_uncertainty_rad;
-      for (const auto& o : ps.observations)
-        q.observations.push_back({o.led, o.unit, o.u_px, kNaN, o.status});
+      q.observations = ps.observations;
       // The model in use at this pose: the last one recorded before it.
       const ModelInUse* model = nullptr;
       for (const auto& m : in_use)

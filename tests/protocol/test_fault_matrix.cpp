@@ -372,7 +372,8 @@ TEST_P(ModbusLateReplyAtTheMapsTimeout, RunPassesAndTheRecoveredFaultIsLogged) {
   auto logs = journal_->logs(r.id);
   ASSERT_TRUE(logs) << logs.error().describe();
   const auto recovered = std::count_if(logs->begin(), logs->end(), [](const journal::LogRecord& l) {
-    return l.level == "WARNING" && l.message.find("recovered fault") != std::string::npos &&
+    return l.level == journal::LogLevel::kWarning &&
+           l.message.find("recovered fault") != std::string::npos &&
            l.message.find("no reply within 500 ms") != std::string::npos;
   });
   EXPECT_EQ(recovered, 1) << "the recovered fault is not in the run's log";

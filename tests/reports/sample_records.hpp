@@ -53,7 +53,7 @@ inline Phase measure_phase(const std::string& name, int attempt, double error_sc
         s.t_ns = t0_ns + s.index * 250000000;
         for (int led = 0; led < 4; ++led)
           for (int unit = 0; unit < 3; ++unit)
-            s.observations.push_back({led, unit, 1800 + 400 * uniform(g), 0.05 * uniform(g), "ok"});
+            s.observations.push_back({led, unit, 1800 + 400 * uniform(g), "ok", 0.05 * uniform(g)});
         worst = std::max(worst, s.position_error_norm_mm());
         sq += s.position_error_norm_mm() * s.position_error_norm_mm();
         p.poses.push_back(s);
@@ -168,12 +168,12 @@ inline Record sample_record(Kind kind) {
     p.end_time_millis = r.start_time_millis + p.end_ns / 1000000;
     p.wall_time_estimated = true;
   }
-  r.log_records = {
-      {"INFO", "ypsrig.phase.serial", "prompt 'serial': answer 'YPS-0002'", r.start_time_millis},
-      {"WARNING", "ypsrig.phase.accuracy", "retrying accuracy in 1 s (attempt 2 of 2)",
-       r.start_time_millis + 8000},
-      {"INFO", "ypsrig.run", std::string("run finished: ") + to_string(r.outcome),
-       r.end_time_millis}};
+  r.log_records = {{LogLevel::kInfo, "ypsrig.phase.serial", "prompt 'serial': answer 'YPS-0002'",
+                    r.start_time_millis},
+                   {LogLevel::kWarning, "ypsrig.phase.accuracy",
+                    "retrying accuracy in 1 s (attempt 2 of 2)", r.start_time_millis + 8000},
+                   {LogLevel::kInfo, "ypsrig.run",
+                    std::string("run finished: ") + to_string(r.outcome), r.end_time_millis}};
   return r;
 }
 

@@ -97,7 +97,8 @@ Result<std::vector<double>> HardwareExecutor::execute(StepContext& ctx) {
        {static_cast<drivers::Device*>(&dev_.stage), static_cast<drivers::Device*>(&dev_.leds),
         static_cast<drivers::Device*>(&dev_.ccd)})
     for (const std::string& line : d->take_recovered_faults())
-      if (auto j = ctx.log("WARNING", "recovered fault: " + line); !j && r) return fail(j.error());
+      if (auto j = ctx.log(LogLevel::kWarning, "recovered fault: " + line); !j && r)
+        return fail(j.error());
   return r;
 }
 
@@ -322,8 +323,9 @@ Result<HardwareExecutor::Visits> HardwareExecutor::plan_visits(
   t.lower_bound_s = t.travel_bound_s + t.capture_s;
   std::string order;
   for (std::size_t k : v.order) order += (order.empty() ? "" : " ") + std::to_string(k);
-  if (auto j = ctx.log(
-          "INFO", fmt::format("pose order ({}): {}; station time lower bound "
+  if (auto j =
+          ctx.log(LogLevel::kInfo,
+                  fmt::format("pose order ({}): {}; station time lower bound "
                               "{:.3f} s (travel + settle {:.3f} s, captures "
                               "{:.3f} s); travel {:.3f} s planned, {:.3f} s drawn",
                               as_written ? "as written" : "shortest travel", order, t.lower_bound_s,

@@ -31,6 +31,10 @@ int severity(Outcome o) {
     case Outcome::kAborted:
       return 3;
     case Outcome::kRunning:
+    // Not produced by the engine (the record's words): as bad as an open step.
+    case Outcome::kTimeout:
+    case Outcome::kSkip:
+    case Outcome::kUnset:
       return 4;
   }
   return 4;
@@ -73,7 +77,7 @@ std::optional<Error> StepContext::interruption() const {
   return std::nullopt;
 }
 
-Result<void> StepContext::log(const char* level, const std::string& message) const {
+Result<void> StepContext::log(LogLevel level, const std::string& message) const {
   if (!journal) return {};
   return journal->add_log(run, {"", clock.now().count(), level, step.name, attempt, message});
 }
@@ -105,7 +109,7 @@ struct Sequencer::Impl {
     throw std::runtime_error("run journal: " + r.error().describe());
   }
 
-  void log(const char* level, const std::string& step, int attempt, const std::string& message) {
+  void log(LogLevel level, const std::string& step, int attempt, const std::string& message) {
     if (s.journal_)
       journal_check(
           s.journal_->add_log(s.run_, {"", s.clock_.now().count(), level, step, attempt, message}));
@@ -209,13 +213,13 @@ struct Sequencer::Impl {
     } else if (opt.batch || (!opt.in && !opt.ask)) {
       rep.message = fmt::format("no answer for prompt '{}' (batch mode: pass --answer {}=VALUE)",
                                 p.text, key);
-      log("ERROR", step.name, attempt, "prompt '" + p.text + "': " + rep.message);
+      log(LogLevel::kError, step.name, attempt, "prompt '" + p.text + "': " + rep.message);
       return Outcome::kError;
     } else {
       from = "the operator";
       const SequencerOptions::Refused refused = [&](const std::string& bad,
                                                     const std::string& why) {
-        log("WARNING", step.name, attempt,
+        log(LogLevel::kWarning, step.name, attempt,
             fmt::format("prompt '{}': answer '{}' {}; asked again", p.text, printable(bad), why));
       };
       auto typed =
@@ -223,12 +227,12 @@ struct Sequencer::Impl {
                   : ask_operator(*opt.in, opt.out, p.text, p.pattern, opt.prompt_asks, refused);
       if (!typed) {
         rep.message = "no answer (end of input)";
-        log("ERROR", step.name, attempt, "prompt '" + p.text + "': " + rep.message);
+        log(LogLevel::kError, step.name, attempt, "prompt '" + p.text + "': " + rep.message);
         return Outcome::kError;
       }
       answer = std::move(*typed);
     }
-    log("INFO", step.name, attempt,
+    log(LogLevel::kInfo, step.name, attempt,
         fmt::format("prompt '{}': answer '{}' ({}, into {})", p.text, printable(answer), from,
                     key));
     if (auto why = answer_problem(answer, p.pattern)) {
@@ -331,26 +335,26 @@ struct Sequencer::Impl {
       if (opt.on_step) opt.on_step(report.steps[slot]);
 
       if (out != Outcome::kPass)
-        log(out == Outcome::kFail      ? "WARNING"
-            : out == Outcome::kAborted ? "WARNING"
-                                       : "ERROR",
+        log(out == Outcome::kFail      ? LogLevel::kWarning
+            : out == Outcome::kAborted ? LogLevel::kWarning
+                                       : LogLevel::kError,
             step.name, attempt,
             fmt::format("{} ({}, attempt {} of {}): {}{}", step.name, step.kind(), k, max_attempts,
                         to_string(out), rep.message.empty() ? "" : " -- " + rep.message));
       else if (k > 1)
-        log("INFO", step.name, attempt,
+        log(LogLevel::kInfo, step.name, attempt,
             fmt::format("{} passed on attempt {} of {} (recovered)", step.name, k, max_attempts));
       if (out == Outcome::kPass || out == Outcome::kAborted || stopping()) break;
       if (!retested && retest_requested(rep)) {
         retested = true;
         ++max_attempts;
-        log("WARNING", step.name, attempt,
+        log(LogLevel::kWarning, step.name, attempt,
             fmt::format("{}: inconclusive under the guarded rule: retest once (attempt {} of {})",
                         step.name, k + 1, max_attempts));
         continue;
       }
       if (k < max_attempts && step.retry) {
-        log("WARNING", step.name, attempt,
+        log(LogLevel::kWarning, step.name, attempt,
             fmt::format("retrying {} in {:g} s (attempt {} of {})", step.name,
                         std::chrono::duration<double>(step.retry->delay).count(), k + 1,
                         max_attempts));
@@ -358,7 +362,8 @@ struct Sequencer::Impl {
       }
     }
     if (step.retry && (out == Outcome::kFail || out == Outcome::kError))
-      log(out == Outcome::kFail ? "WARNING" : "ERROR", step.name, attempts[step.name],
+      log(out == Outcome::kFail ? LogLevel::kWarning : LogLevel::kError, step.name,
+          attempts[step.name],
           fmt::format("{}: {} attempts did not pass; on_exhausted: {}", step.name,
                       report.steps[slot].attempts, procedure::to_string(step.retry->on_exhausted)));
     if (out == Outcome::kFail || out == Outcome::kError) {
@@ -422,7 +427,7 @@ RunReport Sequencer::run(const SequencerOptions& options) {
   }
   if (control_.stop_requested()) {
     try {
-      im.log("WARNING", "", 0,
+      im.log(LogLevel::kWarning, "", 0,
              control_.abort_requested() ? "abort requested: straight to the safe state"
                                         : "terminate requested: teardown runs");
     } catch (const std::exception&) {

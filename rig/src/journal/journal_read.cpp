@@ -52,7 +52,7 @@ RunSummary read_run(const Stmt& s) {
   i.command_line = s.text(14);
   i.started_utc = s.text(15);
   r.finished_utc = s.text(16);
-  r.outcome = outcome_from_string(s.text(17)).value_or(Outcome::kError);
+  r.outcome = reports::parse_outcome(s.text(17)).value_or(Outcome::kError);
   r.message = s.text(18);
   r.uuid = s.text(19);
   return r;
@@ -92,7 +92,7 @@ Result<std::vector<StepRecord>> Journal::steps(RunId run) {
     r.step = s.text(0);
     r.kind = s.text(1);
     r.attempt = static_cast<int>(s.i64(2));
-    r.outcome = outcome_from_string(s.text(3)).value_or(Outcome::kError);
+    r.outcome = reports::parse_outcome(s.text(3)).value_or(Outcome::kError);
     r.message = s.text(4);
     r.started_ns = s.i64(5);
     r.finished_ns = s.i64(6);
@@ -129,7 +129,7 @@ Result<std::vector<MeasurementRecord>> Journal::measurements(RunId run) {
     m.tolerance = s.real(8);
     m.marginal_band = s.real(9);
     m.statistic = s.text(10);
-    m.outcome = outcome_from_string(s.text(11)).value_or(Outcome::kError);
+    m.outcome = reports::parse_outcome(s.text(11)).value_or(Outcome::kError);
     m.marginal = s.i64(12) != 0;
     if (const auto u = s.opt(13))
       m.uncertainty = MeasurementRecord::Uncertainty{*u, s.real(14), s.real(15), {}};
@@ -323,8 +323,9 @@ Result<std::vector<LogRecord>> Journal::logs(RunId run) {
   std::vector<LogRecord> out;
   int rc;
   while ((rc = s.step()) == SQLITE_ROW)
-    out.push_back(
-        {s.text(0), s.i64(1), s.text(2), s.text(3), static_cast<int>(s.i64(4)), s.text(5)});
+    out.push_back({s.text(0), s.i64(1),
+                   reports::parse_log_level(s.text(2)).value_or(LogLevel::kNotSet), s.text(3),
+                   static_cast<int>(s.i64(4)), s.text(5)});
   if (rc != SQLITE_DONE) return fail(s.error());
   return out;
 }

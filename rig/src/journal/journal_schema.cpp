@@ -172,29 +172,6 @@ Result<void> Journal::Impl::upgrade() {
   return tx->commit();
 }
 
-const char* to_string(Outcome o) {
-  switch (o) {
-    case Outcome::kRunning:
-      return "RUNNING";
-    case Outcome::kPass:
-      return "PASS";
-    case Outcome::kFail:
-      return "FAIL";
-    case Outcome::kError:
-      return "ERROR";
-    case Outcome::kAborted:
-      return "ABORTED";
-  }
-  return "?";
-}
-
-std::optional<Outcome> outcome_from_string(const std::string& s) {
-  for (Outcome o :
-       {Outcome::kRunning, Outcome::kPass, Outcome::kFail, Outcome::kError, Outcome::kAborted})
-    if (s == to_string(o)) return o;
-  return std::nullopt;
-}
-
 Journal::Journal(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Journal::~Journal() = default;
 Journal::Journal(Journal&&) noexcept = default;

@@ -223,7 +223,8 @@ Result<void> Journal::add_log(RunId run, const LogRecord& l) {
   auto& s = impl_->stmt(
       "INSERT INTO log_records (run_id, utc, t_ns, level, step, attempt, message) VALUES "
       "(?,?,?,?,?,?,?)");
-  s.bind(run).bind(l.utc.empty() ? utc_now() : l.utc).bind(l.t_ns).bind(l.level).bind(l.step);
+  s.bind(run).bind(l.utc.empty() ? utc_now() : l.utc).bind(l.t_ns);
+  s.bind(std::string(to_string(l.level))).bind(l.step);
   s.bind(l.attempt).bind(l.message);
   return impl_->done(s);
 }

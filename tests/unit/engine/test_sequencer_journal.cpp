@@ -29,7 +29,7 @@ class ScriptedExecutor final : public StepExecutor {
     if (q.empty()) return std::vector<double>{};
     auto v = q.front();
     if (q.size() > 1) q.pop_front();
-    if (auto r = ctx.log("DEBUG", "executed"); !r) return fail(r.error());
+    if (auto r = ctx.log(journal::LogLevel::kDebug, "executed"); !r) return fail(r.error());
     return v;
   }
   void safe_state() noexcept override {}
@@ -60,7 +60,7 @@ class SequencerJournal : public ::testing::Test {
     steps_ = *j->steps(run_);
     return *j->logs(run_);
   }
-  static bool has(const std::vector<journal::LogRecord>& logs, const std::string& level,
+  static bool has(const std::vector<journal::LogRecord>& logs, journal::LogLevel level,
                   const std::string& text) {
     return std::any_of(logs.begin(), logs.end(), [&](const journal::LogRecord& l) {
       return l.level == level && l.message.find(text) != std::string::npos;
@@ -80,10 +80,12 @@ TEST_F(SequencerJournal, RetriesAndARecoveredStepAreLogged) {
       run("main:\n  - check: {name: a, limits: {leds_seen: {min: 3}}}\n"
           "    retry: {limit: 2, delay_s: 1}\n");
   EXPECT_EQ(report_.outcome, Outcome::kPass);
-  EXPECT_TRUE(has(logs, "WARNING", "a (check, attempt 1 of 3): FAIL -- leds_seen = 1"));
-  EXPECT_TRUE(has(logs, "WARNING", "retrying a in 1 s (attempt 2 of 3)"));
-  EXPECT_TRUE(has(logs, "INFO", "a passed on attempt 2 of 3 (recovered)"));
-  EXPECT_TRUE(has(logs, "DEBUG", "executed")) << "the executor logs through its StepContext";
+  EXPECT_TRUE(
+      has(logs, journal::LogLevel::kWarning, "a (check, attempt 1 of 3): FAIL -- leds_seen = 1"));
+  EXPECT_TRUE(has(logs, journal::LogLevel::kWarning, "retrying a in 1 s (attempt 2 of 3)"));
+  EXPECT_TRUE(has(logs, journal::LogLevel::kInfo, "a passed on attempt 2 of 3 (recovered)"));
+  EXPECT_TRUE(has(logs, journal::LogLevel::kDebug, "executed"))
+      << "the executor logs through its StepContext";
   for (const auto& l : logs)
     if (l.message.find("retrying") != std::string::npos) {
       EXPECT_EQ(l.step, "a");
@@ -97,7 +99,8 @@ TEST_F(SequencerJournal, ExhaustedRetriesAreLogged) {
       run("main:\n  - check: {name: a, limits: {leds_seen: {min: 3}}}\n"
           "    retry: {limit: 1, on_exhausted: error}\n");
   EXPECT_EQ(report_.outcome, Outcome::kError);
-  EXPECT_TRUE(has(logs, "WARNING", "a: 2 attempts did not pass; on_exhausted: error"));
+  EXPECT_TRUE(
+      has(logs, journal::LogLevel::kWarning, "a: 2 attempts did not pass; on_exhausted: error"));
 }
 
 TEST_F(SequencerJournal, PromptsAndTheirAnswersAreLogged) {
@@ -109,8 +112,8 @@ TEST_F(SequencerJournal, PromptsAndTheirAnswersAreLogged) {
           "main:\n  - {name: off, leds: off}\n",
           opt);
   EXPECT_EQ(report_.outcome, Outcome::kError) << "no answer for 'who' in batch mode";
-  EXPECT_TRUE(has(logs, "INFO", "prompt 'Serial': answer 'YPS-000123'"));
-  EXPECT_TRUE(has(logs, "ERROR", "prompt 'Operator': no answer"));
+  EXPECT_TRUE(has(logs, journal::LogLevel::kInfo, "prompt 'Serial': answer 'YPS-000123'"));
+  EXPECT_TRUE(has(logs, journal::LogLevel::kError, "prompt 'Operator': no answer"));
 }
 
 TEST_F(SequencerJournal, StepsCarryTheirSectionAndGroup) {

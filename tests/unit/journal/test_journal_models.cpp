@@ -119,7 +119,8 @@ TEST_F(JournalModels, LedsAttachmentsLogsAndStepGroupsRoundTrip) {
   const RunId run = *j->begin_run(identity());
   ASSERT_TRUE(j->set_leds(run, {{0, "L1", {-500, -500, 2000}}, {1, "L2", {0, -500, 2010.5}}}));
   ASSERT_TRUE(j->add_attachment(run, {"rig", "rigs/sim.yaml", "application/yaml", "ff", 123}));
-  ASSERT_TRUE(j->add_log(run, {"", 5, "WARNING", "accuracy", 2, "retrying accuracy in 1 s"}));
+  ASSERT_TRUE(j->add_log(
+      run, {"", 5, journal::LogLevel::kWarning, "accuracy", 2, "retrying accuracy in 1 s"}));
   StepRecord st;
   st.step = "repeatability";
   st.kind = "measure";
@@ -139,7 +140,7 @@ TEST_F(JournalModels, LedsAttachmentsLogsAndStepGroupsRoundTrip) {
   auto logs = j->logs(run);
   ASSERT_TRUE(logs);
   ASSERT_EQ(logs->size(), 1u);
-  EXPECT_EQ((*logs)[0].level, "WARNING");
+  EXPECT_EQ((*logs)[0].level, journal::LogLevel::kWarning);
   EXPECT_EQ((*logs)[0].attempt, 2);
   EXPECT_FALSE((*logs)[0].utc.empty()) << "stamped when empty";
   auto steps = j->steps(run);
@@ -192,7 +193,7 @@ INSERT INTO steps VALUES (1, 'home', 1, 'home', 'PASS', '', 0, 10);
   st.section = "main";
   st.group = "main";
   ASSERT_TRUE(j->begin_step(1, st));
-  ASSERT_TRUE(j->add_log(1, {"", 0, "INFO", "acc", 1, "x"}));
+  ASSERT_TRUE(j->add_log(1, {"", 0, journal::LogLevel::kInfo, "acc", 1, "x"}));
   auto again = Journal::open(db());
   ASSERT_TRUE(again) << again.error().describe();
   EXPECT_EQ((*again->steps(1))[1].group, "main");

@@ -120,7 +120,8 @@ TEST(RecordJson, ModelsPlacementsAndLogLevelsRoundTrip) {
   EXPECT_EQ(back.placements[1].mount, r.placements[1].mount);
   EXPECT_EQ(back.placements[1].rms_mm, r.placements[1].rms_mm);
   ASSERT_EQ(back.log_records.size(), r.log_records.size());
-  EXPECT_EQ(back.log_records[1].level, "WARNING") << "written as OpenHTF's 30, read back by name";
+  EXPECT_EQ(back.log_records[1].level, LogLevel::kWarning)
+      << "written as OpenHTF's 30, read back by name";
 }
 
 TEST(RecordJson, AFormat1RecordIsRefusedSayingHowToGetANewOne) {
@@ -139,7 +140,7 @@ TEST(RecordJson, AFormat1RecordIsRefusedSayingHowToGetANewOne) {
 TEST(RecordJson, LogLevelsByNameStillRead) {
   auto j = nlohmann::json::parse(to_json(sample_record(Kind::kPassing)));
   j["log_records"][0]["level"] = "INFO";
-  EXPECT_EQ(from_json(j.dump()).log_records[0].level, "INFO");
+  EXPECT_EQ(from_json(j.dump()).log_records[0].level, LogLevel::kInfo);
 }
 
 TEST(RecordJson, EveryMetricUnitHasAnUneceCode) {

@@ -92,8 +92,10 @@ TEST_F(ReportCli, GroupsAndLogRecordsComeFromTheJournal) {
   EXPECT_EQ(group["park"], "teardown");
   bool prompt = false, failed = false;
   for (const auto& l : rec.log_records) {
-    prompt |= l.level == "INFO" && l.message.find("answer 'YPS-000002'") != std::string::npos;
-    failed |= l.level == "WARNING" && l.message.find("accuracy-low") != std::string::npos;
+    prompt |= l.level == reports::LogLevel::kInfo &&
+              l.message.find("answer 'YPS-000002'") != std::string::npos;
+    failed |= l.level == reports::LogLevel::kWarning &&
+              l.message.find("accuracy-low") != std::string::npos;
   }
   EXPECT_TRUE(prompt) << "the serial prompt and its answer are logged";
   EXPECT_TRUE(failed) << "the failing step is logged";

@@ -27,18 +27,12 @@
 #include <string>
 #include <vector>
 
+#include "ypsrig/reports/vocabulary.hpp"
 #include "ypsrig/solver/pose_statistics.hpp"
 
 namespace ypsrig::reports {
 
-inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-// The union of OpenHTF's test, phase and measurement outcomes. kTimeout: a
-// step ran past its timeout (OpenHTF's test outcome TIMEOUT).
-enum class Outcome { kPass, kFail, kError, kAborted, kTimeout, kRunning, kSkip, kUnset };
-const char* to_string(Outcome o);
-// Throws std::invalid_argument naming the text and what was expected.
-Outcome outcome_from_string(const std::string& s);
+// kNaN, Outcome, LogLevel, Observation, Axes and Pose: vocabulary.hpp.
 
 // A unit of measure: UNECE Recommendation 20 common code and display suffix
 // (OpenHTF's `units` object), e.g. {"millimetre", "MMT", "mm"}.
@@ -105,19 +99,6 @@ struct Measurement {
   Decision decision{};
 };
 
-// One unit's reading of one LED at one pose.
-struct Observation {
-  int led = 0, unit = 0;
-  double u_px = kNaN;         // NaN: not seen
-  double residual_px = kNaN;  // observed - predicted from the solved pose, NaN if unknown
-  std::string status;         // peak finder's verdict
-};
-
-// x, y, z (mm); yaw, pitch, roll (rad).
-using Axes = std::array<double, 6>;
-// x, y, z (mm); qw, qx, qy, qz (Hamilton, w >= 0). T_world_body.
-using Pose = std::array<double, 7>;
-
 struct PoseSample {
   std::int64_t index = 0;
   int repeat = 0;
@@ -180,7 +161,7 @@ struct Attachment {
 };
 
 struct LogRecord {
-  std::string level;  // "DEBUG", "INFO", "WARNING", "ERROR"; JSON: OpenHTF's 10, 20, 30, 40
+  LogLevel level = LogLevel::kInfo;  // JSON: OpenHTF's numbers 10, 20, 30, 40
   std::string logger;
   std::string message;
   std::int64_t timestamp_millis = 0;

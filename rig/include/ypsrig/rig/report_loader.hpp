@@ -21,9 +21,9 @@
 
 #include <string>
 
+#include "ypsrig/foundation/result.hpp"
 #include "ypsrig/reports/record.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
-#include "ypsrig/foundation/result.hpp"
 
 namespace ypsrig::rig {
 
@@ -34,7 +34,5 @@ struct RecordLoadOptions {
 
 Result<reports::Record> load_record(journal::Journal& journal, journal::RunId run,
                                     const RecordLoadOptions& options = {});
-
-reports::Outcome to_report_outcome(journal::Outcome o);
 
 }  // namespace ypsrig::rig

@@ -86,9 +86,10 @@ Result<std::vector<double>> HardwareExecutor::calibrate(StepContext& ctx,
     if (S.size() < 3) break;
     const auto fit = solver::register_mount_base(K, S, X0, Y0);
     if (!fit.summary.usable) {
-      if (auto j = ctx.log("WARNING", "joint X/Y estimate stopped: the fit is not usable (" +
-                                          std::string(solver::to_string(fit.summary.termination)) +
-                                          "): " + fit.summary.message);
+      if (auto j = ctx.log(LogLevel::kWarning,
+                           "joint X/Y estimate stopped: the fit is not usable (" +
+                               std::string(solver::to_string(fit.summary.termination)) +
+                               "): " + fit.summary.message);
           !j)
         return fail(j.error());
       break;
@@ -140,7 +141,8 @@ Result<std::vector<double>> HardwareExecutor::calibrate(StepContext& ctx,
             journal::placement_record("calibrate", ctx.step.name, ctx.attempt, X, Y, kNaN));
         !j)
       return fail(j.error());
-    if (auto j = ctx.log(cal->design.verdict == solver::DesignVerdict::kOk ? "INFO" : "WARNING",
+    if (auto j = ctx.log(cal->design.verdict == solver::DesignVerdict::kOk ? LogLevel::kInfo
+                                                                           : LogLevel::kWarning,
                          fmt::format("calibrated {} from {} points (worst unit rms {:.4f} px, "
                                      "design {}{}){}",
                                      solver::to_string(cal->kind), cal->points, worst,

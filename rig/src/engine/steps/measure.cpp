@@ -65,8 +65,8 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
     const auto pose = solver::solve_pose_direct(model_.sensor, a.obs, po);
     rec.status = solver::to_string(pose.status);
     if (pose.status != solver::PoseStatus::kOk)
-      if (auto j = ctx.log("WARNING", fmt::format("pose {}: not solved ({}; {} LEDs seen)", v.index,
-                                                  rec.status, a.seen));
+      if (auto j = ctx.log(LogLevel::kWarning, fmt::format("pose {}: not solved ({}; {} LEDs seen)",
+                                                           v.index, rec.status, a.seen));
           !j)
         return fail(j.error());
     if (pose.status == solver::PoseStatus::kOk) {

@@ -66,9 +66,10 @@ Result<std::vector<double>> HardwareExecutor::register_xy(StepContext& ctx,
             ctx.run, journal::placement_record("register", ctx.step.name, ctx.attempt, X, Y, rms));
         !j)
       return fail(j.error());
-    if (auto j = ctx.log("INFO", fmt::format("registered X and Y from {} poses: rms {:.4f} mm, "
-                                             "mount t = [{:.3f}, {:.3f}, {:.3f}] mm",
-                                             S.size(), rms, X.t.x(), X.t.y(), X.t.z()));
+    if (auto j =
+            ctx.log(LogLevel::kInfo, fmt::format("registered X and Y from {} poses: rms {:.4f} mm, "
+                                                 "mount t = [{:.3f}, {:.3f}, {:.3f}] mm",
+                                                 S.size(), rms, X.t.x(), X.t.y(), X.t.z()));
         !j)
       return fail(j.error());
   }

@@ -55,6 +55,7 @@
 namespace ypsrig::rig::engine {
 
 using drivers::Nanoseconds;
+using journal::LogLevel;
 using journal::Outcome;
 
 // Stop requests from outside the run (operator, signal handler). Thread-safe.
@@ -141,9 +142,9 @@ struct StepContext {
   // deadline; nullopt to carry on. Call between operations.
   std::optional<Error> interruption() const;
 
-  // A log record of this step attempt in the journal (no-op without one):
-  // level "DEBUG" | "INFO" | "WARNING" | "ERROR"; e.g. a recovered fault.
-  Result<void> log(const char* level, const std::string& message) const;
+  // A log record of this step attempt in the journal (no-op without one),
+  // e.g. a recovered fault at LogLevel::kWarning.
+  Result<void> log(LogLevel level, const std::string& message) const;
 };
 
 // Executes the hardware steps (home, leds, measure, calibrate, register,

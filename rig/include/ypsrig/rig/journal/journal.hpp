@@ -49,6 +49,7 @@
 #include <vector>
 
 #include "ypsrig/foundation/result.hpp"
+#include "ypsrig/reports/vocabulary.hpp"
 
 namespace ypsrig::rig::journal {
 
@@ -70,10 +71,13 @@ struct RunIdentity {
   std::string started_utc;       // filled by begin_run() when empty
 };
 
-// PASS / FAIL / ERROR / ABORTED, and RUNNING while a run or step is open.
-enum class Outcome { kRunning, kPass, kFail, kError, kAborted };
-const char* to_string(Outcome o);
-std::optional<Outcome> outcome_from_string(const std::string& s);
+// The shared vocabulary (reports/vocabulary.hpp). The journal stores an
+// outcome as its text: PASS / FAIL / ERROR / ABORTED, and RUNNING while a run
+// or step is open; a level as DEBUG / INFO / WARNING / ERROR.
+using reports::LogLevel;
+using reports::Observation;
+using reports::Outcome;
+using reports::to_string;
 
 struct RunSummary {
   RunId id = 0;
@@ -133,14 +137,6 @@ struct MeasurementRecord {
   std::string decision{};  // "accept" | "reject" | "inconclusive" ("" in older files)
 };
 
-// One unit's reading of one LED at one pose.
-struct Observation {
-  int led = 0;         // index in the rig's LED bank
-  int unit = 0;        // 0-based imaging unit
-  double u_px = 0;     // NaN (stored NULL) when not seen
-  std::string status;  // the peak finder's verdict: "ok", "too_dim", "saturated", ...
-};
-
 // A raw captured line; led = -1 is the dark line.
 struct RawLine {
   int led = -1;
@@ -148,10 +144,9 @@ struct RawLine {
   std::vector<std::uint16_t> counts;
 };
 
-// A 6-axis stage position (x, y, z mm; yaw, pitch, roll rad).
-using AxisValues = std::array<double, 6>;
-// A rigid pose: x, y, z (mm), qw, qx, qy, qz (Hamilton, w >= 0).
-using PoseValues = std::array<double, 7>;
+// The record's stage position and rigid pose (reports/vocabulary.hpp).
+using AxisValues = reports::Axes;
+using PoseValues = reports::Pose;
 
 struct PoseRecord {
   std::string step;
@@ -223,8 +218,8 @@ struct AttachmentRecord {
 struct LogRecord {
   std::string utc;  // wall clock; filled by add_log() when empty
   std::int64_t t_ns = 0;
-  std::string level;  // "DEBUG" | "INFO" | "WARNING" | "ERROR"
-  std::string step;   // "" = the run itself
+  LogLevel level = LogLevel::kInfo;
+  std::string step;  // "" = the run itself
   int attempt = 0;
   std::string message;
 };
