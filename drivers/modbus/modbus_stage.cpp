@@ -339,7 +339,7 @@ Result<StageStatus> ModbusStage::poll() {
     any_alarm = any_alarm || fault;
     any_homing = any_homing || (run.phase != Phase::kIdle && run.homing);
     any_moving = any_moving || ax.moving;
-    st.actual.set(kind, ax.position);
+    st.actual[kind] = ax.position;
     st.axes.push_back(ax);
   }
   st.motion = any_alarm    ? MotionState::kAlarm
@@ -391,8 +391,8 @@ Result<void> ModbusStage::move_to(const StagePose& target) {
   for (int i = 0; i < static_cast<int>(runs_.size()); ++i) {
     AxisRun& run = runs_[static_cast<std::size_t>(i)];
     const AxisKind kind = config_.axes[static_cast<std::size_t>(i)];
-    const double t = to_map(i, target.get(kind));
-    const double from = to_map(i, st->actual.get(kind));
+    const double t = to_map(i, target[kind]);
+    const double from = to_map(i, st->actual[kind]);
     if (auto r = run_steps(config_.map.move, i, t); !r) return r;
     run.phase = Phase::kAwaitStart;
     run.homing = false;

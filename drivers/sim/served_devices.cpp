@@ -76,7 +76,7 @@ ServedDevices::AxisState SimWorldDevices::axis(int i) {
     s.alarm_code = static_cast<int>(ax.alarm_code);
     s.homed = ax.homed;
   }
-  s.true_position = world_.true_axis_positions().get(kind) * k;
+  s.true_position = world_.true_axis_positions()[kind] * k;
   s.enabled = world_.stage_enabled();
   std::lock_guard lock(mutex_);
   // The drive has taken the command: busy until it starts, and for a minimum
@@ -93,7 +93,7 @@ ServedDevices::AxisState SimWorldDevices::axis(int i) {
 void SimWorldDevices::move(int i, double target, double) {
   std::lock_guard lock(mutex_);
   const AxisKind kind = axes_.at(static_cast<std::size_t>(i));
-  target_.set(kind, is_prismatic(kind) ? target : target / kDegPerRad);
+  target_[kind] = is_prismatic(kind) ? target : target / kDegPerRad;
   pending_[static_cast<std::size_t>(i)] = true;
 }
 

@@ -39,8 +39,7 @@ void AxisState::plan_trapezoid(double t, double p0, double target, double vmax, 
     rest_pos = target;
     end_time = tt + t_acc;
   }
-  const double scale =
-      dyn.ringing_reference > 0 ? std::min(1.0, dist / dyn.ringing_reference) : 1;
+  const double scale = dyn.ringing_reference > 0 ? std::min(1.0, dist / dyn.ringing_reference) : 1;
   set_ringing(sgn * dyn.ringing_amplitude * scale);
 }
 // Decelerates from the state at t to standstill.
@@ -93,7 +92,7 @@ StageStatus SimWorld::stage_status() {
     a.moving = s.moving(t);
     a.in_position = s.in_position(t);
     a.alarm_code = s.alarm;
-    st.actual.set(s.axis, a.position);
+    st.actual[s.axis] = a.position;
     any_alarm = any_alarm || s.alarm != 0;
     any_homing = any_homing || s.homing;
     any_busy = any_busy || a.moving || !a.in_position;
@@ -144,7 +143,7 @@ Result<void> SimWorld::stage_home() {
     if (s.moving(t)) return fail(busy_error(s.axis));
   }
   for (auto& s : impl_->axes) {
-    const double home = config_.stage.home.get(s.axis);
+    const double home = config_.stage.home[s.axis];
     s.homed = false;
     s.homing = true;
     s.plan_trapezoid(t, s.motor(t), home, s.dyn.homing_velocity, s.dyn.max_acceleration);
@@ -170,7 +169,7 @@ Result<void> SimWorld::stage_move(const StagePose& target) {
   std::normal_distribution<double> gauss(0.0, 1.0);
   std::mt19937_64 rng(stream_seed(config_.seed, kStageStream, impl_->moves++));
   for (auto& s : impl_->axes) {
-    double goal = target.get(s.axis);
+    double goal = target[s.axis];
     bool over_travel = false;
     if (const auto& tr = config_.stage.travel[s.axis]; tr && !tr->contains(goal)) {
       goal = std::clamp(goal, tr->min, tr->max);

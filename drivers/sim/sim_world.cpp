@@ -32,7 +32,7 @@ SimWorld::SimWorld(SimWorldConfig config, Clock& clock)
     AxisState s;
     s.axis = a;
     s.dyn = config_.stage.dynamics[a];
-    s.rest_pos = config_.stage.power_on.get(a);
+    s.rest_pos = config_.stage.power_on[a];
     impl_->axes.push_back(s);
   }
   impl_->led_on.assign(config_.leds.size(), false);
@@ -72,7 +72,7 @@ StagePose SimWorld::true_axis_positions() {
   const double t = seconds(clock_.now());
   impl_->update(t);
   StagePose q;
-  for (const auto& s : impl_->axes) q.set(s.axis, s.motor(t) + s.repeat_offset);
+  for (const auto& s : impl_->axes) q[s.axis] = s.motor(t) + s.repeat_offset;
   return q;
 }
 

@@ -150,7 +150,7 @@ struct AxisState {
 inline Rigid true_world_body(const SimWorldConfig& c, const std::vector<AxisState>& axes,
                              double t) {
   StagePose q;
-  for (const auto& s : axes) q.set(s.axis, s.motor(t) + s.repeat_offset);
+  for (const auto& s : axes) q[s.axis] = s.motor(t) + s.repeat_offset;
   return c.T_world_base * c.stage.true_kinematics.T_base_flange(q) * c.T_flange_body;
 }
 

@@ -43,12 +43,12 @@ Vec3 StageKinematics::direction(AxisKind a) const {
 Rigid StageKinematics::T_base_flange(const StagePose& q) const {
   Rigid T;
   for (AxisKind a : {AxisKind::kX, AxisKind::kY, AxisKind::kZ})
-    T.t += direction(a) * ((1.0 + axis[a].scale_error) * q.get(a));
+    T.t += direction(a) * ((1.0 + axis[a].scale_error) * q[a]);
   // Revolute joints in order, each about its (tilted) axis through its pivot:
   // Trans(p) · Rot · Trans(-p) in the frame left by the previous joint.
   for (AxisKind a : {AxisKind::kYaw, AxisKind::kPitch, AxisKind::kRoll}) {
     const AxisGeometry& g = axis[a];
-    const double angle = (1.0 + g.scale_error) * q.get(a);
+    const double angle = (1.0 + g.scale_error) * q[a];
     const Mat3 R = rot(direction(a), angle);
     const Rigid joint{R, g.pivot_offset_mm - R * g.pivot_offset_mm};
     T = T * joint;

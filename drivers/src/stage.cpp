@@ -78,7 +78,7 @@ Result<StageStatus> wait_until_settled(Stage& stage, Clock& clock, Nanoseconds t
 Result<void> validate_target(const std::string& device, const StagePose& target,
                              const std::vector<AxisKind>& axes, const SoftLimits& limits) {
   for (AxisKind a : kAllAxes) {
-    const double v = target.get(a);
+    const double v = target[a];
     const std::string where = std::string("axis ") + to_string(a);
     if (!std::isfinite(v))
       return fail(Error{ErrorCode::kInvalidArgument,
@@ -91,7 +91,7 @@ Result<void> validate_target(const std::string& device, const StagePose& target,
                         false, device, where});
   }
   if (auto bad = limits.first_violation(target, axes))
-    return fail(soft_limit_error(device, *bad, target.get(*bad), *limits.range[*bad]));
+    return fail(soft_limit_error(device, *bad, target[*bad], *limits.range[*bad]));
   return {};
 }
 

@@ -340,7 +340,7 @@ std::string plot_fov(const Record& r, const std::vector<Sample>& s) {
   for (const auto& p : r.phases)
     for (const auto& ps : p.poses) {
       all.push_back(&ps);
-      grow(ps.commanded[0], ps.commanded[1]);
+      grow(ps.commanded[AxisKind::kX], ps.commanded[AxisKind::kY]);
     }
   if (x0 > x1) return no_data("Field of view");
   Plot p("Field of view: LEDs and poses (world XY)", "x (mm)", "y (mm)", x0, x1, y0, y1, true);
@@ -349,8 +349,8 @@ std::string plot_fov(const Record& r, const std::vector<Sample>& s) {
   p.legend("bad", "pose, not solved");
   for (const auto& l : r.leds_world_mm) p.add(circle(p.X(l[0]), p.Y(l[1]), 3, "led"));
   for (const auto* ps : all)
-    p.add(
-        circle(p.X(ps->commanded[0]), p.Y(ps->commanded[1]), 1.8, ps->solved_ok() ? "pt" : "bad"));
+    p.add(circle(p.X(ps->commanded[AxisKind::kX]), p.Y(ps->commanded[AxisKind::kY]), 1.8,
+                 ps->solved_ok() ? "pt" : "bad"));
   (void)s;
   return p.render();
 }

@@ -191,8 +191,8 @@ J pose_json(const PoseSample& p) {
   return J{{"index", p.index},
            {"repeat", p.repeat},
            {"t_ns", p.t_ns},
-           {"commanded", arr(p.commanded)},
-           {"actual", arr(p.actual)},
+           {"commanded", arr(p.commanded.values)},
+           {"actual", arr(p.actual.values)},
            {"truth", arr(p.truth)},
            {"solved", arr(p.solved)},
            {"status", p.status},
@@ -418,8 +418,8 @@ PoseSample read_pose(const Reader& r) {
   p.index = r.at("index").integer();
   p.repeat = static_cast<int>(r.at("repeat").integer());
   p.t_ns = r.at("t_ns").integer();
-  p.commanded = r.at("commanded").numbers<6>();
-  p.actual = r.at("actual").numbers<6>();
+  p.commanded.values = r.at("commanded").numbers<kAxisKindCount>();
+  p.actual.values = r.at("actual").numbers<kAxisKindCount>();
   p.truth = r.at("truth").numbers<7>();
   p.solved = r.at("solved").numbers<7>();
   p.status = r.at("status").str();

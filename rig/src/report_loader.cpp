@@ -310,7 +310,7 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
       out.name = m.name;
       out.measured_value = m.value;
       out.units = reports::unit_for(m.unit);
-      out.limits = {m.min, m.max, m.equals, m.tolerance, m.marginal_band};
+      out.limits = m.limits;
       out.statistic = m.statistic;
       out.outcome = m.outcome;
       out.marginal = m.marginal;

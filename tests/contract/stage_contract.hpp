@@ -141,11 +141,11 @@ TYPED_TEST_P(StageContract, HomesAndMovesToTarget) {
   ASSERT_TRUE(st) << st.error().describe();
   EXPECT_EQ(st->motion, MotionState::kIdle);
   for (AxisKind a : s.axes())
-    EXPECT_NEAR(st->actual.get(a), target.get(a), this->h.position_tolerance(a)) << to_string(a);
+    EXPECT_NEAR(st->actual[a], target[a], this->h.position_tolerance(a)) << to_string(a);
   for (const AxisStatus& ax : st->axes) {
     EXPECT_TRUE(ax.in_position) << to_string(ax.axis);
     EXPECT_FALSE(ax.moving) << to_string(ax.axis);
-    EXPECT_EQ(ax.position, st->actual.get(ax.axis)) << "per-axis and pose views agree";
+    EXPECT_EQ(ax.position, st->actual[ax.axis]) << "per-axis and pose views agree";
   }
 }
 
@@ -159,7 +159,7 @@ TYPED_TEST_P(StageContract, SoftLimitsAreCheckedBeforeAnyMotion) {
     for (double outside : {range.max + 1e-3 * (range.max - range.min) + 1e-6,
                            range.min - 1e-3 * (range.max - range.min) - 1e-6}) {
       StagePose target = this->h.reachable_target();
-      target.set(a, outside);
+      target[a] = outside;
       auto r = s.move_to(target);
       ASSERT_FALSE(r) << to_string(a) << " = " << outside << " was accepted";
       EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument) << r.error().describe();
@@ -168,7 +168,7 @@ TYPED_TEST_P(StageContract, SoftLimitsAreCheckedBeforeAnyMotion) {
   const StageStatus after = this->poll_ok();
   EXPECT_EQ(after.motion, MotionState::kIdle) << "a refused move started motion";
   for (AxisKind a : s.axes())
-    EXPECT_NEAR(after.actual.get(a), before.actual.get(a), this->h.position_tolerance(a));
+    EXPECT_NEAR(after.actual[a], before.actual[a], this->h.position_tolerance(a));
 }
 
 TYPED_TEST_P(StageContract, RefusesAxesItDoesNotHaveAndNonFiniteTargets) {
@@ -180,9 +180,9 @@ TYPED_TEST_P(StageContract, RefusesAxesItDoesNotHaveAndNonFiniteTargets) {
     for (AxisKind b : s.axes()) present = present || a == b;
     StagePose target = this->h.reachable_target();
     if (present) {
-      target.set(a, std::nan(""));
+      target[a] = std::nan("");
     } else {
-      target.set(a, is_prismatic(a) ? 1.0 : 0.01);
+      target[a] = is_prismatic(a) ? 1.0 : 0.01;
     }
     auto r = s.move_to(target);
     ASSERT_FALSE(r) << to_string(a) << (present ? " = nan" : " (absent) accepted");
@@ -218,8 +218,8 @@ TYPED_TEST_P(StageContract, StopEndsAMoveEarly) {
   ASSERT_TRUE(st) << st.error().describe();
   double max_remaining = 0;
   for (AxisKind a : s.axes())
-    max_remaining = std::max(
-        max_remaining, std::abs(st->actual.get(a) - target.get(a)) / this->h.position_tolerance(a));
+    max_remaining = std::max(max_remaining,
+                             std::abs(st->actual[a] - target[a]) / this->h.position_tolerance(a));
   EXPECT_GT(max_remaining, 1.0) << "stopped at once, yet reached the target";
 }
 
@@ -268,7 +268,7 @@ TYPED_TEST_P(StageContract, StalledAxisNeverReportsSettledAtTarget) {
   const StagePose target = this->h.reachable_target();
   ASSERT_TRUE(s.move_to(target));
   auto st = wait_until_settled(s, this->h.clock(), this->h.move_timeout());
-  ASSERT_FALSE(st) << "a stalled axis reported settled at " << st->actual.get(axis);
+  ASSERT_FALSE(st) << "a stalled axis reported settled at " << st->actual[axis];
   EXPECT_TRUE(st.error().code == ErrorCode::kDevice || st.error().code == ErrorCode::kTimeout)
       << st.error().describe();
 }

@@ -55,8 +55,8 @@ inline rig::journal::RunId journal_run(rig::journal::Journal& j, const Synthetic
     r.name = m.name;
     r.value = m.value;
     r.unit = "mm";
-    r.min = 0.0;
-    r.max = m.max;
+    r.limits.min = 0.0;
+    r.limits.max = m.max;
     r.statistic = "max";
     r.outcome = m.value >= 0 && m.value <= m.max ? jr::Outcome::kPass : jr::Outcome::kFail;
     if (m.expanded_uncertainty) {

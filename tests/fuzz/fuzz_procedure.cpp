@@ -14,8 +14,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const auto r = ypsrig::rig::procedure::parse_procedure(node);
     if (r.errors.empty()) {
       auto env = ypsrig::rig::procedure::StageEnvelope::unlimited();
-      env.visible_leds = [](const ypsrig::rig::procedure::StageTarget& t) {
-        return t.q[0] > 0 ? 5 : 0;  // half the volume visible
+      env.visible_leds = [](const ypsrig::StagePose& t) {
+        return t[ypsrig::AxisKind::kX] > 0 ? 5 : 0;  // half the volume visible
       };
       for (const auto& e : ypsrig::rig::procedure::check_against_rig(r.procedure, env))
         (void)e.what();

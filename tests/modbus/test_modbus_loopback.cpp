@@ -11,8 +11,8 @@
 
 #include "../support/kinematic_devices.hpp"
 #include "ypsrig/drivers/modbus/codec.hpp"
-#include "ypsrig/drivers/modbus/modbus_link.hpp"
 #include "ypsrig/drivers/modbus/modbus_led_bank.hpp"
+#include "ypsrig/drivers/modbus/modbus_link.hpp"
 #include "ypsrig/drivers/modbus/modbus_stage.hpp"
 #include "ypsrig/drivers/sim/modbus_sim_server.hpp"
 #include "ypsrig/rig/config/register_map_file.hpp"
@@ -368,15 +368,15 @@ TEST_P(StageOnEveryMap, MovesToTargetInMmAndRad) {
   rig.bring_up();
   if (HasFatalFailure()) return;
   StagePose target;
-  target.x_mm = 12.5;
-  target.yaw_rad = 0.25;
+  target[AxisKind::kX] = 12.5;
+  target[AxisKind::kYaw] = 0.25;
   ASSERT_TRUE(rig.stage->move_to(target));
   auto st = ypsrig::drivers::wait_until_settled(*rig.stage, rig.clock, 5s);
   ASSERT_TRUE(st) << st.error().describe();
   // One count of the coarsest shipped map (0.01 mm / 0.01 deg).
   constexpr double kCountMm = 0.01, kCountRad = 0.01 * kPi / 180;
-  EXPECT_NEAR(st->actual.x_mm, 12.5, kCountMm);
-  EXPECT_NEAR(st->actual.yaw_rad, 0.25, kCountRad);
+  EXPECT_NEAR(st->actual[AxisKind::kX], 12.5, kCountMm);
+  EXPECT_NEAR(st->actual[AxisKind::kYaw], 0.25, kCountRad);
   constexpr double kCountDeg = 0.01;  // the same count, in the drive's degrees
   EXPECT_NEAR(rig.server.devices.axis(1).position, 0.25 * 180 / kPi, kCountDeg)
       << "the drive in deg";
@@ -388,7 +388,7 @@ TEST_P(StageOnEveryMap, MoveOutsideSoftLimitsIsRefusedBeforeAnythingIsWritten) {
   if (HasFatalFailure()) return;
   const auto served = rig.server.server->requests_served();
   StagePose target;
-  target.x_mm = 100.5;
+  target[AxisKind::kX] = 100.5;
   auto r = rig.stage->move_to(target);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument) << r.error().describe();
@@ -401,7 +401,7 @@ TEST_P(StageOnEveryMap, AlarmMidMoveStopsWithItsCode) {
   if (HasFatalFailure()) return;
   rig.server.devices.arm_alarm(0, 60ms, 0x42);
   StagePose target;
-  target.x_mm = 60;
+  target[AxisKind::kX] = 60;
   ASSERT_TRUE(rig.stage->move_to(target));
   auto st = ypsrig::drivers::wait_until_settled(*rig.stage, rig.clock, 5s);
   ASSERT_FALSE(st) << "settled through an alarm";
@@ -412,7 +412,7 @@ TEST_P(StageOnEveryMap, AlarmMidMoveStopsWithItsCode) {
   ASSERT_TRUE(now->alarm());
   EXPECT_EQ(now->alarm()->axis, AxisKind::kX);
   EXPECT_EQ(now->alarm()->code, 0x42u);
-  EXPECT_LT(now->actual.x_mm, 59.0) << "stopped mid-move";
+  EXPECT_LT(now->actual[AxisKind::kX], 59.0) << "stopped mid-move";
 }
 
 TEST_P(StageOnEveryMap, StallTimesOutAndSendsStop) {
@@ -421,7 +421,7 @@ TEST_P(StageOnEveryMap, StallTimesOutAndSendsStop) {
   if (HasFatalFailure()) return;
   rig.server.devices.arm_stall(0);
   StagePose target;
-  target.x_mm = 20;
+  target[AxisKind::kX] = 20;
   ASSERT_TRUE(rig.stage->move_to(target));
   // The stage's own deadline (done_timeout + 2 x travel / speed) is longer than
   // a unit test should wait; poll until the wait gives up, then check the
@@ -448,7 +448,7 @@ TEST(ModbusStage, StallPastTheDeadlineSendsStopAndReportsTimeout) {
   ASSERT_TRUE(ypsrig::drivers::wait_until_settled(stage, clock, 5s));
   s.devices.arm_stall(0);
   StagePose target;
-  target.x_mm = 10;
+  target[AxisKind::kX] = 10;
   ASSERT_TRUE(stage.move_to(target));
   ypsrig::Result<ypsrig::drivers::StageStatus> st = stage.poll();
   const auto t0 = std::chrono::steady_clock::now();
@@ -469,7 +469,7 @@ TEST(ModbusStage, FirstPollAfterTheTriggerReportsMotionThenSettlesAtTarget) {
   rig.bring_up();
   if (HasFatalFailure()) return;
   StagePose target;
-  target.x_mm = 30;
+  target[AxisKind::kX] = 30;
   ASSERT_TRUE(rig.stage->move_to(target));
   auto first = rig.stage->poll();
   ASSERT_TRUE(first);
@@ -477,7 +477,7 @@ TEST(ModbusStage, FirstPollAfterTheTriggerReportsMotionThenSettlesAtTarget) {
   auto st = ypsrig::drivers::wait_until_settled(*rig.stage, rig.clock, 5s);
   ASSERT_TRUE(st);
   constexpr double kCountTol = 0.01;  // mm: one count of the map
-  EXPECT_NEAR(st->actual.x_mm, 30, kCountTol);
+  EXPECT_NEAR(st->actual[AxisKind::kX], 30, kCountTol);
 }
 
 TEST(ModbusStage, ServerRestartMidMoveReconnectsAndResumes) {
@@ -490,7 +490,7 @@ TEST(ModbusStage, ServerRestartMidMoveReconnectsAndResumes) {
   ASSERT_TRUE(stage.home());
   ASSERT_TRUE(ypsrig::drivers::wait_until_settled(stage, clock, 5s));
   StagePose target;
-  target.x_mm = 50;
+  target[AxisKind::kX] = 50;
   ASSERT_TRUE(stage.move_to(target));
   std::this_thread::sleep_for(50ms);
   s.reset();  // the drive goes away mid-move...
@@ -503,7 +503,8 @@ TEST(ModbusStage, ServerRestartMidMoveReconnectsAndResumes) {
   ASSERT_TRUE(st) << st.error().describe();
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 5s);
   constexpr double kCountTol = 0.01;  // mm: one count of the map
-  EXPECT_NEAR(st->actual.x_mm, 50, kCountTol) << "the move was re-issued after the reconnect";
+  EXPECT_NEAR(st->actual[AxisKind::kX], 50, kCountTol)
+      << "the move was re-issued after the reconnect";
   EXPECT_GE(stage.link().stats().reconnects, 1u);
 }
 

@@ -23,8 +23,8 @@
 #include "../contract/led_bank_contract.hpp"
 #include "../contract/stage_contract.hpp"
 #include "sim_serve_process.hpp"
-#include "ypsrig/drivers/modbus/modbus_link.hpp"
 #include "ypsrig/drivers/modbus/modbus_led_bank.hpp"
+#include "ypsrig/drivers/modbus/modbus_link.hpp"
 #include "ypsrig/drivers/modbus/modbus_stage.hpp"
 #include "ypsrig/rig/config/register_map_file.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
@@ -77,10 +77,10 @@ class ServeStageHarness {
   double position_tolerance(AxisKind a) const { return tolerance_[ypsrig::drivers::index_of(a)]; }
   StagePose reachable_target() const {
     StagePose p;
-    p.x_mm = 60;
-    p.y_mm = -40;
-    p.z_mm = 50;
-    p.yaw_rad = 0.5;
+    p[AxisKind::kX] = 60;
+    p[AxisKind::kY] = -40;
+    p[AxisKind::kZ] = 50;
+    p[AxisKind::kYaw] = 0.5;
     return p;
   }
   bool inject_alarm(AxisKind a, std::uint32_t code) {
@@ -304,11 +304,11 @@ TEST(Interop, ModbusStageDrivesAPymodbusServer) {
   mb::ModbusStage stage(sim_stage_config(mb::TcpEndpoint{"127.0.0.1", port}, {AxisKind::kX}),
                         clock);
   StagePose target;
-  target.x_mm = 25.125;
+  target[AxisKind::kX] = 25.125;
   auto st = home_and_move(stage, clock, target);
   ASSERT_TRUE(st) << st.error().describe();
   constexpr double kOneCountMm = 0.001;  // the sim map's position resolution
-  EXPECT_NEAR(st->actual.x_mm, 25.125, kOneCountMm);
+  EXPECT_NEAR(st->actual[AxisKind::kX], 25.125, kOneCountMm);
 }
 
 TEST(Interop, RtuThroughASocatPtyPair) {
@@ -331,14 +331,14 @@ TEST(Interop, RtuThroughASocatPtyPair) {
   const auto rig = ypsrig::rig::load_rig_file(kRig);
   mb::ModbusStage stage(sim_stage_config(rtu, rig.stage.axes), clock);
   StagePose target;
-  target.x_mm = 10;
-  target.yaw_rad = -0.2;
+  target[AxisKind::kX] = 10;
+  target[AxisKind::kYaw] = -0.2;
   auto st = home_and_move(stage, clock, target);
   ASSERT_TRUE(st) << st.error().describe();
   // One count of the sim map (0.01 mm); the yaw through degrees: 0.01 deg = 1.7e-4 rad.
   constexpr double kRtuMmTol = 0.01, kRtuRadTol = 1e-3;
-  EXPECT_NEAR(st->actual.x_mm, 10, kRtuMmTol);
-  EXPECT_NEAR(st->actual.yaw_rad, -0.2, kRtuRadTol);
+  EXPECT_NEAR(st->actual[AxisKind::kX], 10, kRtuMmTol);
+  EXPECT_NEAR(st->actual[AxisKind::kYaw], -0.2, kRtuRadTol);
   server.stop();
   pair.stop();
   std::filesystem::remove_all(dir);
@@ -357,8 +357,8 @@ TEST(SimServe, KilledAndRestartedMidMoveTheStageResumes) {
   ASSERT_TRUE(stage.home());
   ASSERT_TRUE(ypsrig::drivers::wait_until_settled(stage, clock, 10s));
   StagePose target;
-  target.x_mm = 150;
-  target.z_mm = 20;
+  target[AxisKind::kX] = 150;
+  target[AxisKind::kZ] = 20;
   ASSERT_TRUE(stage.move_to(target));
   ASSERT_TRUE(stage.poll());
   s->child->kill_hard();                     // the drive dies mid-move...
@@ -369,7 +369,8 @@ TEST(SimServe, KilledAndRestartedMidMoveTheStageResumes) {
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 15s) << "bounded";
   ASSERT_TRUE(st) << "no resume: " << st.error().describe();
   constexpr double kCountTol = 0.01;  // mm: one count of the sim map
-  EXPECT_NEAR(st->actual.x_mm, 150, kCountTol) << "the move was re-issued after reconnecting";
+  EXPECT_NEAR(st->actual[AxisKind::kX], 150, kCountTol)
+      << "the move was re-issued after reconnecting";
   EXPECT_GE(stage.link().stats().reconnects, 1u);
 }
 

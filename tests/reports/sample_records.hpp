@@ -38,7 +38,8 @@ inline Phase measure_phase(const std::string& name, int attempt, double error_sc
         s.index = i++;
         s.commanded = {x, y, z, 0, 0, 0};
         s.actual = {x + 0.001 * uniform(g), y + 0.001 * uniform(g), z, 0, 0, 0};
-        s.truth = {s.actual[0], s.actual[1], s.actual[2], 1, 0, 0, 0};
+        s.truth = {
+            s.actual[AxisKind::kX], s.actual[AxisKind::kY], s.actual[AxisKind::kZ], 1, 0, 0, 0};
         // Error grows with height, as it does on the rig (farther from the LEDs' design height).
         const double k = error_scale_mm * (0.5 + z / 300.0);
         const double a = 0.002 * uniform(g);

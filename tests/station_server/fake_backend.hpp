@@ -74,7 +74,7 @@ class FakeBackend final : public RunBackend {
         m.step = "accuracy";
         m.name = "position_error_mm";
         m.unit = "mm";
-        m.max = 3.0;
+        m.limits.max = 3.0;
         m.value = failing_value > 0 ? failing_value : 0.3;
         m.outcome = failing_value > 0 ? Outcome::kFail : Outcome::kPass;
         (void)journal->add_measurement(*run_id, m);

@@ -117,8 +117,8 @@ Result<RunRows> rows_of(jr::Journal& j, jr::RunId id) {
     for (const auto& p : ph.poses)
       copy_row(r.poses,
                {s->uuid, ph.name, attempt, std::to_string(p.index), std::to_string(p.repeat),
-                array_literal(p.commanded), array_literal(p.actual), array_literal(p.truth),
-                array_literal(p.solved), p.status, std::to_string(p.t_ns),
+                array_literal(p.commanded.values), array_literal(p.actual.values),
+                array_literal(p.truth), array_literal(p.solved), p.status, std::to_string(p.t_ns),
                 number(p.position_uncertainty_mm), number(p.rotation_uncertainty_rad)});
   }
   return r;

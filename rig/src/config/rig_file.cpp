@@ -164,7 +164,7 @@ drivers::AxisGeometry parse_axis_error(const YamlNode& n, AxisKind a) {
 drivers::StagePose parse_axis_values(const YamlNode& n, const std::vector<AxisKind>& axes) {
   drivers::StagePose q;
   for_each_axis(n, axes, [&](const AxisKey& ak, const YamlNode& v) {
-    q.set(ak.axis, v.as_double("a position (mm or degrees)") * ak.to_code);
+    q[ak.axis] = v.as_double("a position (mm or degrees)") * ak.to_code;
   });
   return q;
 }
@@ -468,9 +468,8 @@ RigParseResult parse_rig_all(const YamlNode& root, const std::string& base_dir) 
   };
   if (!guard([&] { expect_file_kind(root, FileKind::kRig); })) return res;
   guard([&] {
-    root.expect_keys(
-        {"rig", "stage", "leds", "ccd", "sensor", "calibration", "mount", "base", "world",
-         "uncertainty"});
+    root.expect_keys({"rig", "stage", "leds", "ccd", "sensor", "calibration", "mount", "base",
+                      "world", "uncertainty"});
   });
   if (!root.is_map()) return res;
   r.file = root.file();

@@ -15,30 +15,8 @@ namespace ypsrig::rig::engine {
 
 using namespace detail;
 
-namespace {
-
-journal::AxisValues axis_values(const drivers::StagePose& q) {
-  return {q.x_mm, q.y_mm, q.z_mm, q.yaw_rad, q.pitch_rad, q.roll_rad};
-}
-
-}  // namespace
-
 solver::Rigid RigModel::T_world_body(const drivers::StagePose& q) const {
   return T_world_base * kinematics.T_base_flange(q) * T_flange_body;
-}
-
-drivers::StagePose to_stage_pose(const procedure::StageTarget& t) {
-  drivers::StagePose q;
-  for (std::size_t i = 0; i < procedure::kAxisCount; ++i)
-    q.set(static_cast<drivers::AxisKind>(i), t.q[i]);
-  return q;
-}
-
-procedure::StageTarget to_target(const drivers::StagePose& q) {
-  procedure::StageTarget t;
-  for (std::size_t i = 0; i < procedure::kAxisCount; ++i)
-    t.q[i] = q.get(static_cast<drivers::AxisKind>(i));
-  return t;
 }
 
 HardwareExecutor::HardwareExecutor(Devices devices, RigModel model, PathOptions options)
@@ -64,11 +42,9 @@ procedure::StageEnvelope HardwareExecutor::envelope() const {
     env.soft_limits[static_cast<std::size_t>(drivers::index_of(a))] =
         r ? std::pair{r->min, r->max} : std::pair{-1e12, 1e12};
   }
-  env.visible_leds = [this](const procedure::StageTarget& t) {
-    return static_cast<int>(solver::visible_leds(model_.sensor,
-                                                 model_.T_world_body(to_stage_pose(t)),
-                                                 model_.leds_world_mm)
-                                .size());
+  env.visible_leds = [this](const drivers::StagePose& t) {
+    return static_cast<int>(
+        solver::visible_leds(model_.sensor, model_.T_world_body(t), model_.leds_world_mm).size());
   };
   return env;
 }
@@ -160,8 +136,8 @@ Result<HardwareExecutor::Acquired> HardwareExecutor::acquire(StepContext& ctx,
   auto& rec = a.record;
   rec.step = ctx.step.name;
   rec.attempt = ctx.attempt;
-  rec.commanded = axis_values(target);
-  rec.actual = axis_values(st->actual);
+  rec.commanded = target;
+  rec.actual = st->actual;
   rec.truth = pose_values(a.T_model);
   rec.t_ns = dev_.clock.now().count();
   rec.solved.fill(kNaN);
@@ -197,7 +173,7 @@ Result<HardwareExecutor::Acquired> HardwareExecutor::acquire(StepContext& ctx,
 
 Result<HardwareExecutor::Acquired> HardwareExecutor::acquire_or_replay(
     StepContext& ctx, const drivers::StagePose& target, bool keep_raw, std::int64_t index) {
-  last_target_ = to_target(target);
+  last_target_ = target;
   const auto it = replay_.find({ctx.step.name, ctx.attempt});
   if (it == replay_.end() || index < 0 || index >= static_cast<std::int64_t>(it->second.size()) ||
       it->second[static_cast<std::size_t>(index)].index != index)
@@ -206,12 +182,7 @@ Result<HardwareExecutor::Acquired> HardwareExecutor::acquire_or_replay(
   const auto& ccd = dev_.ccd.geometry();
   const std::size_t units = model_.sensor.size();
   Acquired a;
-  a.actual.x_mm = r.actual[0];
-  a.actual.y_mm = r.actual[1];
-  a.actual.z_mm = r.actual[2];
-  a.actual.yaw_rad = r.actual[3];
-  a.actual.pitch_rad = r.actual[4];
-  a.actual.roll_rad = r.actual[5];
+  a.actual = r.actual;
   a.T_model = model_.T_world_body(a.actual);
   a.record = r;
   a.record.truth = pose_values(a.T_model);
@@ -281,27 +252,26 @@ Result<HardwareExecutor::Visits> HardwareExecutor::plan_visits(
           .count();
   for (const auto& p : plan)
     t.capture_s +=
-        frame_s *
-        double(1 + solver::visible_leds(model_.sensor, model_.T_world_body(to_stage_pose(p.target)),
-                                        model_.leds_world_mm)
-                       .size());
+        frame_s * double(1 + solver::visible_leds(model_.sensor, model_.T_world_body(p.target),
+                                                  model_.leds_world_mm)
+                                 .size());
   t.capture_s *= repeat;
-  if (model_.motion.axes.size() != procedure::kAxisCount || plan.empty() ||
+  if (model_.motion.axes.size() != kAllAxes.size() || plan.empty() ||
       plan.size() > kMaxOrderedPoses) {
     t.lower_bound_s = t.capture_s;
     return v;
   }
-  procedure::StageTarget start;
+  drivers::StagePose start;
   if (last_target_) {
     start = *last_target_;
   } else {
     auto st = dev_.stage.poll();
     if (!st) return fail(with_step(st.error(), ctx.step.name));
-    start = to_target(st->actual);
+    start = st->actual;
   }
   std::vector<std::vector<double>> poses;
-  for (const auto& p : plan) poses.emplace_back(p.target.q.begin(), p.target.q.end());
-  const solver::TourProblem problem{plan.size(), model_.motion.travel_matrix(start.q, poses)};
+  for (const auto& p : plan) poses.emplace_back(p.target.values.begin(), p.target.values.end());
+  const solver::TourProblem problem{plan.size(), model_.motion.travel_matrix(start.values, poses)};
   if (!as_written) v.order = solver::order_tour(problem);
   t.ordered = !as_written;
   // Every pass after the first starts where the previous one ended; a
@@ -367,7 +337,7 @@ Result<void> HardwareExecutor::visit_poses(StepContext& ctx,
       v.plan_index = pi;
       v.position_error_mm.reset();
       v.attitude_error_deg.reset();
-      auto a = acquire_or_replay(ctx, to_stage_pose(plan[pi].target), keep_raw, v.index);
+      auto a = acquire_or_replay(ctx, plan[pi].target, keep_raw, v.index);
       if (!a) return fail(a.error());
       a->record.index = v.index;
       a->record.repeat = v.repeat;

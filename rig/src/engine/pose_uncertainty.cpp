@@ -48,7 +48,7 @@ std::vector<solver::PoseErrorContribution> reference_contributions(const RigMode
     }
     auto T_of = [&](const Vec& p) {
       drivers::StagePose qp = q;
-      for (drivers::AxisKind a : drivers::kAllAxes) qp.set(a, q.get(a) + p[drivers::index_of(a)]);
+      for (drivers::AxisKind a : drivers::kAllAxes) qp[a] = q[a] + p[drivers::index_of(a)];
       const solver::Rigid K = m.kinematics.T_base_flange(qp);
       const solver::Rigid K_rot{K.R * solver::rotation_from_vector(p.tail<3>()), K.t};
       return m.T_world_base * K_rot * m.T_flange_body;

@@ -146,10 +146,11 @@ struct Sequencer::Impl {
       MeasurementResult m{specs[i], v, procedure::evaluate(specs[i].limits, v), std::nullopt, {}};
       if (i < ctx.uncertainties.size()) m.uncertainty = ctx.uncertainties[i];
       const auto& l = specs[i].limits;
-      m.decision = solver::decide(l.rule, l.guard_band, procedure::tolerance_of(l), v,
+      const auto& policy = specs[i].decision;
+      m.decision = solver::decide(policy.rule, policy.guard_band, procedure::tolerance_of(l), v,
                                   m.uncertainty ? m.uncertainty->standard : 0.0,
                                   m.uncertainty ? m.uncertainty->expanded : 0.0);
-      if (l.rule == solver::DecisionRule::kGuarded) {
+      if (policy.rule == solver::DecisionRule::kGuarded) {
         m.verdict.pass = m.decision.decision == solver::Decision::kAccept;
         m.verdict.marginal = m.verdict.marginal && m.verdict.pass;
       }
@@ -159,11 +160,11 @@ struct Sequencer::Impl {
           rep.message =
               m.decision.decision == solver::Decision::kInconclusive
                   ? fmt::format("{} = {:g} {} inconclusive against {} (U = {:g}, {} rule)",
-                                m.spec.name, v, m.spec.unit, l.describe(),
+                                m.spec.name, v, m.spec.unit, procedure::log_text(l),
                                 m.uncertainty ? m.uncertainty->expanded : 0.0,
-                                solver::to_string(l.rule))
+                                solver::to_string(policy.rule))
                   : fmt::format("{} = {:g} {} outside {}", m.spec.name, v, m.spec.unit,
-                                l.describe());
+                                procedure::log_text(l));
       }
       rep.measurements.push_back(m);
     }
@@ -176,7 +177,7 @@ struct Sequencer::Impl {
     for (const auto& m : rep.measurements) {
       if (m.verdict.pass) continue;
       if (m.decision.decision != solver::Decision::kInconclusive ||
-          m.spec.limits.inconclusive != procedure::OnInconclusive::kRetest)
+          m.spec.decision.inconclusive != procedure::OnInconclusive::kRetest)
         return false;
       any = true;
     }
@@ -301,11 +302,7 @@ struct Sequencer::Impl {
           mr.name = m.spec.name;
           mr.value = m.value;
           mr.unit = m.spec.unit;
-          mr.min = m.spec.limits.min;
-          mr.max = m.spec.limits.max;
-          mr.equals = m.spec.limits.equals;
-          mr.tolerance = m.spec.limits.tolerance;
-          mr.marginal_band = m.spec.limits.marginal;
+          mr.limits = m.spec.limits;
           mr.statistic = procedure::to_string(m.spec.stat);
           mr.outcome = m.verdict.pass ? Outcome::kPass : Outcome::kFail;
           mr.marginal = m.verdict.marginal;
@@ -317,9 +314,10 @@ struct Sequencer::Impl {
             for (const auto& b : m.uncertainty->budget) u.budget.push_back({b.source, b.standard});
             mr.uncertainty = std::move(u);
           }
-          mr.rule = solver::to_string(m.spec.limits.rule);
-          mr.guard_band =
-              m.spec.limits.rule == solver::DecisionRule::kGuarded ? m.spec.limits.guard_band : 0;
+          mr.rule = solver::to_string(m.spec.decision.rule);
+          mr.guard_band = m.spec.decision.rule == solver::DecisionRule::kGuarded
+                              ? m.spec.decision.guard_band
+                              : 0;
           mr.acceptance_min = m.decision.acceptance.lower;
           mr.acceptance_max = m.decision.acceptance.upper;
           mr.pfa = m.decision.pfa;

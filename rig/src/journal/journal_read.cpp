@@ -123,11 +123,7 @@ Result<std::vector<MeasurementRecord>> Journal::measurements(RunId run) {
     m.name = s.text(2);
     m.value = s.real(3);
     m.unit = s.text(4);
-    m.min = s.opt(5);
-    m.max = s.opt(6);
-    m.equals = s.opt(7);
-    m.tolerance = s.real(8);
-    m.marginal_band = s.real(9);
+    m.limits = {s.opt(5), s.opt(6), s.opt(7), s.real(8), s.real(9)};
     m.statistic = s.text(10);
     m.outcome = reports::parse_outcome(s.text(11)).value_or(Outcome::kError);
     m.marginal = s.i64(12) != 0;
@@ -175,8 +171,8 @@ Result<std::vector<PoseRecord>> Journal::poses(RunId run, const std::string& ste
       p.index = s.i64(1);
       p.repeat = static_cast<int>(s.i64(2));
       int c = 3;
-      for (double& v : p.commanded) v = s.real(c++);
-      for (double& v : p.actual) v = s.real(c++);
+      for (double& v : p.commanded.values) v = s.real(c++);
+      for (double& v : p.actual.values) v = s.real(c++);
       for (double& v : p.truth) v = s.real(c++);
       for (double& v : p.solved) v = s.real(c++);
       p.status = s.text(c++);

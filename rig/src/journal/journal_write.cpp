@@ -90,7 +90,8 @@ Result<void> Journal::add_measurement(RunId run, const MeasurementRecord& m) {
       "u_expanded, u_k, rule, guard_band, acc_min, acc_max, pfa, decision) "
       "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
   s.bind(run).bind(m.step).bind(m.attempt).bind(m.name).bind(m.value).bind(m.unit);
-  s.bind(m.min).bind(m.max).bind(m.equals).bind(m.tolerance).bind(m.marginal_band);
+  const Limits& l = m.limits;
+  s.bind(l.min).bind(l.max).bind(l.equals).bind(l.tolerance).bind(l.marginal);
   s.bind(m.statistic).bind(std::string(to_string(m.outcome))).bind(int(m.marginal));
   const auto& u = m.uncertainty;
   s.bind(u ? u->standard : kNaN).bind(u ? u->expanded : kNaN).bind(u ? u->coverage_factor : kNaN);
@@ -121,8 +122,8 @@ Result<void> Journal::commit_pose(RunId run, const PoseRecord& p) {
         "sol_qz, status, t_ns, pos_u_mm, att_u_rad) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,"
         "?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
     s.bind(run).bind(p.step).bind(p.attempt).bind(p.index).bind(p.repeat);
-    for (double v : p.commanded) s.bind(v);
-    for (double v : p.actual) s.bind(v);
+    for (double v : p.commanded.values) s.bind(v);
+    for (double v : p.actual.values) s.bind(v);
     for (double v : p.truth) s.bind(v);
     for (double v : p.solved) s.bind(v);
     s.bind(p.status).bind(p.t_ns).bind(p.position_uncertainty_mm).bind(p.attitude_uncertainty_rad);

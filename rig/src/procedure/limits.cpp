@@ -5,21 +5,21 @@
 
 namespace ypsrig::rig::procedure {
 
-std::string Limits::describe() const {
+std::string log_text(const Limits& l) {
   std::string s;
-  if (equals) {
-    s = fmt::format("== {:g}", *equals);
-    if (tolerance > 0) s += fmt::format(" ± {:g}", tolerance);
-  } else if (min && max) {
-    s = fmt::format("[{:g}, {:g}]", *min, *max);
-  } else if (min) {
-    s = fmt::format(">= {:g}", *min);
-  } else if (max) {
-    s = fmt::format("<= {:g}", *max);
+  if (l.equals) {
+    s = fmt::format("== {:g}", *l.equals);
+    if (l.tolerance > 0) s += fmt::format(" ± {:g}", l.tolerance);
+  } else if (l.min && l.max) {
+    s = fmt::format("[{:g}, {:g}]", *l.min, *l.max);
+  } else if (l.min) {
+    s = fmt::format(">= {:g}", *l.min);
+  } else if (l.max) {
+    s = fmt::format("<= {:g}", *l.max);
   } else {
     s = "no limit";
   }
-  if (marginal > 0) s += fmt::format(" (marginal band {:g})", marginal);
+  if (l.marginal > 0) s += fmt::format(" (marginal band {:g})", l.marginal);
   return s;
 }
 

@@ -43,8 +43,8 @@ SourceLocation key_location(const YamlNode& map, const std::string& key) {
   return map.location();
 }
 
-double axis_value(Axis a, const YamlNode& n) {
-  if (axis_is_angle(a)) return solver::deg2rad(n.as_double("an angle in degrees"));
+double axis_value(AxisKind a, const YamlNode& n) {
+  if (!is_prismatic(a)) return solver::deg2rad(n.as_double("an angle in degrees"));
   return n.as_double("a position in mm");
 }
 
@@ -53,12 +53,12 @@ const char* kAxisChoice = "an axis: x, y, z, yaw_deg, pitch_deg or roll_deg";
 // "an axis: ..." and, for a near miss such as `yaw`, the key meant.
 std::string axis_expected(const std::string& key) {
   std::vector<std::string> keys;
-  for (std::size_t i = 0; i < kAxisCount; ++i) keys.emplace_back(axis_key(static_cast<Axis>(i)));
+  for (AxisKind a : kAllAxes) keys.emplace_back(axis_key(a));
   const std::string guess = closest_key(key, keys);
   return kAxisChoice + (guess.empty() ? "" : "; did you mean '" + guess + "'?");
 }
 
-Axis parse_axis_key(const YamlNode& key_node, const std::string& key) {
+AxisKind parse_axis_key(const YamlNode& key_node, const std::string& key) {
   auto a = axis_from_key(key);
   if (!a) key_node.fail(axis_expected(key));
   return *a;
@@ -72,7 +72,7 @@ milliseconds seconds_to_ms(const YamlNode& n, const std::string& expected, bool 
 
 // ---- pose plans ------------------------------------------------------------
 
-PlannedPose parse_pose_row(const YamlNode& item, const std::vector<Axis>& axes) {
+PlannedPose parse_pose_row(const YamlNode& item, const std::vector<AxisKind>& axes) {
   PlannedPose p;
   p.where = item.location();
   if (item.is_sequence()) {
@@ -115,9 +115,9 @@ std::vector<double> axis_values(const YamlNode& n, double from, double delta, st
   return out;
 }
 
-std::vector<double> parse_grid_axis(Axis a, const YamlNode& n, std::size_t max_poses) {
+std::vector<double> parse_grid_axis(AxisKind a, const YamlNode& n, std::size_t max_poses) {
   std::vector<double> out;
-  const double scale = axis_is_angle(a) ? solver::deg2rad(1.0) : 1.0;
+  const double scale = !is_prismatic(a) ? solver::deg2rad(1.0) : 1.0;
   if (n.is_scalar()) {
     out.push_back(axis_value(a, n));
   } else if (n.is_sequence()) {
@@ -158,9 +158,9 @@ std::vector<PlannedPose> read_csv_poses(const YamlNode& where, const std::string
                                         std::size_t max_poses) {
   if (!fs::exists(path)) where.fail("an existing CSV file (looked for " + path + ")");
   const CsvTable t = CsvTable::read_file(path, {}, max_poses);
-  std::vector<Axis> present;
-  for (std::size_t i = 0; i < kAxisCount; ++i)
-    if (t.has_column(axis_key(static_cast<Axis>(i)))) present.push_back(static_cast<Axis>(i));
+  std::vector<AxisKind> present;
+  for (AxisKind a : kAllAxes)
+    if (t.has_column(axis_key(a))) present.push_back(a);
   if (present.empty())
     throw ConfigError({path, 1, 1}, "", "",
                       "a header with at least one axis column (x, y, z, "
@@ -169,9 +169,9 @@ std::vector<PlannedPose> read_csv_poses(const YamlNode& where, const std::string
   for (std::size_t r = 0; r < t.rows(); ++r) {
     PlannedPose p;
     p.where = {path, t.line_of(r), 0};
-    for (Axis a : present) {
+    for (AxisKind a : present) {
       const double v = t.number(r, axis_key(a));
-      p.target[a] = axis_is_angle(a) ? solver::deg2rad(v) : v;
+      p.target[a] = !is_prismatic(a) ? solver::deg2rad(v) : v;
     }
     out.push_back(p);
   }
@@ -199,12 +199,12 @@ PosePlan parse_plan(const YamlNode& n, Context& ctx) {
   if (n.has("axes") && !n.has("list")) n.at("axes").fail("'axes' only with 'list'");
 
   if (auto l = n.find("list")) {
-    std::vector<Axis> axes = {Axis::kX, Axis::kY, Axis::kZ, Axis::kYaw};
+    std::vector<AxisKind> axes = {AxisKind::kX, AxisKind::kY, AxisKind::kZ, AxisKind::kYaw};
     if (auto ax = n.find("axes")) {
       axes.clear();
       for (const auto& k : ax->items()) {
-        const Axis a = parse_axis_key(k, k.as_string("an axis key"));
-        for (Axis b : axes)
+        const AxisKind a = parse_axis_key(k, k.as_string("an axis key"));
+        for (AxisKind b : axes)
           if (a == b) k.fail("each axis once");
         axes.push_back(a);
       }
@@ -224,7 +224,7 @@ PosePlan parse_plan(const YamlNode& n, Context& ctx) {
     for (const auto& [key, v] : g->entries()) {
       if (!axis_from_key(key))
         throw ConfigError(key_location(*g, key), v.path(), key, axis_expected(key));
-      const Axis a = *axis_from_key(key);
+      const AxisKind a = *axis_from_key(key);
       gp.axes.push_back({a, parse_grid_axis(a, v, ctx.max_poses), v.location()});
       total *= gp.axes.back().values.size();  // each factor <= max_poses: no overflow
       if (total > ctx.max_poses) g->fail("a grid of " + at_most_poses(ctx.max_poses));
@@ -271,7 +271,7 @@ PosePlan parse_plan(const YamlNode& n, Context& ctx) {
       if (!a) continue;
       const auto lohi = v.as_doubles(2, "a range [lo, hi]");
       if (!(lohi[0] <= lohi[1])) v.fail("a range [lo, hi] with lo <= hi");
-      const double s = axis_is_angle(*a) ? solver::deg2rad(1.0) : 1.0;
+      const double s = !is_prismatic(*a) ? solver::deg2rad(1.0) : 1.0;
       rp.ranges.push_back({*a, s * lohi[0], s * lohi[1], v.location()});
     }
     plan.kind = std::move(rp);
@@ -356,21 +356,23 @@ MeasurementSpec parse_limit(const std::string& key, const YamlNode& n, const Yam
   if (auto r = n.find("rule")) {
     const std::string v = r->as_string("'simple' or 'guarded'");
     if (v == "guarded")
-      l.rule = solver::DecisionRule::kGuarded;
+      m.decision.rule = solver::DecisionRule::kGuarded;
     else if (v != "simple")
       r->fail("'simple' (ILAC-G8) or 'guarded' (ISO 14253-1)");
   }
   if (auto g = n.find("guard_band")) {
-    if (l.rule != solver::DecisionRule::kGuarded) g->fail("'guard_band' only with rule: guarded");
-    l.guard_band = g->as_double("a guard band >= 0 (multiple of U)");
-    if (!(l.guard_band >= 0) || l.guard_band > 10)
+    if (m.decision.rule != solver::DecisionRule::kGuarded)
+      g->fail("'guard_band' only with rule: guarded");
+    m.decision.guard_band = g->as_double("a guard band >= 0 (multiple of U)");
+    if (!(m.decision.guard_band >= 0) || m.decision.guard_band > 10)
       g->fail("a guard band in [0, 10] (multiple of U)");
   }
   if (auto i = n.find("inconclusive")) {
-    if (l.rule != solver::DecisionRule::kGuarded) i->fail("'inconclusive' only with rule: guarded");
+    if (m.decision.rule != solver::DecisionRule::kGuarded)
+      i->fail("'inconclusive' only with rule: guarded");
     const std::string v = i->as_string("'fail' or 'retest'");
     if (v == "fail")
-      l.inconclusive = OnInconclusive::kFail;
+      m.decision.inconclusive = OnInconclusive::kFail;
     else if (v != "retest")
       i->fail("'fail' or 'retest' (the step once more, then fail)");
   }

@@ -16,18 +16,17 @@ double unit_uniform(std::mt19937_64& rng) {
   return static_cast<double>(rng() >> 11) * 0x1.0p-53;
 }
 
-std::string describe_target(const StageTarget& t) {
+std::string describe_target(const StagePose& t) {
   std::string s;
-  for (std::size_t i = 0; i < kAxisCount; ++i) {
-    const Axis a = static_cast<Axis>(i);
-    const double v = axis_is_angle(a) ? t[a] * 180.0 / M_PI : t[a];
+  for (AxisKind a : kAllAxes) {
+    const double v = !is_prismatic(a) ? t[a] * 180.0 / M_PI : t[a];
     s += fmt::format("{}{}={:g}", s.empty() ? "" : " ", axis_key(a), v);
   }
   return s;
 }
 
-double display(Axis a, double v) {
-  return axis_is_angle(a) ? v * 180.0 / M_PI : v;
+double display(AxisKind a, double v) {
+  return !is_prismatic(a) ? v * 180.0 / M_PI : v;
 }
 
 }  // namespace
@@ -38,13 +37,13 @@ StageEnvelope StageEnvelope::unlimited() {
   return e;
 }
 
-bool StageEnvelope::within(const StageTarget& t, Axis* first_violation) const {
-  for (std::size_t i = 0; i < kAxisCount; ++i) {
-    const double v = t.q[i];
-    const auto& l = soft_limits[i];
+bool StageEnvelope::within(const StagePose& t, AxisKind* first_violation) const {
+  for (AxisKind a : kAllAxes) {
+    const double v = t[a];
+    const auto& l = soft_limits[static_cast<std::size_t>(index_of(a))];
     const bool ok = l ? (v >= l->first && v <= l->second) : v == 0.0;
     if (!ok) {
-      if (first_violation) *first_violation = static_cast<Axis>(i);
+      if (first_violation) *first_violation = a;
       return false;
     }
   }
@@ -78,7 +77,7 @@ std::vector<PlannedPose> expand(const PosePlan& plan, const StageEnvelope& env, 
   std::mt19937_64 rng(r.seed);
   // Clip each range to the soft limits; an empty intersection is an error.
   struct Draw {
-    Axis axis;
+    AxisKind axis;
     double lo, hi;
   };
   std::vector<Draw> draws;
@@ -135,7 +134,7 @@ void check_plan(const PosePlan& plan, const StageEnvelope& env, int min_leds,
       std::holds_alternative<GridPlan>(plan.kind) || std::holds_alternative<RandomPlan>(plan.kind);
   for (std::size_t i = 0; i < poses.size(); ++i) {
     const auto& p = poses[i];
-    Axis bad{};
+    AxisKind bad{};
     if (!env.within(p.target, &bad)) {
       if (shared && reported_limit) continue;
       reported_limit = true;

@@ -6,21 +6,18 @@
 namespace ypsrig::rig::procedure {
 
 namespace {
-constexpr const char* kAxisKeys[kAxisCount] = {"x", "y", "z", "yaw_deg", "pitch_deg", "roll_deg"};
+constexpr const char* kAxisKeys[kAxisKindCount] = {"x",       "y",         "z",
+                                                   "yaw_deg", "pitch_deg", "roll_deg"};
 }
 
-const char* axis_key(Axis a) {
-  return kAxisKeys[static_cast<std::size_t>(a)];
+const char* axis_key(AxisKind a) {
+  return kAxisKeys[index_of(a)];
 }
 
-std::optional<Axis> axis_from_key(const std::string& key) {
-  for (std::size_t i = 0; i < kAxisCount; ++i)
-    if (key == kAxisKeys[i]) return static_cast<Axis>(i);
+std::optional<AxisKind> axis_from_key(const std::string& key) {
+  for (AxisKind a : kAllAxes)
+    if (key == axis_key(a)) return a;
   return std::nullopt;
-}
-
-bool axis_is_angle(Axis a) {
-  return a == Axis::kYaw || a == Axis::kPitch || a == Axis::kRoll;
 }
 
 const char* to_string(Statistic s) {

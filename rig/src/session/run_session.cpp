@@ -403,7 +403,8 @@ RunFinished RunSession::State::finished(const RunResult& r) const {
     if (!s.counts) continue;
     for (const auto& m : s.measurements)
       if (!m.verdict.pass)
-        f.failed.push_back({s.step, m.spec.name, m.spec.unit, m.value, m.spec.limits.describe()});
+        f.failed.push_back(
+            {s.step, m.spec.name, m.spec.unit, m.value, procedure::log_text(m.spec.limits)});
   }
   return f;
 }

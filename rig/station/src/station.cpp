@@ -58,11 +58,11 @@ std::optional<std::string> text_field(const json& body, const char* key) {
 }
 
 // "<= 3", ">= 1", "== 2 ± 0.1", "[1, 3]": the limit a failing measurement broke.
-std::string limit_text(const rig::journal::MeasurementRecord& m) {
-  if (m.equals) return fmt::format("== {} ± {}", *m.equals, m.tolerance);
-  if (m.min && m.max) return fmt::format("[{}, {}]", *m.min, *m.max);
-  if (m.max) return fmt::format("<= {}", *m.max);
-  if (m.min) return fmt::format(">= {}", *m.min);
+std::string limit_text(const rig::journal::Limits& l) {
+  if (l.equals) return fmt::format("== {} ± {}", *l.equals, l.tolerance);
+  if (l.min && l.max) return fmt::format("[{}, {}]", *l.min, *l.max);
+  if (l.max) return fmt::format("<= {}", *l.max);
+  if (l.min) return fmt::format(">= {}", *l.min);
   return "-";
 }
 
@@ -398,7 +398,7 @@ void Station::worker(StartRequest request) {
                                           {"measurement", m.name},
                                           {"value", number_or_null(m.value)},
                                           {"unit", m.unit},
-                                          {"limit", limit_text(m)}});
+                                          {"limit", limit_text(m.limits)}});
       }
     }
   }

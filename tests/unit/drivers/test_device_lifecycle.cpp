@@ -104,8 +104,8 @@ SoftLimits xz_limits() {
 TEST(ValidateTarget, AcceptsATargetInsideTheLimits) {
   const std::vector<AxisKind> axes{AxisKind::kX, AxisKind::kZ};
   StagePose t;
-  t.x_mm = 10;
-  t.z_mm = 50;
+  t[AxisKind::kX] = 10;
+  t[AxisKind::kZ] = 50;
   EXPECT_TRUE(validate_target("s", t, axes, xz_limits()));
 }
 
@@ -114,7 +114,7 @@ TEST(ValidateTarget, RefusesANonFiniteValueOnAnyAxisPresentOrNot) {
   for (AxisKind a : kAllAxes) {
     for (double bad : {std::nan(""), kInf, -kInf}) {
       StagePose t;
-      t.set(a, bad);
+      t[a] = bad;
       auto r = validate_target("s", t, axes, xz_limits());
       ASSERT_FALSE(r) << to_string(a) << " = " << bad;
       EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument);
@@ -128,7 +128,7 @@ TEST(ValidateTarget, RefusesANonFiniteValueOnAnyAxisPresentOrNot) {
 TEST(ValidateTarget, RefusesANonZeroValueOnAnAbsentAxis) {
   const std::vector<AxisKind> axes{AxisKind::kX, AxisKind::kZ};
   StagePose t;
-  t.y_mm = 1;
+  t[AxisKind::kY] = 1;
   auto r = validate_target("s", t, axes, xz_limits());
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument);
@@ -138,7 +138,7 @@ TEST(ValidateTarget, RefusesANonZeroValueOnAnAbsentAxis) {
 TEST(ValidateTarget, RefusesAValueOutsideTheSoftLimits) {
   const std::vector<AxisKind> axes{AxisKind::kX, AxisKind::kZ};
   StagePose t;
-  t.z_mm = 50.001;
+  t[AxisKind::kZ] = 50.001;
   auto r = validate_target("s", t, axes, xz_limits());
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument);

@@ -33,10 +33,10 @@ struct SimStageHarness {
   }
   StagePose reachable_target() const {
     StagePose q;
-    q.x_mm = 120;
-    q.y_mm = -80;
-    q.z_mm = 100;
-    q.yaw_rad = 1.2;
+    q[AxisKind::kX] = 120;
+    q[AxisKind::kY] = -80;
+    q[AxisKind::kZ] = 100;
+    q[AxisKind::kYaw] = 1.2;
     return q;
   }
   bool inject_alarm(AxisKind a, std::uint32_t code) {

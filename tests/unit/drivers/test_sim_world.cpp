@@ -79,7 +79,7 @@ TEST(SimStageMotion, TrapezoidCruisesAtMaxVelocityAndEndsOnTime) {
   Rig r;
   r.bring_up();
   StagePose target;
-  target.x_mm = 200;
+  target[AxisKind::kX] = 200;
   ASSERT_TRUE(r.stage.move_to(target));
   r.clock.advance(2000ms);
   const double x1 = r.axis(*r.stage.poll(), AxisKind::kX).position;
@@ -98,7 +98,7 @@ TEST(SimStageMotion, RingsAfterTheProfileThenSettlesIntoTheWindow) {
   Rig r;
   r.bring_up();
   StagePose target;
-  target.x_mm = 200;
+  target[AxisKind::kX] = 200;
   ASSERT_TRUE(r.stage.move_to(target));
   const AxisDynamics& d = r.world.config().stage.dynamics[AxisKind::kX];
   // Ringing amplitude 0.02 mm, 12 Hz, decay 40 ms: 20 ms after the profile the
@@ -107,14 +107,14 @@ TEST(SimStageMotion, RingsAfterTheProfileThenSettlesIntoTheWindow) {
   r.clock.advance(4220ms);
   StageStatus st = *r.stage.poll();
   EXPECT_FALSE(r.axis(st, AxisKind::kX).in_position);
-  EXPECT_GT(std::abs(st.actual.x_mm - 200), d.in_position_window) << "no ringing";
+  EXPECT_GT(std::abs(st.actual[AxisKind::kX] - 200), d.in_position_window) << "no ringing";
   EXPECT_NE(st.motion, MotionState::kIdle);
   r.clock.advance(80ms);  // 4.30 s: inside the window, settle time not over
   EXPECT_FALSE(r.axis(*r.stage.poll(), AxisKind::kX).in_position);
   r.clock.advance(30ms);  // 4.33 s > 4.312 s
   st = *r.stage.poll();
   EXPECT_TRUE(r.axis(st, AxisKind::kX).in_position);
-  EXPECT_LE(std::abs(st.actual.x_mm - 200), d.in_position_window + d.encoder_resolution);
+  EXPECT_LE(std::abs(st.actual[AxisKind::kX] - 200), d.in_position_window + d.encoder_resolution);
 }
 
 TEST(SimStageMotion, EncoderReadingsAreQuantised) {
@@ -145,10 +145,10 @@ TEST(SimStageMotion, RepeatabilityErrorIsDrawnPerMoveWithItsSigma) {
   double sum = 0, sum2 = 0;
   for (int k = 0; k < kMoves; ++k) {
     StagePose target;
-    target.x_mm = (k % 2) ? 20.0 : 0.0;
+    target[AxisKind::kX] = (k % 2) ? 20.0 : 0.0;
     ASSERT_TRUE(r.stage.move_to(target));
     const StageStatus st = r.settle();
-    const double d = r.world.true_axis_positions().x_mm - st.actual.x_mm;
+    const double d = r.world.true_axis_positions()[AxisKind::kX] - st.actual[AxisKind::kX];
     sum += d;
     sum2 += d * d;
   }
@@ -179,7 +179,7 @@ TEST(SimStageMotion, StallFreezesTheAxisAndRaisesAnAlarmAfterTheDetectTime) {
   Rig r;
   r.bring_up();
   StagePose target;
-  target.x_mm = 100;
+  target[AxisKind::kX] = 100;
   ASSERT_TRUE(r.stage.move_to(target));
   r.clock.advance(500ms);
   r.world.inject_stall(AxisKind::kX);
@@ -204,14 +204,14 @@ TEST(SimStageMotion, OverTravelStopsAtTheHardwareLimitWithAnAlarm) {
   Rig r;
   r.bring_up();
   StagePose target;
-  target.x_mm = 250;  // beyond the soft limit (SimStage refuses) and the 220 mm travel
+  target[AxisKind::kX] = 250;  // beyond the soft limit (SimStage refuses) and the 220 mm travel
   EXPECT_EQ(r.stage.move_to(target).error().code, ErrorCode::kInvalidArgument);
   ASSERT_TRUE(r.world.stage_move(target));  // the drive itself takes it
   r.clock.advance(10s);
   const StageStatus st = *r.stage.poll();
   EXPECT_EQ(r.axis(st, AxisKind::kX).alarm_code, kAlarmOverTravel);
   constexpr double kStopTol = 0.05;  // mm: the in-position window and encoder steps at the stop
-  EXPECT_NEAR(st.actual.x_mm, 220, kStopTol) << "stopped at the travel limit";
+  EXPECT_NEAR(st.actual[AxisKind::kX], 220, kStopTol) << "stopped at the travel limit";
 }
 
 // ---- LEDs and lines ---------------------------------------------------------
@@ -318,7 +318,7 @@ TEST(SimLines, AmbientLightRaisesTheBackground) {
   r.world.set_ambient(2e5 + r.world.config().optics.ambient_e_per_px_per_s);
   const double after = mean_light(r.capture().lines[0], g);
   const double expected_adu = 2e5 * 0.005 / 0.6;  // e/px/s * s / (e/ADU)
-  constexpr double kRelativeAmbientTol = 0.05;  // of the expected rise: shot and read noise
+  constexpr double kRelativeAmbientTol = 0.05;    // of the expected rise: shot and read noise
   EXPECT_NEAR(after - before, expected_adu, kRelativeAmbientTol * expected_adu);
 }
 

@@ -109,8 +109,9 @@ TEST_F(MeasurementPath, AWellModelledSensorPassesAndEveryReadingIsJournaled) {
   EXPECT_EQ(poses[0].status, "ok");
   constexpr double kStoredMm = 1e-12;     // the plan's value, stored and read back
   constexpr double kInPositionMm = 0.01;  // the simulated stage settles this close
-  EXPECT_NEAR(poses[0].commanded[0], -50, kStoredMm);
-  EXPECT_NEAR(poses[0].actual[0], -50, kInPositionMm) << "settled within the in-position window";
+  EXPECT_NEAR(poses[0].commanded[AxisKind::kX], -50, kStoredMm);
+  EXPECT_NEAR(poses[0].actual[AxisKind::kX], -50, kInPositionMm)
+      << "settled within the in-position window";
   // LEDs off and stage stopped at the end.
   EXPECT_TRUE(all_leds_off(rig.leds));
   EXPECT_EQ(rig.stage.poll()->motion, drivers::MotionState::kIdle);

@@ -33,7 +33,7 @@ std::string procedure_text(const char* order) {
 struct Outcome {
   RunReport report;
   StepTiming timing;
-  std::vector<procedure::StageTarget> visited;
+  std::vector<StagePose> visited;
 };
 
 Outcome run(const char* order) {
@@ -55,7 +55,7 @@ Outcome run(const char* order) {
   RunControl control;
   SequencerOptions so;
   so.on_pose = [&](const std::string&, std::int64_t, std::int64_t) {
-    out.visited.push_back(to_target(devices.stage->poll()->actual));
+    out.visited.push_back(devices.stage->poll()->actual);
   };
   Sequencer seq(proc, exec, *devices.clock, control);
   out.report = seq.run(so);
@@ -64,15 +64,15 @@ Outcome run(const char* order) {
 
 // The nearest drawn pose of each visited one (actual positions are within
 // the in-position window of the target).
-std::vector<std::size_t> drawn_indices(const std::vector<procedure::StageTarget>& visited,
-                                       const std::vector<procedure::StageTarget>& drawn) {
+std::vector<std::size_t> drawn_indices(const std::vector<StagePose>& visited,
+                                       const std::vector<StagePose>& drawn) {
   std::vector<std::size_t> idx;
   for (const auto& v : visited) {
     std::size_t best = 0;
     double best_d = 1e300;
     for (std::size_t k = 0; k < drawn.size(); ++k) {
       double d = 0;
-      for (std::size_t a = 0; a < procedure::kAxisCount; ++a) d += std::abs(v.q[a] - drawn[k].q[a]);
+      for (AxisKind a : kAllAxes) d += std::abs(v[a] - drawn[k][a]);
       if (d < best_d) {
         best_d = d;
         best = k;

@@ -50,7 +50,8 @@ void poll_into(World& w, Trace& t) {
     t.numbers.push_back(static_cast<double>(a.alarm_code));
   }
   const auto q = w.world.true_axis_positions();
-  for (double v : {q.x_mm, q.y_mm, q.z_mm, q.yaw_rad}) t.numbers.push_back(v);
+  for (AxisKind a : {AxisKind::kX, AxisKind::kY, AxisKind::kZ, AxisKind::kYaw})
+    t.numbers.push_back(q[a]);
 }
 
 // Settle, flash two LEDs, move on, poll through the move, render again.

@@ -31,7 +31,7 @@ TEST(RigModelFrom, TheRigFileAloneMeasuresWithItsNominalSensor) {
   }
   EXPECT_TRUE(m.T_flange_body.t.isApprox(rig.mount.value_or(solver::Rigid{}).t));
   EXPECT_TRUE(m.T_world_base.t.isApprox(rig.base.value_or(solver::Rigid{}).t));
-  EXPECT_EQ(m.motion.axes.size(), procedure::kAxisCount) << "a sim stage's motion orders the poses";
+  EXPECT_EQ(m.motion.axes.size(), kAllAxes.size()) << "a sim stage's motion orders the poses";
   EXPECT_EQ(m.readout, Nanoseconds{0});
 }
 

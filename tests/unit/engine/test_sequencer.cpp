@@ -355,7 +355,7 @@ TEST(Sequencer, JournalGetsEveryAttemptAndMeasurement) {
   ASSERT_EQ(ms.size(), 2u);
   EXPECT_EQ(ms[0].value, 1);
   EXPECT_EQ(ms[0].outcome, Outcome::kFail);
-  EXPECT_EQ(ms[1].min, 3);
+  EXPECT_EQ(ms[1].limits.min, 3);
   std::filesystem::remove(db);
   std::filesystem::remove(db.string() + "-wal");
   std::filesystem::remove(db.string() + "-shm");

@@ -91,8 +91,8 @@ TEST_F(JournalTest, StepsAndMeasurementsRoundTrip) {
   m.name = "point_error_mm";
   m.value = 1.7;
   m.unit = "mm";
-  m.max = 3.0;
-  m.marginal_band = 1.5;
+  m.limits.max = 3.0;
+  m.limits.marginal = 1.5;
   m.statistic = "max";
   m.marginal = true;
   ASSERT_TRUE(j->add_measurement(run, m));
@@ -111,8 +111,8 @@ TEST_F(JournalTest, StepsAndMeasurementsRoundTrip) {
   ASSERT_TRUE(ms);
   ASSERT_EQ(ms->size(), 2u);
   EXPECT_EQ((*ms)[0].value, 1.7);
-  EXPECT_EQ((*ms)[0].max, 3.0);
-  EXPECT_FALSE((*ms)[0].min.has_value());
+  EXPECT_EQ((*ms)[0].limits.max, 3.0);
+  EXPECT_FALSE((*ms)[0].limits.min.has_value());
   EXPECT_TRUE((*ms)[0].marginal);
   EXPECT_TRUE(std::isnan((*ms)[1].value)) << "NaN survives as NULL";
   EXPECT_EQ((*ms)[1].outcome, Outcome::kFail);
@@ -223,7 +223,7 @@ TEST_F(JournalTest, CommittedPosesSurviveKillNine) {
   ASSERT_TRUE(poses);
   for (std::int64_t i = 0; i <= last; ++i) {
     ASSERT_EQ((*poses)[i].index, i);
-    EXPECT_EQ((*poses)[i].commanded[0], double(i));
+    EXPECT_EQ((*poses)[i].commanded[AxisKind::kX], double(i));
   }
 }
 

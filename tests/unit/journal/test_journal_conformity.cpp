@@ -27,11 +27,11 @@ TEST(JournalConformity, UncertaintyBudgetAndDecisionRoundTrip) {
     m.name = "position_error_mm";
     m.value = 2.9;
     m.unit = "mm";
-    m.max = 3.0;
+    m.limits.max = 3.0;
     m.statistic = "max";
     m.outcome = Outcome::kFail;
-    m.uncertainty = MeasurementRecord::Uncertainty{0.15, 0.3, 2, {{"image_noise", 0.12},
-                                                                 {"stage", 0.09}}};
+    m.uncertainty =
+        MeasurementRecord::Uncertainty{0.15, 0.3, 2, {{"image_noise", 0.12}, {"stage", 0.09}}};
     m.rule = "guarded";
     m.guard_band = 1;
     m.acceptance_max = 2.7;
@@ -42,7 +42,7 @@ TEST(JournalConformity, UncertaintyBudgetAndDecisionRoundTrip) {
     count.step = "accuracy";
     count.name = "leds_seen";
     count.value = 9;
-    count.min = 3;
+    count.limits.min = 3;
     ASSERT_TRUE(j->add_measurement(run, count));
     PoseRecord p;
     p.step = "accuracy";

@@ -80,11 +80,11 @@ TEST(Limits, EmptyLimitsRecordFiniteValues) {
 }
 
 TEST(Limits, Describe) {
-  EXPECT_EQ(max_limit(3, 1.5).describe(), "<= 3 (marginal band 1.5)");
+  EXPECT_EQ(log_text(max_limit(3, 1.5)), "<= 3 (marginal band 1.5)");
   Limits r;
   r.min = 0;
   r.max = 2;
-  EXPECT_EQ(r.describe(), "[0, 2]");
+  EXPECT_EQ(log_text(r), "[0, 2]");
 }
 
 }  // namespace

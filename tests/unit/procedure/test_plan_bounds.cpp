@@ -101,7 +101,7 @@ std::size_t predictions_until_refused(std::size_t count,
       "p.yaml");
   StageEnvelope env = StageEnvelope::unlimited();
   std::size_t predictions = 0;
-  env.visible_leds = [&](const StageTarget&) { return visible(++predictions) ? 3 : 0; };
+  env.visible_leds = [&](const StagePose&) { return visible(++predictions) ? 3 : 0; };
   EXPECT_THROW(expand(std::get<MeasureStep>(p.main[0].body).poses, env, 3), ConfigError);
   return predictions;
 }

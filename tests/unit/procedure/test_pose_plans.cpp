@@ -39,10 +39,10 @@ TEST(PosePlans, ListRowsFollowTheAxesAndDegreesBecomeRadians) {
       load("  - measure: {poses: {axes: [z, yaw_deg], list: [[60, 90], {x: 5, z: 70}]}}\n");
   const auto poses = expand(plan_of(p), StageEnvelope::unlimited(), 3);
   ASSERT_EQ(poses.size(), 2u);
-  EXPECT_EQ(poses[0].target[Axis::kZ], 60);
-  EXPECT_NEAR(poses[0].target[Axis::kYaw], M_PI / 2, kAngleTol);
-  EXPECT_EQ(poses[1].target[Axis::kX], 5);
-  EXPECT_EQ(poses[1].target[Axis::kZ], 70);
+  EXPECT_EQ(poses[0].target[AxisKind::kZ], 60);
+  EXPECT_NEAR(poses[0].target[AxisKind::kYaw], M_PI / 2, kAngleTol);
+  EXPECT_EQ(poses[1].target[AxisKind::kX], 5);
+  EXPECT_EQ(poses[1].target[AxisKind::kZ], 70);
   EXPECT_EQ(poses[0].where.line, 5) << "each list pose keeps its own line";
 }
 
@@ -53,8 +53,8 @@ TEST(PosePlans, GridIsTheProductWithTheFirstAxisSlowest) {
   ASSERT_EQ(poses.size(), 6u);
   const double xs[] = {-10, -10, 0, 0, 10, 10};
   for (std::size_t i = 0; i < 6; ++i) {
-    EXPECT_EQ(poses[i].target[Axis::kX], xs[i]) << i;
-    EXPECT_NEAR(poses[i].target[Axis::kYaw], double(i % 2) * M_PI / 2, kAngleTol) << i;
+    EXPECT_EQ(poses[i].target[AxisKind::kX], xs[i]) << i;
+    EXPECT_NEAR(poses[i].target[AxisKind::kYaw], double(i % 2) * M_PI / 2, kAngleTol) << i;
   }
 }
 
@@ -62,7 +62,7 @@ TEST(PosePlans, GridStepIncludesTheEnd) {
   const auto p = load("  - measure: {poses: {grid: {z: {from: 0, to: 10, step: 2.5}}}}\n");
   const auto poses = expand(plan_of(p), StageEnvelope::unlimited(), 3);
   ASSERT_EQ(poses.size(), 5u);
-  EXPECT_EQ(poses.back().target[Axis::kZ], 10);
+  EXPECT_EQ(poses.back().target[AxisKind::kZ], 10);
 }
 
 TEST(PosePlans, CsvPlanReadsAxisColumnsAndKeepsLines) {
@@ -74,8 +74,8 @@ TEST(PosePlans, CsvPlanReadsAxisColumnsAndKeepsLines) {
   const auto p = load_procedure((dir / "p.yaml").string());
   const auto poses = expand(plan_of(p), StageEnvelope::unlimited(), 3);
   ASSERT_EQ(poses.size(), 2u);
-  EXPECT_EQ(poses[1].target[Axis::kZ], 80);
-  EXPECT_NEAR(poses[1].target[Axis::kYaw], M_PI / 4, kAngleTol);
+  EXPECT_EQ(poses[1].target[AxisKind::kZ], 80);
+  EXPECT_NEAR(poses[1].target[AxisKind::kYaw], M_PI / 4, kAngleTol);
   EXPECT_EQ(poses[1].where.line, 3);
   std::filesystem::remove_all(dir);
 }
@@ -93,11 +93,11 @@ TEST(PosePlans, RandomIsReproducibleAndInsideItsRanges) {
   for (std::size_t i = 0; i < a.size(); ++i) {
     EXPECT_EQ(a[i].target, b[i].target) << "same seed, same poses";
     differs |= !(a[i].target == c[i].target);
-    EXPECT_GE(a[i].target[Axis::kX], -30);
-    EXPECT_LE(a[i].target[Axis::kX], 30);
-    EXPECT_GE(a[i].target[Axis::kZ], 10);
-    EXPECT_LE(a[i].target[Axis::kZ], 120);
-    EXPECT_EQ(a[i].target[Axis::kY], 0) << "axes without a range stay at 0";
+    EXPECT_GE(a[i].target[AxisKind::kX], -30);
+    EXPECT_LE(a[i].target[AxisKind::kX], 30);
+    EXPECT_GE(a[i].target[AxisKind::kZ], 10);
+    EXPECT_LE(a[i].target[AxisKind::kZ], 120);
+    EXPECT_EQ(a[i].target[AxisKind::kY], 0) << "axes without a range stay at 0";
   }
   EXPECT_TRUE(differs) << "another seed gives other poses";
 }
@@ -107,10 +107,10 @@ TEST(PosePlans, RandomInsideFieldOfViewRejectsBlindPoses) {
       "  - measure: {poses: {random: {count: 40, seed: 3, inside: field_of_view, x: [-100, "
       "100]}}}\n");
   auto env = box(100, 0, 100);
-  env.visible_leds = [](const StageTarget& t) { return t[Axis::kX] > 0 ? 4 : 1; };
+  env.visible_leds = [](const StagePose& t) { return t[AxisKind::kX] > 0 ? 4 : 1; };
   const auto poses = expand(plan_of(p), env, 3);
   ASSERT_EQ(poses.size(), 40u);
-  for (const auto& q : poses) EXPECT_GT(q.target[Axis::kX], 0);
+  for (const auto& q : poses) EXPECT_GT(q.target[AxisKind::kX], 0);
 }
 
 TEST(PosePlans, PoseOutsideSoftLimitsIsRefusedAtItsLine) {
@@ -139,7 +139,7 @@ TEST(PosePlans, AxisTheStageLacksMustStayZero) {
 TEST(PosePlans, PoseWithTooFewVisibleLedsIsRefused) {
   const auto p = load("  - measure: {poses: {list: [[0, 0, 60, 0], [90, 0, 60, 0]]}}\n");
   auto env = box(100, 0, 150);
-  env.visible_leds = [](const StageTarget& t) { return t[Axis::kX] > 50 ? 2 : 5; };
+  env.visible_leds = [](const StagePose& t) { return t[AxisKind::kX] > 50 ? 2 : 5; };
   const auto errors = check_against_rig(p, env);
   ASSERT_EQ(errors.size(), 1u);
   EXPECT_EQ(errors[0].where().line, 5);

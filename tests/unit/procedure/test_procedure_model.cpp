@@ -41,7 +41,8 @@ teardown:
   EXPECT_EQ(p.requires_.min_leds, 4);
   ASSERT_EQ(p.setup.size(), 2u);
   EXPECT_EQ(std::get<PromptStep>(p.setup[0].body).into, "serial");
-  EXPECT_EQ(std::get<HomeStep>(p.setup[1].body).axes, (std::vector<Axis>{Axis::kX, Axis::kYaw}));
+  EXPECT_EQ(std::get<HomeStep>(p.setup[1].body).axes,
+            (std::vector<AxisKind>{AxisKind::kX, AxisKind::kYaw}));
   EXPECT_EQ(p.setup[1].timeout, std::chrono::milliseconds(60000));
   EXPECT_EQ(p.setup[1].name, "setup[1]") << "default names are the step's path";
 

@@ -1,5 +1,6 @@
 // Stage axes, axis positions and soft limits — the vocabulary shared by every
-// Stage implementation, the kinematics and the rig file.
+// Stage implementation, the kinematics and the rig file (the axes and the
+// position itself: foundation/axis.hpp).
 //
 // Units: prismatic axes (x, y, z) in millimetres, revolute axes (yaw, pitch,
 // roll) in RADIANS, as everywhere inside the code (files and reports use
@@ -13,28 +14,23 @@
 #include <array>
 #include <optional>
 #include <string>
-#include <string_view>
 #include <vector>
+
+#include "ypsrig/foundation/axis.hpp"
 
 namespace ypsrig::drivers {
 
-// In kinematic order; the enumerator value is the index into AxisArray.
-enum class AxisKind : int { kX = 0, kY, kZ, kYaw, kPitch, kRoll };
-inline constexpr int kAxisKindCount = 6;
-inline constexpr std::array<AxisKind, kAxisKindCount> kAllAxes = {
-    AxisKind::kX, AxisKind::kY, AxisKind::kZ, AxisKind::kYaw, AxisKind::kPitch, AxisKind::kRoll};
-
-constexpr bool is_prismatic(AxisKind a) {
-  return static_cast<int>(a) < 3;
-}
-constexpr int index_of(AxisKind a) {
-  return static_cast<int>(a);
-}
-// "x", "y", "z", "yaw", "pitch", "roll" (the names used in rig files).
-const char* to_string(AxisKind a);
-std::optional<AxisKind> axis_from_string(std::string_view name);
-// "mm" or "rad": the unit of an axis value in code.
-const char* unit_of(AxisKind a);
+// The axes and the stage position are foundation's (foundation/axis.hpp),
+// shared with the procedure language, the journal and the reports.
+using ypsrig::axis_from_string;
+using ypsrig::AxisKind;
+using ypsrig::index_of;
+using ypsrig::is_prismatic;
+using ypsrig::kAllAxes;
+using ypsrig::kAxisKindCount;
+using ypsrig::StagePose;
+using ypsrig::to_string;
+using ypsrig::unit_of;
 
 // One value per possible axis, indexed by AxisKind (mm or rad per axis).
 template <typename T>
@@ -44,16 +40,6 @@ struct AxisArray {
   const T& operator[](AxisKind a) const { return v[index_of(a)]; }
 };
 
-// Positions of all six possible axes; an axis a stage does not have is fixed
-// at 0 by its kinematics.
-struct StagePose {
-  double x_mm = 0, y_mm = 0, z_mm = 0;
-  double yaw_rad = 0, pitch_rad = 0, roll_rad = 0;
-
-  double get(AxisKind a) const;
-  void set(AxisKind a, double value);  // mm or rad per axis
-  bool operator==(const StagePose&) const = default;
-};
 // Readable form for messages: "x=12.000 mm, yaw=0.5000 rad (28.648 deg)" over the given axes.
 std::string describe(const StagePose& q, const std::vector<AxisKind>& axes);
 

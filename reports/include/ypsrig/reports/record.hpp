@@ -32,7 +32,7 @@
 
 namespace ypsrig::reports {
 
-// kNaN, Outcome, LogLevel, Observation, Axes and Pose: vocabulary.hpp.
+// kNaN, Outcome, LogLevel, Limits, Observation and Pose: vocabulary.hpp.
 
 // A unit of measure: UNECE Recommendation 20 common code and display suffix
 // (OpenHTF's `units` object), e.g. {"millimetre", "MMT", "mm"}.
@@ -43,22 +43,6 @@ struct Unit {
 // The unit for a procedure's unit text ("mm", "deg", "rad", "px", "s", "%",
 // "" ...); an unknown suffix keeps the suffix with an empty code.
 Unit unit_for(const std::string& suffix);
-
-// Structured limits (the procedure's), in the measurement's unit.
-struct Limits {
-  std::optional<double> min, max, equals;
-  double tolerance = 0;  // for equals
-  double marginal = 0;   // band inside each bound flagged as marginal
-  bool empty() const { return !min && !max && !equals; }
-  // The validator strings OpenHTF's InRange writes: "0 <= x <= 3",
-  // "0 <= Marginal:0.5 <= x <= Marginal:2.5 <= 3" (a marginal band inside
-  // each bound), "x == 4" (equals, no tolerance), "3.9 <= x <= 4.1" (equals
-  // with a tolerance).
-  std::vector<std::string> validators() const;
-  // "[0, 3]", "<= 3", "== 4 ± 0.1", "none".
-  std::string describe() const;
-  bool operator==(const Limits&) const = default;
-};
 
 // Measurement uncertainty of a value (README "Uncertainty and decision
 // rules"): standard u, expanded U = k u (95 %), and the budget whose lines
@@ -102,7 +86,7 @@ struct Measurement {
 struct PoseSample {
   std::int64_t index = 0;
   int repeat = 0;
-  Axes commanded{}, actual{};
+  StagePose commanded{}, actual{};  // foundation/axis.hpp
   Pose truth{}, solved{};
   std::string status;  // "ok" or why the solve failed
   std::int64_t t_ns = 0;

@@ -1,8 +1,9 @@
-// The words the run's records share, defined once: outcomes, log levels, a
-// unit's reading of an LED, stage axes and rigid poses. reports/ is the lowest
-// module that needs them (rig/ depends on reports/; reports/ on neither rig/
-// nor drivers/): the journal, the engine and the report writers all use
-// these, so no converter sits between copies.
+// The words the run's records share, defined once: outcomes, log levels,
+// measurement limits, a unit's reading of an LED and rigid poses (stage axes
+// and positions are foundation's: AxisKind, StagePose). reports/ is the
+// lowest module that needs them (rig/ depends on reports/; reports/ on
+// neither rig/ nor drivers/): the procedure, the journal, the engine and the
+// report writers all use these, so no converter sits between copies.
 //
 // Text spellings are the record's and the journal's ("PASS", "WARNING", ...)
 // and never change (goldens, journal files). Plain value types and pure
@@ -14,6 +15,9 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
+
+#include "ypsrig/foundation/axis.hpp"
 
 namespace ypsrig::reports {
 
@@ -38,6 +42,30 @@ const char* to_string(LogLevel l);
 // The exact spelling of to_string(); nullopt for any other text.
 std::optional<LogLevel> parse_log_level(std::string_view text);
 
+// A measurement's limits (procedures/README.md, "Limits"): a range [min,
+// max] (either end may be open) or an equality with a tolerance, and a
+// marginal band inside each bound (a pass within it is flagged marginal).
+// In the measurement's unit. The procedure holds them with its decision rule
+// (rig/procedure/limits.hpp: evaluate()), the journal stores them, the
+// record carries them.
+struct Limits {
+  std::optional<double> min;     // value >= min passes
+  std::optional<double> max;     // value <= max passes
+  std::optional<double> equals;  // |value - equals| <= tolerance passes
+  double tolerance = 0.0;        // for `equals`, >= 0
+  double marginal = 0.0;         // band inside each bound, >= 0; 0 = never marginal
+
+  bool empty() const { return !min && !max && !equals; }
+  // The validator strings OpenHTF's InRange writes: "0 <= x <= 3",
+  // "0 <= Marginal:0.5 <= x <= Marginal:2.5 <= 3" (a marginal band inside
+  // each bound), "x == 4" (equals, no tolerance), "3.9 <= x <= 4.1" (equals
+  // with a tolerance). In record.cpp, with the record's number format.
+  std::vector<std::string> validators() const;
+  // The record's wording: "[0, 3]", "<= 3", "== 4 ± 0.1", "none" (record.cpp).
+  std::string describe() const;
+  bool operator==(const Limits&) const = default;
+};
+
 // One unit's reading of one LED at one pose.
 struct Observation {
   int led = 0;         // index in the rig's LED bank
@@ -49,8 +77,6 @@ struct Observation {
   double residual_px = kNaN;
 };
 
-// A 6-axis stage position: x, y, z (mm); yaw, pitch, roll (rad).
-using Axes = std::array<double, 6>;
 // A rigid pose: x, y, z (mm); qw, qx, qy, qz (Hamilton, w >= 0). T_world_body.
 using Pose = std::array<double, 7>;
 

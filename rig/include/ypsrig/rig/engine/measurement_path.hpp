@@ -114,8 +114,8 @@ struct RigModel {
   // nullopt while X and Y are the rig file's (their uncertainty is then in
   // the rig file's extra terms, if any).
   std::optional<Eigen::Matrix<double, 12, 12>> registration_covariance{};
-  // The stage's motion per procedure axis (x, y, z, yaw, pitch, roll: mm, rad;
-  // procedure::kAxisCount entries) for ordering poses; empty = unknown, the
+  // The stage's motion per axis (x, y, z, yaw, pitch, roll: mm, rad; one
+  // entry per AxisKind, kAllAxes order) for ordering poses; empty = unknown, the
   // poses stay in their drawn order.
   solver::StageMotion motion;
   // One line set's time beyond its integration (readout), for the lower bound.
@@ -208,11 +208,6 @@ struct CalibrationOutcome {
 
 inline constexpr int kJointIterations = 4;
 inline constexpr double kJointMinRotationDeg = 30.0;
-
-// Conversions between the procedure's and the drivers' stage positions (same
-// axis order, mm and rad).
-drivers::StagePose to_stage_pose(const procedure::StageTarget& t);
-procedure::StageTarget to_target(const drivers::StagePose& q);
 
 class HardwareExecutor final : public StepExecutor {
  public:
@@ -324,10 +319,10 @@ class HardwareExecutor final : public StepExecutor {
   bool stop_sent_ = false;  // by safe_state(), since the last home or move
   RigModel model_;
   PathOptions opt_;
-  std::vector<procedure::StageTarget> registered_;  // the registration set
+  std::vector<drivers::StagePose> registered_;  // the registration set
   // Where the stage was last sent (a pose, measured or replayed); unset after
   // a home and at the start: the stage is asked.
-  std::optional<procedure::StageTarget> last_target_;
+  std::optional<drivers::StagePose> last_target_;
   std::optional<CalibrationOutcome> calibration_;
   ReplayPoses replay_;
   std::int64_t replayed_ = 0;

@@ -48,6 +48,7 @@
 #include <string>
 #include <vector>
 
+#include "ypsrig/foundation/axis.hpp"
 #include "ypsrig/foundation/result.hpp"
 #include "ypsrig/reports/vocabulary.hpp"
 
@@ -74,6 +75,7 @@ struct RunIdentity {
 // The shared vocabulary (reports/vocabulary.hpp). The journal stores an
 // outcome as its text: PASS / FAIL / ERROR / ABORTED, and RUNNING while a run
 // or step is open; a level as DEBUG / INFO / WARNING / ERROR.
+using reports::Limits;
 using reports::LogLevel;
 using reports::Observation;
 using reports::Outcome;
@@ -112,8 +114,7 @@ struct MeasurementRecord {
   std::string name;  // metric key, e.g. "point_error_mm"
   double value = 0;  // NaN is stored as NULL
   std::string unit;
-  std::optional<double> min, max, equals;
-  double tolerance = 0, marginal_band = 0;
+  Limits limits;          // columns lim_min, lim_max, lim_equals, tolerance, marginal_band
   std::string statistic;  // "max", "rms", ...
   Outcome outcome = Outcome::kPass;
   bool marginal = false;
@@ -144,20 +145,19 @@ struct RawLine {
   std::vector<std::uint16_t> counts;
 };
 
-// The record's stage position and rigid pose (reports/vocabulary.hpp).
-using AxisValues = reports::Axes;
+// A rigid pose as the record holds it (reports/vocabulary.hpp).
 using PoseValues = reports::Pose;
 
 struct PoseRecord {
   std::string step;
   int attempt = 1;
-  std::int64_t index = 0;  // 0-based order of the pose in the step (repeats included)
-  int repeat = 0;          // which pass over the plan
-  AxisValues commanded{}, actual{};
-  PoseValues truth{};     // T_world_body from the stage (NaN when unknown)
-  PoseValues solved{};    // the sensor's answer (NaN when unsolved)
-  std::string status;     // the pose solve's verdict, "ok" or why not
-  std::int64_t t_ns = 0;  // run clock at capture
+  std::int64_t index = 0;           // 0-based order of the pose in the step (repeats included)
+  int repeat = 0;                   // which pass over the plan
+  StagePose commanded{}, actual{};  // foundation/axis.hpp
+  PoseValues truth{};               // T_world_body from the stage (NaN when unknown)
+  PoseValues solved{};              // the sensor's answer (NaN when unsolved)
+  std::string status;               // the pose solve's verdict, "ok" or why not
+  std::int64_t t_ns = 0;            // run clock at capture
   // Expanded uncertainty (k = 2, 95 %) of the length of the position error
   // (mm) and of the attitude error angle (rad); NaN when not evaluated.
   double position_uncertainty_mm = std::nan("");

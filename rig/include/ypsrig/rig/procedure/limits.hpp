@@ -1,7 +1,9 @@
-// Measurement limits and their verdicts (procedures/README.md, "Limits").
+// Measurement limits, the decision rule and their verdicts
+// (procedures/README.md, "Limits" and "Decision rules").
 //
-// A limit is a range [min, max] (either end may be open) or an equality with
-// a tolerance. A value that passes but lies within `marginal` of a bound is a
+// The limits themselves are the record's (reports::Limits, vocabulary.hpp):
+// a range [min, max] (either end may be open) or an equality with a
+// tolerance. A value that passes but lies within `marginal` of a bound is a
 // marginal pass: it counts as PASS and is flagged, so drift shows up before
 // units start failing. Values are in the measurement's unit; NaN (nothing
 // could be measured) always fails.
@@ -12,6 +14,7 @@
 #include <optional>
 #include <string>
 
+#include "ypsrig/reports/vocabulary.hpp"
 #include "ypsrig/solver/uncertainty.hpp"
 
 namespace ypsrig::rig::procedure {
@@ -22,22 +25,20 @@ namespace ypsrig::rig::procedure {
 enum class OnInconclusive { kFail, kRetest };
 const char* to_string(OnInconclusive o);
 
-struct Limits {
-  std::optional<double> min;     // value >= min passes
-  std::optional<double> max;     // value <= max passes
-  std::optional<double> equals;  // |value - equals| <= tolerance passes
-  double tolerance = 0.0;        // for `equals`, >= 0
-  double marginal = 0.0;         // band inside each bound, >= 0; 0 = never marginal
-  // The decision rule (procedures/README.md, "Decision rules"): simple
-  // acceptance, or guarded with a guard band of guard_band * U.
+using reports::Limits;
+
+// How a measured value is judged against its limits: simple acceptance, or
+// guarded with a guard band of guard_band * U.
+struct DecisionPolicy {
   solver::DecisionRule rule = solver::DecisionRule::kSimple;
   double guard_band = 1.0;  // multiple of U, >= 0 (guarded only)
   OnInconclusive inconclusive = OnInconclusive::kRetest;
-
-  bool empty() const { return !min && !max && !equals; }
-  // "[0, 3] mm", "<= 3", "== 4 ± 0" — for messages and reports.
-  std::string describe() const;
 };
+
+// The run log's and the console's wording (journal log records keep it):
+// "[0, 3]", "<= 3 (marginal band 1.5)", "== 4 ± 0.1", "no limit". The
+// record's wording is Limits::describe().
+std::string log_text(const Limits& limits);
 
 struct Verdict {
   bool pass = false;

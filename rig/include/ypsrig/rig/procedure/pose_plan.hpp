@@ -24,15 +24,15 @@
 namespace ypsrig::rig::procedure {
 
 struct StageEnvelope {
-  // Per axis: [lo, hi] in mm / rad, or nullopt when the stage lacks the axis
+  // Per axis (index_of order): [lo, hi] in mm / rad, or nullopt when the stage lacks the axis
   // (a target must then hold that axis at 0).
-  std::array<std::optional<std::pair<double, double>>, kAxisCount> soft_limits{};
+  std::array<std::optional<std::pair<double, double>>, kAxisKindCount> soft_limits{};
   // Predicted number of LEDs visible at the target; empty = no FoV check.
-  std::function<int(const StageTarget&)> visible_leds;
+  std::function<int(const StagePose&)> visible_leds;
 
   // An envelope with every axis present and these limits (tests, validate).
   static StageEnvelope unlimited();
-  bool within(const StageTarget& t, Axis* first_violation = nullptr) const;
+  bool within(const StagePose& t, AxisKind* first_violation = nullptr) const;
 };
 
 // Bounds of rejection sampling: a random plan fails (ConfigError at the plan)

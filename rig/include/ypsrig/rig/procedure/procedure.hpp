@@ -20,6 +20,7 @@
 #include <variant>
 #include <vector>
 
+#include "ypsrig/foundation/axis.hpp"
 #include "ypsrig/rig/config/config_error.hpp"
 #include "ypsrig/rig/procedure/limits.hpp"
 
@@ -27,26 +28,16 @@ namespace ypsrig::rig::procedure {
 
 // ---- stage axes and poses -------------------------------------------------
 
-// The stage axes a procedure may command; kinematics come from the rig file.
-enum class Axis { kX, kY, kZ, kYaw, kPitch, kRoll };
-inline constexpr std::size_t kAxisCount = 6;
-// File names: "x", "y", "z" (mm), "yaw_deg", "pitch_deg", "roll_deg".
-const char* axis_key(Axis a);
-std::optional<Axis> axis_from_key(const std::string& key);
-bool axis_is_angle(Axis a);
-
-// A commanded stage position: x, y, z in mm; yaw, pitch, roll in radians.
-// Axes a plan does not mention are 0.
-struct StageTarget {
-  std::array<double, kAxisCount> q{};
-  double& operator[](Axis a) { return q[static_cast<std::size_t>(a)]; }
-  double operator[](Axis a) const { return q[static_cast<std::size_t>(a)]; }
-  bool operator==(const StageTarget&) const = default;
-};
+// The axes a procedure may command are foundation's AxisKind (the rig file
+// says which the stage has) and a pose is a StagePose (mm, rad); axes a plan
+// does not mention are 0. File keys: "x", "y", "z" (mm), "yaw_deg",
+// "pitch_deg", "roll_deg" (degrees in the file, radians in the pose).
+const char* axis_key(AxisKind a);
+std::optional<AxisKind> axis_from_key(const std::string& key);
 
 // One expanded pose with where it came from (list item, CSV row, grid node).
 struct PlannedPose {
-  StageTarget target;
+  StagePose target;
   SourceLocation where;
 };
 
@@ -59,7 +50,7 @@ struct ListPlan {
 // `grid`: the Cartesian product of per-axis value lists (first axis slowest).
 struct GridPlan {
   struct AxisValues {
-    Axis axis;
+    AxisKind axis;
     std::vector<double> values;  // mm or rad
     SourceLocation where;
   };
@@ -79,7 +70,7 @@ struct CsvPlan {
 struct RandomPlan {
   enum class Inside { kSoftLimits, kFieldOfView };
   struct Range {
-    Axis axis;
+    AxisKind axis;
     double lo, hi;  // mm or rad
     SourceLocation where;
   };
@@ -155,6 +146,7 @@ struct MeasurementSpec {
   std::string unit;    // from the catalogue (a file may restate it; it must match)
   Statistic stat = Statistic::kMax;
   Limits limits;
+  DecisionPolicy decision;
   SourceLocation where;
 };
 
@@ -171,7 +163,7 @@ struct RetryPolicy {
 };
 
 struct HomeStep {
-  std::vector<Axis> axes;  // empty = all axes of the stage
+  std::vector<AxisKind> axes;  // empty = all axes of the stage
 };
 struct LedsStep {
   bool on = false;  // only `off` is allowed today: LEDs are lit by measure steps

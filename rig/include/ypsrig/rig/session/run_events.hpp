@@ -83,7 +83,7 @@ struct ActivityEvent {
 struct FailedMeasurement {
   std::string step, name, unit;
   double value = 0;   // NaN = not measured
-  std::string limit;  // procedure::Limits::describe(), e.g. "<= 0.5 mm"
+  std::string limit;  // procedure::log_text(), e.g. "<= 0.5"
 };
 
 struct RunFinished {
