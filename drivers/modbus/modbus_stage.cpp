@@ -11,8 +11,6 @@ namespace ypsrig::drivers::modbus {
 
 namespace {
 
-constexpr double kDegPerRad = 180.0 / std::numbers::pi;
-
 std::string axis_where(AxisKind a, int unit) {
   return fmt::format("axis {} (unit {})", to_string(a), unit);
 }

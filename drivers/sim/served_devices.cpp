@@ -30,7 +30,6 @@ void ScaledRealClock::sleep_for(Nanoseconds d) {
 // SimWorldDevices
 
 namespace {
-constexpr double kDegPerRad = 57.29577951308232;
 // Real time. Long enough for a poller behind per-axis pulses (20 ms each on
 // AZ) on a loaded machine; real homing sequences take longer still.
 constexpr milliseconds kMinBusy{150};

@@ -24,7 +24,7 @@ std::string meta(const Record& r, const std::string& k) {
   return it == r.metadata.end() || it->second.empty() ? "-" : it->second;
 }
 
-std::string num(double v, const char* f = "%.4g") {
+std::string shown(double v, const char* f = "%.4g") {
   if (!std::isfinite(v)) return "-";
   char b[64];
   std::snprintf(b, sizeof b, f, v);
@@ -145,13 +145,13 @@ std::string to_certificate_pdf(const Record& r) {
       const std::string cells[] = {
           ph.name,
           m.name + (m.statistic.empty() ? "" : " (" + m.statistic + ")"),
-          num(m.measured_value) + unit,
-          m.uncertainty ? num(m.uncertainty->expanded, "%.3g") : "-",
+          shown(m.measured_value) + unit,
+          m.uncertainty ? shown(m.uncertainty->expanded, "%.3g") : "-",
           m.limits.describe(),
           m.decision.describe_acceptance(),
-          m.decision.rule == "guarded" ? "guarded w=" + num(m.decision.guard_band, "%g")
+          m.decision.rule == "guarded" ? "guarded w=" + shown(m.decision.guard_band, "%g")
                                        : m.decision.rule,
-          num(m.decision.pfa, "%.2g"),
+          shown(m.decision.pfa, "%.2g"),
           std::string(to_string(m.outcome)) +
               (m.decision.outcome == "inconclusive" ? " (inconclusive)" : "")};
       for (int i = 0; i < 9; ++i) p.text(cols[i], cells[i]);

@@ -27,10 +27,10 @@ std::string csv_text_cell(const std::string& s) {
 }
 
 namespace {
-std::string opt(const std::optional<double>& v) {
+std::string csv_optional(const std::optional<double>& v) {
   return v ? format_double(*v) : "";
 }
-std::string num(double v) {
+std::string csv_number(double v) {
   return std::isnan(v) ? "" : format_double(v);
 }
 }  // namespace
@@ -45,21 +45,22 @@ std::string to_csv(const Record& r) {
   for (const auto& p : r.phases)
     for (const auto& m : p.measurements)
       o << "measurement," << dut << "," << csv_text_cell(p.name) << "," << p.attempt << ","
-        << csv_text_cell(m.name) << "," << num(m.measured_value) << ","
+        << csv_text_cell(m.name) << "," << csv_number(m.measured_value) << ","
         << csv_text_cell(m.units.suffix) << "," << csv_text_cell(m.units.code) << ","
-        << opt(m.limits.min) << "," << opt(m.limits.max) << "," << opt(m.limits.equals) << ","
-        << format_double(m.limits.tolerance) << "," << format_double(m.limits.marginal) << ","
-        << csv_text_cell(m.statistic) << "," << to_string(m.outcome) << "," << (m.marginal ? 1 : 0)
-        << ",,,,,,,,,,,,,\n";
+        << csv_optional(m.limits.min) << "," << csv_optional(m.limits.max) << ","
+        << csv_optional(m.limits.equals) << "," << format_double(m.limits.tolerance) << ","
+        << format_double(m.limits.marginal) << "," << csv_text_cell(m.statistic) << ","
+        << to_string(m.outcome) << "," << (m.marginal ? 1 : 0) << ",,,,,,,,,,,,,\n";
   for (const auto& p : r.phases)
     for (const auto& s : p.poses)
       for (const auto& ob : s.observations)
         o << "observation," << dut << "," << csv_text_cell(p.name) << "," << p.attempt << ",,,px,"
           << unit_for("px").code << ",,,,,,,,," << s.index << "," << s.repeat << "," << ob.led
-          << "," << ob.unit << "," << num(ob.u_px) << "," << num(ob.residual_px) << ","
-          << csv_text_cell(ob.status) << "," << num(s.truth[0]) << "," << num(s.truth[1]) << ","
-          << num(s.truth[2]) << "," << num(s.solved[0]) << "," << num(s.solved[1]) << ","
-          << num(s.solved[2]) << "\n";
+          << "," << ob.unit << "," << csv_number(ob.u_px) << "," << csv_number(ob.residual_px)
+          << "," << csv_text_cell(ob.status) << "," << csv_number(s.truth[0]) << ","
+          << csv_number(s.truth[1]) << "," << csv_number(s.truth[2]) << ","
+          << csv_number(s.solved[0]) << "," << csv_number(s.solved[1]) << ","
+          << csv_number(s.solved[2]) << "\n";
   return o.str();
 }
 

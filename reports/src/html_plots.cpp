@@ -261,7 +261,6 @@ std::string plot_xy_vectors(const std::vector<Sample>& s) {
 }
 
 // Bands of kDepthBandMm (rounded outwards) over the depths of the samples.
-constexpr double kDepthBandMm = 50;
 std::vector<Band> depth_bands(const Record& r, const std::vector<Sample>& s) {
   std::vector<std::pair<double, double>> de;  // depth, |error|
   for (const auto& x : s) {

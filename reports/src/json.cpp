@@ -18,16 +18,16 @@ using J = nlohmann::ordered_json;
 // The version of ypsrig's own part of the record ($.ypsrig.format).
 constexpr const char* kFormat = "ypsrig-record-2";
 
-J num(double v) {
+J json_number(double v) {
   return std::isfinite(v) ? J(v) : J(nullptr);
 }
-J opt(const std::optional<double>& v) {
-  return v ? num(*v) : J(nullptr);
+J json_optional(const std::optional<double>& v) {
+  return v ? json_number(*v) : J(nullptr);
 }
 template <std::size_t N>
 J arr(const std::array<double, N>& a) {
   J j = J::array();
-  for (double v : a) j.push_back(num(v));
+  for (double v : a) j.push_back(json_number(v));
   return j;
 }
 
@@ -62,9 +62,9 @@ J unit_json(const Unit& u) {
 }
 
 J limits_json(const Limits& l) {
-  return J{{"min", opt(l.min)},
-           {"max", opt(l.max)},
-           {"equals", opt(l.equals)},
+  return J{{"min", json_optional(l.min)},
+           {"max", json_optional(l.max)},
+           {"equals", json_optional(l.equals)},
            {"tolerance", l.tolerance},
            {"marginal", l.marginal}};
 }
@@ -73,18 +73,19 @@ J uncertainty_json(const std::optional<Uncertainty>& u) {
   if (!u) return nullptr;
   J budget = J::array();
   for (const auto& b : u->budget)
-    budget.push_back(J{{"source", b.source}, {"standard", num(b.standard)}});
-  return J{{"standard", num(u->standard)},
-           {"expanded", num(u->expanded)},
-           {"coverage_factor", num(u->coverage_factor)},
+    budget.push_back(J{{"source", b.source}, {"standard", json_number(b.standard)}});
+  return J{{"standard", json_number(u->standard)},
+           {"expanded", json_number(u->expanded)},
+           {"coverage_factor", json_number(u->coverage_factor)},
            {"budget", budget}};
 }
 
 J decision_json(const Decision& d) {
   return J{{"rule", d.rule},
            {"guard_band", d.guard_band},
-           {"acceptance_limits", J{{"min", opt(d.acceptance_min)}, {"max", opt(d.acceptance_max)}}},
-           {"pfa", num(d.pfa)},
+           {"acceptance_limits",
+            J{{"min", json_optional(d.acceptance_min)}, {"max", json_optional(d.acceptance_max)}}},
+           {"pfa", json_number(d.pfa)},
            {"outcome", d.outcome}};
 }
 
@@ -159,7 +160,7 @@ J measurement_json(const Measurement& m) {
   if (!m.docstring.empty()) j["docstring"] = m.docstring;
   // null when not measured (OpenHTF leaves the key out; null keeps readers
   // that index it simple).
-  j["measured_value"] = num(m.measured_value);
+  j["measured_value"] = json_number(m.measured_value);
   j["ypsrig"] = J{{"outcome", to_string(m.outcome)},
                   {"limits", limits_json(m.limits)},
                   {"statistic", m.statistic},
@@ -176,8 +177,8 @@ J pose_json(const PoseSample& p) {
   for (const auto& o : p.observations)
     obs.push_back(J{{"led", o.led},
                     {"unit", o.unit},
-                    {"u_px", num(o.u_px)},
-                    {"residual_px", num(o.residual_px)},
+                    {"u_px", json_number(o.u_px)},
+                    {"residual_px", json_number(o.residual_px)},
                     {"status", o.status}});
   return J{{"index", p.index},
            {"repeat", p.repeat},
@@ -189,9 +190,9 @@ J pose_json(const PoseSample& p) {
            {"status", p.status},
            // Derived (solved - truth) for consumers; ignored when reading.
            {"position_error_mm", arr(p.position_error_mm())},
-           {"rotation_error_rad", num(p.rotation_error_rad())},
-           {"position_uncertainty_mm", num(p.position_uncertainty_mm)},
-           {"rotation_uncertainty_rad", num(p.rotation_uncertainty_rad)},
+           {"rotation_error_rad", json_number(p.rotation_error_rad())},
+           {"position_uncertainty_mm", json_number(p.position_uncertainty_mm)},
+           {"rotation_uncertainty_rad", json_number(p.rotation_uncertainty_rad)},
            {"observations", obs}};
 }
 
@@ -199,11 +200,11 @@ J units_json(const std::vector<UnitModelInfo>& us) {
   J units = J::array();
   for (const auto& u : us) {
     J params = J::object();
-    for (const auto& [k, v] : u.parameters) params[k] = num(v);
+    for (const auto& [k, v] : u.parameters) params[k] = json_number(v);
     units.push_back(J{{"name", u.name},
                       {"model", u.model},
                       {"parameters", params},
-                      {"rms_px", num(u.rms_px)},
+                      {"rms_px", json_number(u.rms_px)},
                       {"points_used", u.points_used}});
   }
   return units;
@@ -551,7 +552,7 @@ std::string to_json(const Record& r) {
                        {"attempt", p.attempt},
                        {"mount", arr(p.mount)},
                        {"base", arr(p.base)},
-                       {"rms_mm", num(p.rms_mm)}});
+                       {"rms_mm", json_number(p.rms_mm)}});
   const auto meta_or = [&](const char* key, const std::string& fallback) {
     const auto it = r.metadata.find(key);
     return it == r.metadata.end() || it->second.empty() ? fallback : it->second;

@@ -12,13 +12,6 @@
 
 namespace ypsrig::reports {
 
-namespace {
-// Depth bands of the statistics: 50 mm of the reference's z (the shipped
-// acceptance splits its volume at 60 / 100 mm; finer bands stay populated
-// with its 10-pose steps).
-constexpr double kDepthBandMm = 50.0;
-}  // namespace
-
 const char* to_string(Outcome o) {
   switch (o) {
     case Outcome::kPass:

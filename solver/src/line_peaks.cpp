@@ -61,7 +61,6 @@ constexpr int kMaxBlocks = 128;  // lines up to 8192 px
 constexpr int kFlankPx = 8;      // local background on each side of the support
 // E|x - y| = 2 sigma / sqrt(pi) for independent Gaussian x, y.
 const double kAbsDiffToSigma = std::sqrt(std::numbers::pi) / 2.0;
-constexpr double kInvSqrt2Pi = 0.3989422804014327;
 
 Error size_error(const char* what, std::size_t got, int expected) {
   return Error{ErrorCode::kInvalidArgument,
@@ -72,9 +71,8 @@ Error size_error(const char* what, std::size_t got, int expected) {
                what};
 }
 
-inline double phi_cdf(double t) {
-  return 0.5 * std::erfc(-t / std::numbers::sqrt2);
-}
+using detail::kInvSqrt2Pi;
+using detail::phi_cdf;
 inline double phi_pdf(double t) {
   return kInvSqrt2Pi * std::exp(-0.5 * t * t);
 }

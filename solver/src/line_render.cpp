@@ -16,18 +16,17 @@ namespace {
 
 constexpr double kMinIntegrationS = 10e-6;  // TCD1304 minimum (HARDWARE.md)
 
-double phi_cdf(double t) {
-  return 0.5 * std::erfc(-t / std::numbers::sqrt2);
-}
+using detail::kInvSqrt2Pi;
+using detail::phi_cdf;
 
 // Antiderivative in x of Phi(x / sigma): sigma (t Phi(t) + phi(t)), t = x / sigma.
+// (detail::phi_cdf_antiderivative multiplies in another order: the static
+// path keeps its own, bit for bit.)
 double psi(double x, double sigma) {
   const double t = x / sigma;
   const double pdf = std::exp(-0.5 * t * t) * 0.5 * std::numbers::inv_sqrtpi * std::numbers::sqrt2;
   return sigma * (t * phi_cdf(t) + pdf);
 }
-
-constexpr double kInvSqrt2Pi = 0.5 * std::numbers::inv_sqrtpi * std::numbers::sqrt2;
 // GaussianSteps runs while exp(-t²/2) stays above 1e-130 (far from the
 // 1e-308 underflow, from which a product could not climb back).
 constexpr double kSteppedExponentMax = 300.0;
@@ -517,14 +516,14 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
   // element first (the generator's loop), every element as one Gaussian
   // N(m, m + r²) in a branch-free loop (Eigen: SIMD sqrt), then the elements
   // where that is not good enough take the exact path.
-  constexpr std::size_t kBlock = 256;
-  using Block = Eigen::Array<double, kBlock, 1>;
+  constexpr std::size_t kEvalBlock = 256;
+  using Block = Eigen::Array<double, kEvalBlock, 1>;
   Block m, z, adu;
-  for (std::size_t b0 = 0; b0 < n; b0 += kBlock) {
-    const std::size_t len = std::min(kBlock, n - b0);
+  for (std::size_t b0 = 0; b0 < n; b0 += kEvalBlock) {
+    const std::size_t len = std::min(kEvalBlock, n - b0);
     noise.normals(z.data(), len);
     for (std::size_t k = 0; k < len; ++k) m[static_cast<Eigen::Index>(k)] = mean_of(b0 + k);
-    for (std::size_t k = len; k < kBlock; ++k)
+    for (std::size_t k = len; k < kEvalBlock; ++k)
       m[static_cast<Eigen::Index>(k)] = z[static_cast<Eigen::Index>(k)] = 0;
     adu = (e.dark_level_adu - (m + (m + r2).sqrt() * z) * inv_gain).max(0.0).min(adc_max) + 0.5;
     for (std::size_t k = 0; k < len; ++k)

@@ -1,4 +1,5 @@
 #include "ypsrig/solver/pose.hpp"
+#include "readings.hpp"
 
 #include <Eigen/Dense>
 #include <cmath>
@@ -27,9 +28,7 @@ namespace {
 
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 
-bool seen(const std::optional<double>& y) {
-  return y && std::isfinite(*y);
-}
+using detail::seen;
 
 // Normal equations of the whitened image residuals at (R, t); no heap use.
 struct Normal {

@@ -10,7 +10,7 @@ namespace ypsrig::solver {
 
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
 // A move is taken only if it gains more than this (s): rounding noise must
 // not make the local searches cycle.
 constexpr double kMinGain = 1e-12;
@@ -39,7 +39,7 @@ std::vector<std::size_t> nearest_neighbour_order(const TourProblem& p) {
   std::size_t at = 0;
   for (std::size_t step = 0; step < p.n; ++step) {
     std::size_t best = p.n;
-    double best_c = kInf;
+    double best_c = kInfinity;
     for (std::size_t k = 0; k < p.n; ++k)
       if (!used[k] && p.at(at, k + 1) < best_c) {
         best_c = p.at(at, k + 1);
@@ -133,14 +133,14 @@ std::vector<std::size_t> exact_order(const TourProblem& p) {
   if (n == 0) return {};
   const std::size_t full = (std::size_t{1} << n) - 1;
   // best[S][k]: cheapest path from the start through set S ending at pose k (in S).
-  std::vector<double> best((full + 1) * n, kInf);
+  std::vector<double> best((full + 1) * n, kInfinity);
   std::vector<std::uint8_t> from((full + 1) * n, 0);
   for (std::size_t k = 0; k < n; ++k) best[(std::size_t{1} << k) * n + k] = p.at(0, k + 1);
   for (std::size_t S = 1; S <= full; ++S)
     for (std::size_t k = 0; k < n; ++k) {
       if (!(S & (std::size_t{1} << k))) continue;
       const double c = best[S * n + k];
-      if (c == kInf) continue;
+      if (c == kInfinity) continue;
       for (std::size_t j = 0; j < n; ++j) {
         if (S & (std::size_t{1} << j)) continue;
         const std::size_t T = S | (std::size_t{1} << j);
@@ -170,7 +170,7 @@ std::vector<std::size_t> order_tour(const TourProblem& p) {
   std::vector<std::size_t> drawn(p.n);
   std::iota(drawn.begin(), drawn.end(), std::size_t{0});
   std::vector<std::size_t> best;
-  double best_c = kInf;
+  double best_c = kInfinity;
   for (auto order : {nearest_neighbour_order(p), drawn}) {
     // Alternate until both neighbourhoods are exhausted.
     for (;;) {
@@ -191,7 +191,7 @@ double tour_lower_bound(const TourProblem& p) {
   if (p.n <= kExactTourMax) return path_cost(p, exact_order(p));
   // Prim's minimum spanning tree over the n+1 nodes.
   const std::size_t m = p.n + 1;
-  std::vector<double> d(m, kInf);
+  std::vector<double> d(m, kInfinity);
   std::vector<bool> in(m, false);
   d[0] = 0;
   double total = 0;

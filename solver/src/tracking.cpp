@@ -1,4 +1,5 @@
 #include "ypsrig/solver/tracking.hpp"
+#include "readings.hpp"
 
 #include <Eigen/Dense>
 #include <boost/math/distributions/chi_squared.hpp>
@@ -54,9 +55,7 @@ std::string str(double v) {
   return o.str();
 }
 
-bool seen(const std::optional<double>& y) {
-  return y && std::isfinite(*y);
-}
+using detail::seen;
 
 }  // namespace
 

@@ -17,6 +17,7 @@
 
 #include "support/child_process.hpp"
 #include "support/cli_fixture.hpp"
+#include "support/paths.hpp"
 #include "support/run_command.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
 
@@ -26,8 +27,8 @@ using ypsrig::testing::ChildProcess;
 
 namespace {
 
-const std::string kSource = YPSRIG_SOURCE_DIR;
-const std::string kSimRig = kSource + "/fixtures/rigs/sim.yaml";
+using ypsrig::test::kSourceDir;
+const std::string kSimRig = kSourceDir + "/fixtures/rigs/sim.yaml";
 
 // A whole run of kLongProcedure on the sim rig takes ~1 s of real time; this
 // bounds it generously for sanitizer builds on a loaded machine.
@@ -170,8 +171,8 @@ TEST_F(EarlyStopsAndPipes, AStopAtTheSerialPromptEndsAtOnceAndCreatesNothing) {
   int fds[2];
   ASSERT_EQ(::pipe(fds), 0);  // stdin that never answers (the write end stays open)
   const fs::path output = dir_ / "run.out";
-  ChildProcess child({YPSRIG_EXE, "run", kSource + "/procedures/acceptance.yaml", "--rig", kSimRig,
-                      "--out", (dir_ / "out").string()},
+  ChildProcess child({YPSRIG_EXE, "run", kSourceDir + "/procedures/acceptance.yaml", "--rig",
+                      kSimRig, "--out", (dir_ / "out").string()},
                      [&] {
                        ::dup2(fds[0], STDIN_FILENO);
                        const int fd = ::open(output.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "support/child_process.hpp"
+#include "support/paths.hpp"
 #include "support/run_command.hpp"
 #include "support/served_modbus_rig.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
@@ -36,8 +37,8 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-const std::string kSource = YPSRIG_SOURCE_DIR;
-const std::string kFixtures = kSource + "/fixtures";
+using ypsrig::test::kSourceDir;
+const std::string kFixtures = kSourceDir + "/fixtures";
 
 // The safe state must follow the signal within a stage poll and a capture
 // (target 200 ms, measured by bench/signal_to_safe.sh); this bound is 5x that

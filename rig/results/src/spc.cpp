@@ -13,7 +13,8 @@ namespace ypsrig::results {
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Cp and Cpk without a spread or a limit.
+constexpr double kUndefined = std::numeric_limits<double>::quiet_NaN();
 
 nlohmann::json num(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
@@ -21,11 +22,11 @@ nlohmann::json num(double v) {
 
 // Capability index against the limits present (Cp needs both).
 void capability(double mean, double sigma, double lsl, double usl, double& cp, double& cpk) {
-  cp = cpk = kNaN;
+  cp = cpk = kUndefined;
   if (!(sigma > 0)) return;
   if (!std::isnan(lsl) && !std::isnan(usl)) cp = (usl - lsl) / (6 * sigma);
-  const double upper = std::isnan(usl) ? kNaN : (usl - mean) / (3 * sigma);
-  const double lower = std::isnan(lsl) ? kNaN : (mean - lsl) / (3 * sigma);
+  const double upper = std::isnan(usl) ? kUndefined : (usl - mean) / (3 * sigma);
+  const double lower = std::isnan(lsl) ? kUndefined : (mean - lsl) / (3 * sigma);
   cpk = std::isnan(upper) ? lower : std::isnan(lower) ? upper : std::min(upper, lower);
 }
 
@@ -86,15 +87,15 @@ SpcSummary spc_summary(const std::vector<SpcSample>& samples, std::size_t baseli
     }
   }
   s.measured = x.size();
-  s.yield =
-      samples.empty() ? kNaN : static_cast<double>(passed) / static_cast<double>(samples.size());
-  s.lsl = samples.empty() || !samples.back().lsl ? kNaN : *samples.back().lsl;
-  s.usl = samples.empty() || !samples.back().usl ? kNaN : *samples.back().usl;
+  s.yield = samples.empty() ? kUndefined
+                            : static_cast<double>(passed) / static_cast<double>(samples.size());
+  s.lsl = samples.empty() || !samples.back().lsl ? kUndefined : *samples.back().lsl;
+  s.usl = samples.empty() || !samples.back().usl ? kUndefined : *samples.back().usl;
   const double n = static_cast<double>(x.size());
   s.baseline = baseline == 0 || baseline > x.size() ? x.size() : baseline;
   if (x.size() < 2) {
-    s.mean = s.center = x.empty() ? kNaN : x[0];
-    s.sigma_overall = s.sigma_within = s.ucl = s.lcl = s.cp = s.cpk = s.pp = s.ppk = kNaN;
+    s.mean = s.center = x.empty() ? kUndefined : x[0];
+    s.sigma_overall = s.sigma_within = s.ucl = s.lcl = s.cp = s.cpk = s.pp = s.ppk = kUndefined;
     return s;
   }
   // Mean and within-sigma of the first m values.
@@ -106,7 +107,7 @@ SpcSummary spc_summary(const std::vector<SpcSample>& samples, std::size_t baseli
   auto within_of = [&](std::size_t m) {
     double mr = 0;
     for (std::size_t i = 1; i < m; ++i) mr += std::abs(x[i] - x[i - 1]);
-    return m < 2 ? kNaN : mr / static_cast<double>(m - 1) / kD2ForRangesOfTwo;
+    return m < 2 ? kUndefined : mr / static_cast<double>(m - 1) / kD2ForRangesOfTwo;
   };
   s.mean = mean_of(x.size());
   double ss = 0;

@@ -38,7 +38,8 @@ std::optional<AxisKey> axis_key(const std::string& key) {
   }
   return std::nullopt;
 }
-const char* kAxisKeys = "an axis key: x, y, z (mm) or yaw_deg, pitch_deg, roll_deg (degrees)";
+const char* kExpectedAxisKey =
+    "an axis key: x, y, z (mm) or yaw_deg, pitch_deg, roll_deg (degrees)";
 
 bool has_axis(const std::vector<AxisKind>& axes, AxisKind a) {
   for (AxisKind b : axes)
@@ -56,7 +57,7 @@ void for_each_axis(const YamlNode& map, const std::vector<AxisKind>& axes, F&& f
       for (AxisKind a : drivers::kAllAxes)
         keys.push_back(drivers::to_string(a) + std::string(drivers::is_prismatic(a) ? "" : "_deg"));
       const std::string guess = closest_key(key, keys);
-      value.fail(std::string(kAxisKeys) + " (got key '" + key + "'" +
+      value.fail(std::string(kExpectedAxisKey) + " (got key '" + key + "'" +
                  (guess.empty() ? "" : "; did you mean '" + guess + "'?") + ")");
     }
     if (!has_axis(axes, ak->axis))
@@ -418,7 +419,8 @@ UncertaintyDescription parse_uncertainty(const YamlNode& n, const std::vector<Ax
         continue;
       }
       const auto ak = axis_key(key);
-      if (!ak) value.fail(std::string(kAxisKeys) + " or angular_deg (got key '" + key + "')");
+      if (!ak)
+        value.fail(std::string(kExpectedAxisKey) + " or angular_deg (got key '" + key + "')");
       if (!has_axis(axes, ak->axis))
         value.fail(std::string("an axis listed in stage.axes (this stage has no ") +
                    drivers::to_string(ak->axis) + " axis)");
@@ -468,9 +470,8 @@ RigParseResult parse_rig_all(const YamlNode& root, const std::string& base_dir) 
   };
   if (!guard([&] { expect_file_kind(root, FileKind::kRig); })) return res;
   guard([&] {
-    root.expect_keys(
-        {"rig", "stage", "leds", "ccd", "sensor", "calibration", "mount", "base", "world",
-         "uncertainty"});
+    root.expect_keys({"rig", "stage", "leds", "ccd", "sensor", "calibration", "mount", "base",
+                      "world", "uncertainty"});
   });
   if (!root.is_map()) return res;
   r.file = root.file();

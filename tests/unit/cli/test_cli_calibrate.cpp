@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "support/cli_fixture.hpp"
+#include "support/paths.hpp"
 #include "ypsrig/foundation/digest.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/csv.hpp"
@@ -22,7 +23,7 @@ using namespace ypsrig::solver;
 
 using CliCalibrate = ypsrig::testing::CliFixture;
 
-const std::string kSensor = std::string(YPSRIG_SOURCE_DIR) + "/fixtures/sensors/yps-paper.yaml";
+using ypsrig::test::kPaperSensorFile;
 
 std::string points_csv(const Sensor& truth, const std::vector<CalibrationPoint>& pts) {
   std::ostringstream o;
@@ -50,7 +51,7 @@ TEST_F(CliCalibrate, CalibratesThenReconstructs) {
   const Sensor truth = as_built_sensor(paper_prototype_sensor(), {}, 3);
   write("points.csv",
         points_csv(truth, synthetic_points(truth, layout({1600, 2000, 2400}), 0.05, 4)));
-  ASSERT_EQ(run("calibrate --sensor " + kSensor + " --points " + path("points.csv") +
+  ASSERT_EQ(run("calibrate --sensor " + kPaperSensorFile + " --points " + path("points.csv") +
                 " --model physical -o " + path("cal.yaml")),
             0)
       << slurp("stderr");
@@ -87,15 +88,15 @@ TEST_F(CliCalibrate, CalibratesThenReconstructs) {
   EXPECT_EQ(out.text(1, "X"), "nan");
 
   // Without -o the calibration goes to stdout.
-  ASSERT_EQ(
-      run("calibrate --sensor " + kSensor + " --points " + path("points.csv") + " --model dlt7"),
-      0);
+  ASSERT_EQ(run("calibrate --sensor " + kPaperSensorFile + " --points " + path("points.csv") +
+                " --model dlt7"),
+            0);
   EXPECT_NE(slurp("stdout").find("model: dlt7"), std::string::npos);
 }
 
 TEST_F(CliCalibrate, MalformedPointsNameLineAndColumnAndWriteNothing) {
   write("points.csv", "X,Y,Z,u1,u2,u3\n0,0,2000,1800,1800,1800\n10,20,2000,1700,abc,1750\n");
-  EXPECT_EQ(run("calibrate --sensor " + kSensor + " --points " + path("points.csv") +
+  EXPECT_EQ(run("calibrate --sensor " + kPaperSensorFile + " --points " + path("points.csv") +
                 " --model dlt7 -o " + path("cal.yaml")),
             2);
   const std::string err = slurp("stderr");
@@ -108,12 +109,12 @@ TEST_F(CliCalibrate, MalformedPointsNameLineAndColumnAndWriteNothing) {
 
 TEST_F(CliCalibrate, MissingColumnAndTooFewPointsAreBadInput) {
   write("points.csv", "X,Y,Z,u1,u2\n0,0,2000,1800,1800\n");
-  EXPECT_EQ(run("calibrate --sensor " + kSensor + " --points " + path("points.csv") +
+  EXPECT_EQ(run("calibrate --sensor " + kPaperSensorFile + " --points " + path("points.csv") +
                 " --model lcoef4 -o " + path("cal.yaml")),
             2);
   EXPECT_NE(slurp("stderr").find("u3"), std::string::npos);
   write("points.csv", "X,Y,Z,u1,u2,u3\n0,0,2000,1800,1800,1800\n");
-  EXPECT_EQ(run("calibrate --sensor " + kSensor + " --points " + path("points.csv") +
+  EXPECT_EQ(run("calibrate --sensor " + kPaperSensorFile + " --points " + path("points.csv") +
                 " --model lcoef4 -o " + path("cal.yaml")),
             2);
   EXPECT_NE(slurp("stderr").find("readings"), std::string::npos) << slurp("stderr");
@@ -124,7 +125,7 @@ TEST_F(CliCalibrate, PointsAtOneHeightAreRefusedWithTheDesignVerdict) {
   const Sensor truth = as_built_sensor(paper_prototype_sensor(), {}, 3);
   write("points.csv",
         points_csv(truth, synthetic_points(truth, layout({2000, 2000, 2000}), 0.05, 4)));
-  EXPECT_EQ(run("calibrate --sensor " + kSensor + " --points " + path("points.csv") +
+  EXPECT_EQ(run("calibrate --sensor " + kPaperSensorFile + " --points " + path("points.csv") +
                 " --model lcoef4 -o " + path("cal.yaml")),
             2);
   EXPECT_NE(slurp("stderr").find("design: insufficient"), std::string::npos) << slurp("stderr");
@@ -135,7 +136,7 @@ TEST_F(CliCalibrate, MalformedObservationsNameLineAndColumnAndWriteNothing) {
   const Sensor truth = as_built_sensor(paper_prototype_sensor(), {}, 3);
   write("points.csv",
         points_csv(truth, synthetic_points(truth, layout({1600, 2000, 2400}), 0.05, 4)));
-  ASSERT_EQ(run("calibrate --sensor " + kSensor + " --points " + path("points.csv") +
+  ASSERT_EQ(run("calibrate --sensor " + kPaperSensorFile + " --points " + path("points.csv") +
                 " --model dlt7 -o " + path("cal.yaml")),
             0);
   write("obs.csv", "id,u1,u2,u3\na,1800,1800,1800\nb,1800,1800,9999\n");

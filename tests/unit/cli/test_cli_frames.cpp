@@ -12,13 +12,14 @@
 #include <sstream>
 #include <string>
 #include <vector>
+#include "support/paths.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 
 const std::string kExe = YPSRIG_EXE;
-const std::string kSensor = std::string(YPSRIG_SOURCE_DIR) + "/fixtures/sensors/yps-paper.yaml";
+using ypsrig::test::kPaperSensorFile;
 constexpr int kRawElements = 3694;
 // Peaks of a SNR ~ 200 line: tens of millipixels; 0.1 px flags a wrong line or unit.
 constexpr double kRoundTripTolPx = 0.1;
@@ -58,11 +59,11 @@ class FramesCli : public ::testing::Test {
   }
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
   CliRun render(const std::string& out, const std::string& extra = "") const {
-    return run("frames render --sensor '" + kSensor + "' --leds '" + path("leds.csv") + "' -o '" +
-               path(out) + "' " + extra);
+    return run("frames render --sensor '" + kPaperSensorFile + "' --leds '" + path("leds.csv") +
+               "' -o '" + path(out) + "' " + extra);
   }
   CliRun peaks(const std::string& frames, const std::string& extra = "") const {
-    return run("frames peaks --sensor '" + kSensor + "' '" + path(frames) + "' " + extra);
+    return run("frames peaks --sensor '" + kPaperSensorFile + "' '" + path(frames) + "' " + extra);
   }
   static std::vector<std::vector<std::string>> rows(const std::string& csv) {
     std::vector<std::vector<std::string>> out;

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "support/cli_fixture.hpp"
+#include "support/paths.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/rig/config/sensor_file.hpp"
@@ -23,9 +24,8 @@ using namespace ypsrig::solver;
 
 using CliPose = ypsrig::testing::CliFixture;
 
-const std::string kSensor = std::string(YPSRIG_SOURCE_DIR) + "/fixtures/sensors/yps-paper.yaml";
-const std::string kCalibration =
-    std::string(YPSRIG_SOURCE_DIR) + "/fixtures/calibration/yps-as-built-physical.yaml";
+using ypsrig::test::kAsBuiltCalibrationFile;
+using ypsrig::test::kPaperSensorFile;
 
 const std::vector<Vec3> kLeds = {Vec3(250, 0, 2000), Vec3(-125, 216.5, 2010),
                                  Vec3(-125, -216.5, 1990), Vec3(0, 120, 2005)};
@@ -72,7 +72,7 @@ void expect_pose_row(const rig::CsvTable& t, std::size_t row, const Rigid& T) {
 }
 
 TEST_F(CliPose, SolvesPosesFromACalibration) {
-  const Sensor s = rig::load_calibration_file(kCalibration).sensor;
+  const Sensor s = rig::load_calibration_file(kAsBuiltCalibrationFile).sensor;
   const Rigid T1 = rigid_from_xyz_rpy(Vec3(30, -20, 40), {deg2rad(120), deg2rad(3), deg2rad(-2)});
   const Rigid T2 = rigid_from_xyz_rpy(Vec3(-60, 10, 80), {deg2rad(-45), deg2rad(-5), deg2rad(4)});
   write("leds.csv", leds_csv());
@@ -80,7 +80,7 @@ TEST_F(CliPose, SolvesPosesFromACalibration) {
                        observation_rows(s, "p2", T2, {2, 0, 1}) +
                        observation_rows(s, "p3", T2, {1}));
   for (const std::string method : {"direct", "horn", "paper"}) {
-    ASSERT_EQ(run("pose --calibration " + kCalibration + " --leds " + path("leds.csv") +
+    ASSERT_EQ(run("pose --calibration " + kAsBuiltCalibrationFile + " --leds " + path("leds.csv") +
                   " --observations " + path("obs.csv") + " --method " + method + " -o " +
                   path("out.csv")),
               0)
@@ -99,12 +99,12 @@ TEST_F(CliPose, SolvesPosesFromACalibration) {
 }
 
 TEST_F(CliPose, AcceptsASensorFileInsteadOfACalibration) {
-  const Sensor s = rig::load_sensor_file(kSensor);
+  const Sensor s = rig::load_sensor_file(kPaperSensorFile);
   const Rigid T = rigid_from_xyz_rpy(Vec3(5, 5, 20), {deg2rad(10), 0, 0});
   write("leds.csv", leds_csv());
   write("obs.csv", "pose,led,u1,u2,u3\n" + observation_rows(s, "a", T, {0, 1, 2}));
-  ASSERT_EQ(run("pose --sensor " + kSensor + " --leds " + path("leds.csv") + " --observations " +
-                path("obs.csv")),
+  ASSERT_EQ(run("pose --sensor " + kPaperSensorFile + " --leds " + path("leds.csv") +
+                " --observations " + path("obs.csv")),
             0)
       << slurp("stderr");
   const auto t = rig::CsvTable::read_string(slurp("stdout"), "stdout", {"pose", "status"});
@@ -115,7 +115,7 @@ TEST_F(CliPose, AcceptsASensorFileInsteadOfACalibration) {
 TEST_F(CliPose, MalformedInputIsExit2WithLineAndColumnAndNoOutput) {
   write("leds.csv", leds_csv());
   write("bad_u.csv", "pose,led,u1,u2,u3\np,L0,100,200,300\np,L1,100,abc,300\n");
-  const std::string base = "pose --sensor " + kSensor + " --leds " + path("leds.csv");
+  const std::string base = "pose --sensor " + kPaperSensorFile + " --leds " + path("leds.csv");
   EXPECT_EQ(run(base + " --observations " + path("bad_u.csv") + " -o " + path("out.csv")), 2);
   const std::string err = slurp("stderr");
   EXPECT_NE(err.find(":3"), std::string::npos) << err;
@@ -129,8 +129,8 @@ TEST_F(CliPose, MalformedInputIsExit2WithLineAndColumnAndNoOutput) {
 
   write("dup.csv", "led,X,Y,Z\nL0,0,0,2000\nL0,1,1,2000\n");
   write("obs.csv", "pose,led,u1,u2,u3\np,L0,100,200,300\n");
-  EXPECT_EQ(run("pose --sensor " + kSensor + " --leds " + path("dup.csv") + " --observations " +
-                path("obs.csv") + " -o " + path("out.csv")),
+  EXPECT_EQ(run("pose --sensor " + kPaperSensorFile + " --leds " + path("dup.csv") +
+                " --observations " + path("obs.csv") + " -o " + path("out.csv")),
             2);
   EXPECT_NE(slurp("stderr").find(":3"), std::string::npos) << slurp("stderr");
   EXPECT_FALSE(fs::exists(path("out.csv")));
@@ -144,15 +144,15 @@ TEST_F(CliPose, MalformedInputIsExit2WithLineAndColumnAndNoOutput) {
 }
 
 TEST_F(CliPose, FovWritesTheRegionPerHeight) {
-  ASSERT_EQ(run("fov --sensor " + kSensor + " --heights 100:2100:500 -o " + path("fov.csv") +
-                " --boundary " + path("corners.csv")),
+  ASSERT_EQ(run("fov --sensor " + kPaperSensorFile + " --heights 100:2100:500 -o " +
+                path("fov.csv") + " --boundary " + path("corners.csv")),
             0)
       << slurp("stderr");
   const auto t =
       rig::CsvTable::read_file(path("fov.csv"), {"height_mm", "area_mm2", "n_vertices", "status"});
   ASSERT_EQ(t.rows(), 5u);
   EXPECT_EQ(t.text(0, "status"), "empty");
-  const FieldOfView fov(rig::load_sensor_file(kSensor));
+  const FieldOfView fov(rig::load_sensor_file(kPaperSensorFile));
   for (std::size_t r = 1; r < t.rows(); ++r) {
     EXPECT_EQ(t.text(r, "status"), "ok");
     const MeasurableRegion m = measurable_region_level(fov, t.number(r, "height_mm"));
@@ -165,10 +165,12 @@ TEST_F(CliPose, FovWritesTheRegionPerHeight) {
   for (std::size_t r = 0; r < t.rows(); ++r) corners += t.integer(r, "n_vertices");
   EXPECT_EQ(static_cast<long>(c.rows()), corners);
 
-  EXPECT_EQ(run("fov --sensor " + kSensor + " --heights 2000:1000:100 -o " + path("bad.csv")), 2);
+  EXPECT_EQ(
+      run("fov --sensor " + kPaperSensorFile + " --heights 2000:1000:100 -o " + path("bad.csv")),
+      2);
   EXPECT_NE(slurp("stderr").find("--heights"), std::string::npos);
   EXPECT_FALSE(fs::exists(path("bad.csv")));
-  EXPECT_EQ(run("fov --sensor " + kSensor + " --heights 1:2"), 2);
+  EXPECT_EQ(run("fov --sensor " + kPaperSensorFile + " --heights 1:2"), 2);
   EXPECT_EQ(run("fov --help"), 0);
   EXPECT_NE(slurp("stdout").find("inscribed_radius_mm"), std::string::npos);
 }

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "support/cli_fixture.hpp"
+#include "support/paths.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/solver/tracking_study.hpp"
@@ -18,8 +19,7 @@ using namespace ypsrig::solver;
 
 using CliTrack = ypsrig::testing::CliFixture;
 
-const std::string kCalibration =
-    std::string(YPSRIG_SOURCE_DIR) + "/fixtures/calibration/yps-as-built-physical.yaml";
+using ypsrig::test::kAsBuiltCalibrationFile;
 const std::vector<std::string> kOutputColumns = {
     "t_s",     "x",         "y",        "z",     "qw",    "qx",    "qy",    "qz",
     "yaw_deg", "pitch_deg", "roll_deg", "sx_mm", "sy_mm", "sz_mm", "status"};
@@ -49,7 +49,7 @@ constexpr double kCrbFactor = 1.5;
 constexpr double kSettleS = 1.0;
 
 TEST_F(CliTrack, OneRowPerFlashInOrderWithinTheStaticCrb) {
-  const rig::CalibrationFile cal = rig::load_calibration_file(kCalibration);
+  const rig::CalibrationFile cal = rig::load_calibration_file(kAsBuiltCalibrationFile);
   const Sensor& s = cal.sensor;
   const auto leds = ceiling_led_grid();
   MotionScenarioOptions mo;
@@ -64,7 +64,7 @@ TEST_F(CliTrack, OneRowPerFlashInOrderWithinTheStaticCrb) {
   sc.flashes[260].y_mm[2].reset();
   write("leds.csv", leds_csv(leds));
   write("obs.csv", observations_csv(s, sc));
-  ASSERT_EQ(run("track --calibration " + kCalibration + " --leds " + path("leds.csv") +
+  ASSERT_EQ(run("track --calibration " + kAsBuiltCalibrationFile + " --leds " + path("leds.csv") +
                 " --observations " + path("obs.csv") + " -o " + path("out.csv")),
             0)
       << slurp("stderr");
@@ -106,8 +106,8 @@ TEST_F(CliTrack, OneRowPerFlashInOrderWithinTheStaticCrb) {
 
 TEST_F(CliTrack, BadInputIsExit2WithFileLineColumnAndNoOutput) {
   write("leds.csv", "led,X,Y,Z\nL0,0,0,2100\nL1,500,0,2100\n");
-  const std::string base =
-      "track --calibration " + kCalibration + " --leds " + path("leds.csv") + " --observations ";
+  const std::string base = "track --calibration " + kAsBuiltCalibrationFile + " --leds " +
+                           path("leds.csv") + " --observations ";
   struct Case {
     std::string name, text, says;
   };
@@ -137,7 +137,7 @@ TEST_F(CliTrack, BadInputIsExit2WithFileLineColumnAndNoOutput) {
 TEST_F(CliTrack, EmptyObservationsGiveAHeaderOnly) {
   write("leds.csv", "led,X,Y,Z\nL0,0,0,2100\n");
   write("obs.csv", "t_s,led,u1,u2,u3\n");
-  ASSERT_EQ(run("track --calibration " + kCalibration + " --leds " + path("leds.csv") +
+  ASSERT_EQ(run("track --calibration " + kAsBuiltCalibrationFile + " --leds " + path("leds.csv") +
                 " --observations " + path("obs.csv")),
             0)
       << slurp("stderr");

@@ -7,6 +7,9 @@
 
 namespace ypsrig::drivers::sim::testing {
 
+// The LED at (0, 0, 2000) in the test world.
+inline constexpr std::size_t kCentreLed = 4;
+
 inline SimWorldConfig test_world_config(std::uint64_t seed = 7) {
   SimWorldConfig c;
   c.seed = seed;

@@ -10,9 +10,9 @@ namespace ypsrig::drivers::sim {
 namespace {
 
 using namespace std::chrono_literals;
+using testing::kCentreLed;
 
-constexpr std::size_t kCentreLed = 4;  // (0, 0, 2000) in the test world
-constexpr int kSets = 12;              // sets compared (LED on and off, pool reused)
+constexpr int kSets = 12;  // sets compared (LED on and off, pool reused)
 
 std::vector<RenderedLines> render_sets(std::size_t threads) {
   auto cfg = testing::test_world_config();

@@ -18,8 +18,7 @@ namespace {
 
 using namespace std::chrono_literals;
 using solver::Vec3;
-
-constexpr std::size_t kCentreLed = 4;  // (0, 0, 2000) in the test world
+using testing::kCentreLed;
 
 struct Rig {
   SimClock clock{0.0};
@@ -318,7 +317,7 @@ TEST(SimLines, AmbientLightRaisesTheBackground) {
   r.world.set_ambient(2e5 + r.world.config().optics.ambient_e_per_px_per_s);
   const double after = mean_light(r.capture().lines[0], g);
   const double expected_adu = 2e5 * 0.005 / 0.6;  // e/px/s * s / (e/ADU)
-  constexpr double kRelativeAmbientTol = 0.05;  // of the expected rise: shot and read noise
+  constexpr double kRelativeAmbientTol = 0.05;    // of the expected rise: shot and read noise
   EXPECT_NEAR(after - before, expected_adu, kRelativeAmbientTol * expected_adu);
 }
 

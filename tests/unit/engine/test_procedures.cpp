@@ -18,14 +18,15 @@
 #include <sstream>
 #include <vector>
 
+#include "support/paths.hpp"
 #include "support/run_command.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kSrc = YPSRIG_SOURCE_DIR;
-const std::string kSim = kSrc + "/fixtures/rigs/sim.yaml";
+using ypsrig::test::kSourceDir;
+const std::string kSim = kSourceDir + "/fixtures/rigs/sim.yaml";
 
 using Exec = ypsrig::testing::CommandRun;
 using ypsrig::testing::slurp;
@@ -34,7 +35,7 @@ Exec shell(const std::string& cmd) {
   return ypsrig::testing::run_shell(cmd);
 }
 
-Exec ypsrig(const std::string& args) {
+Exec ypsrig_exec(const std::string& args) {
   return ypsrig::testing::run_ypsrig(args);
 }
 
@@ -79,8 +80,9 @@ class Procedures : public ::testing::Test {
   void TearDown() override { fs::remove_all(dir_); }
 
   Exec run(const std::string& procedure, const std::string& rig, const std::string& extra = "") {
-    return ypsrig("run " + kSrc + "/procedures/" + procedure + " --rig " + rig +
-                  " --serial YPS-000001 --batch --out " + (dir_ / "out").string() + " " + extra);
+    return ypsrig_exec("run " + kSourceDir + "/procedures/" + procedure + " --rig " + rig +
+                       " --serial YPS-000001 --batch --out " + (dir_ / "out").string() + " " +
+                       extra);
   }
   // sim.yaml (its relative paths made absolute) with `from` replaced by `to`.
   std::string sim_variant(const std::string& name, const std::string& from, const std::string& to) {
@@ -88,10 +90,10 @@ class Procedures : public ::testing::Test {
     rig.replace(rig.find(from), from.size(), to);
     const std::string leds = "positions: sim-ceiling-leds.csv";
     rig.replace(rig.find(leds), leds.size(),
-                "positions: " + kSrc + "/fixtures/rigs/sim-ceiling-leds.csv");
+                "positions: " + kSourceDir + "/fixtures/rigs/sim-ceiling-leds.csv");
     const std::string sensor = "sensor: ../sensors/yps-paper.yaml";
     rig.replace(rig.find(sensor), sensor.size(),
-                "sensor: " + kSrc + "/fixtures/sensors/yps-paper.yaml");
+                "sensor: " + kSourceDir + "/fixtures/sensors/yps-paper.yaml");
     std::ofstream(dir_ / name) << rig;
     return (dir_ / name).string();
   }
@@ -113,7 +115,8 @@ TEST_F(Procedures, CalibrationThenAcceptancePasses) {
   EXPECT_EQ(results[0]["path"], file.string());
   EXPECT_EQ(results[0]["units"].size(), 3u);
   EXPECT_TRUE(results[0]["joint_mount_base"].get<bool>()) << "the plan has yaw diversity";
-  EXPECT_EQ(crec["ypsrig"]["sensor_models"][0]["source"], "rig") << "it started from the nominal sensor";
+  EXPECT_EQ(crec["ypsrig"]["sensor_models"][0]["source"], "rig")
+      << "it started from the nominal sensor";
 
   const auto acc = run("acceptance.yaml", kSim, "--calibration " + file.string());
   ASSERT_EQ(acc.code, 0) << acc.output;
@@ -143,7 +146,7 @@ TEST_F(Procedures, TheRigFilesCalibrationIsMeasuredWithAndValidated) {
   const std::string cal = (dir_ / "out" / "calibration.yaml").string();
   const auto rig = sim_variant("calibrated.yaml", "mount: {xyz: [0, 0, 85]",
                                "calibration: " + cal + "\nmount: {xyz: [0, 0, 85]");
-  EXPECT_EQ(ypsrig("validate " + rig).code, 0);
+  EXPECT_EQ(ypsrig_exec("validate " + rig).code, 0);
   const auto r = run("acceptance.yaml", rig);
   ASSERT_EQ(r.code, 0) << r.output;
   const auto rec = record(r.output);
@@ -153,7 +156,7 @@ TEST_F(Procedures, TheRigFilesCalibrationIsMeasuredWithAndValidated) {
 
   const auto bad = sim_variant("missing.yaml", "mount: {xyz: [0, 0, 85]",
                                "calibration: no-such-calibration.yaml\nmount: {xyz: [0, 0, 85]");
-  const auto v = ypsrig("validate " + bad);
+  const auto v = ypsrig_exec("validate " + bad);
   EXPECT_EQ(v.code, 2) << v.output;
   EXPECT_NE(v.output.find("missing.yaml:"), std::string::npos) << v.output;
   EXPECT_NE(v.output.find("calibration"), std::string::npos) << v.output;
@@ -223,9 +226,9 @@ constexpr double kResumeRelTolerance = 0.3;
 constexpr double kResumeAbsTolerance = 0.05;  // mm / px / deg near zero
 
 TEST_F(Procedures, ResumeContinuesAndMatchesAnUninterruptedRun) {
-  const std::string proc = kSrc + "/procedures/nightly-regression.yaml";
+  const std::string proc = kSourceDir + "/procedures/nightly-regression.yaml";
   const auto full =
-      ypsrig("run " + proc + " --rig " + kSim + " --batch --out " + (dir_ / "full").string());
+      ypsrig_exec("run " + proc + " --rig " + kSim + " --batch --out " + (dir_ / "full").string());
   ASSERT_EQ(full.code, 0) << full.output;
   const std::string out = (dir_ / "cut").string();
   const std::string db = out + "/journal.db";
@@ -247,7 +250,7 @@ TEST_F(Procedures, ResumeContinuesAndMatchesAnUninterruptedRun) {
   ASSERT_NE(cut.output.find("outcome=ABORTED"), std::string::npos)
       << "stopped before its end: " << cut.output;
   const auto resumed =
-      ypsrig("run " + proc + " --rig " + kSim + " --batch --out " + out + " --resume 1");
+      ypsrig_exec("run " + proc + " --rig " + kSim + " --batch --out " + out + " --resume 1");
   ASSERT_EQ(resumed.code, 0) << resumed.output;
   EXPECT_NE(resumed.output.find("poses from the journal"), std::string::npos) << resumed.output;
 

@@ -8,6 +8,7 @@
 
 #include <filesystem>
 
+#include "support/paths.hpp"
 #include "unit/drivers/sim_test_world.hpp"
 #include "ypsrig/drivers/sim/sim_world.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
@@ -24,7 +25,7 @@ using drivers::StagePose;
 using drivers::sim::SimWorld;
 namespace fs = std::filesystem;
 
-const std::string kSource = YPSRIG_SOURCE_DIR;
+using ypsrig::test::kSourceDir;
 
 struct World {
   SimClock clock{0.0};
@@ -214,14 +215,14 @@ TEST(SimWorldState, ASnapshotThatDoesNotFitIsRefusedAndChangesNothing) {
 // ---- the rig factory --------------------------------------------------------
 
 TEST(RigState, OnlyAnAllSimulatedRigOffersSnapshots) {
-  auto sim = rig::build_rig(rig::load_rig_file(kSource + "/fixtures/rigs/sim.yaml"));
+  auto sim = rig::build_rig(rig::load_rig_file(kSourceDir + "/fixtures/rigs/sim.yaml"));
   EXPECT_NE(sim.state, nullptr);
-  auto hw = rig::build_rig(rig::load_rig_file(kSource + "/fixtures/rigs/example-hardware.yaml"));
+  auto hw = rig::build_rig(rig::load_rig_file(kSourceDir + "/fixtures/rigs/example-hardware.yaml"));
   EXPECT_EQ(hw.state, nullptr) << "real drivers keep their state in the hardware";
 }
 
 TEST(RigState, ARestoredSimRigIsAtTheSavedTimeAndState) {
-  const auto desc = rig::load_rig_file(kSource + "/fixtures/rigs/sim.yaml");
+  const auto desc = rig::load_rig_file(kSourceDir + "/fixtures/rigs/sim.yaml");
   auto a = rig::build_rig(desc);
   a.world->stage_enable(true);
   ASSERT_TRUE(a.world->stage_home());
@@ -240,7 +241,7 @@ TEST(RigState, ARestoredSimRigIsAtTheSavedTimeAndState) {
   auto bad = *token;
   bad[0] ^= 0xff;
   EXPECT_FALSE(b.state->restore_state(bad));
-  auto other = rig::build_rig(rig::load_rig_file(kSource + "/fixtures/rigs/sim-tilt.yaml"));
+  auto other = rig::build_rig(rig::load_rig_file(kSourceDir + "/fixtures/rigs/sim-tilt.yaml"));
   ASSERT_NE(other.state, nullptr);
   auto refused = other.state->restore_state(*token);
   EXPECT_FALSE(refused) << "a token of another rig";

@@ -1,6 +1,7 @@
 // RigModel::from: what a run measures with, from the rig file and a calibration.
 #include <gtest/gtest.h>
 
+#include "support/paths.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
 #include "ypsrig/rig/engine/measurement_path.hpp"
@@ -8,9 +9,9 @@
 namespace ypsrig::rig::engine {
 namespace {
 
-const std::string kSource = YPSRIG_SOURCE_DIR;
-const std::string kSimRig = kSource + "/fixtures/rigs/sim.yaml";
-const std::string kCalibration = kSource + "/tests/unit/engine/crash-trial-calibration.yaml";
+using ypsrig::test::kSourceDir;
+const std::string kSimRig = kSourceDir + "/fixtures/rigs/sim.yaml";
+const std::string kCalibration = kSourceDir + "/tests/unit/engine/crash-trial-calibration.yaml";
 
 // A body-frame point well inside every unit's field of view (mm).
 const solver::Vec3 kSeenPoint{10.0, 5.0, 400.0};

@@ -18,6 +18,7 @@
 #include <regex>
 #include <sstream>
 
+#include "support/paths.hpp"
 #include "support/run_command.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
 #include "ypsrig/rig/report_loader.hpp"
@@ -25,7 +26,7 @@
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kSrc = YPSRIG_SOURCE_DIR;
+using ypsrig::test::kSourceDir;
 
 using Run = ypsrig::testing::CommandRun;
 using ypsrig::testing::slurp;
@@ -53,7 +54,7 @@ class RunCli : public ::testing::Test {
   // sim.yaml with the sequencer's sensor model replaced by the world's
   // as-built sensor: what a calibration would have produced.
   std::string calibrated_rig() {
-    std::string rig = slurp(kSrc + "/fixtures/rigs/sim.yaml");
+    std::string rig = slurp(kSourceDir + "/fixtures/rigs/sim.yaml");
     const auto at = rig.find("    sensor: yps-sim-as-built");
     std::istringstream block(rig.substr(at));
     std::ofstream sensor(dir_ / "as-built.yaml");
@@ -62,7 +63,7 @@ class RunCli : public ::testing::Test {
                 std::string("sensor: ../sensors/yps-paper.yaml").size(), "sensor: as-built.yaml");
     rig.replace(rig.find("positions: sim-ceiling-leds.csv"),
                 std::string("positions: sim-ceiling-leds.csv").size(),
-                "positions: " + kSrc + "/fixtures/rigs/sim-ceiling-leds.csv");
+                "positions: " + kSourceDir + "/fixtures/rigs/sim-ceiling-leds.csv");
     std::ofstream(dir_ / "rig.yaml") << rig;
     return (dir_ / "rig.yaml").string();
   }
@@ -81,7 +82,7 @@ class RunCli : public ::testing::Test {
   fs::path dir_;
 };
 
-const std::string kAcceptance = kSrc + "/procedures/acceptance.yaml";
+const std::string kAcceptance = kSourceDir + "/procedures/acceptance.yaml";
 
 TEST_F(RunCli, AcceptanceOfACalibratedSensorPasses) {
   const auto r = ypsrig("run " + kAcceptance + " --rig " + calibrated_rig() +
@@ -98,7 +99,7 @@ TEST_F(RunCli, AcceptanceOfACalibratedSensorPasses) {
 TEST_F(RunCli, AnUncalibratedSensorFailsOnRegistrationAndAccuracy) {
   // sim.yaml measures with the nominal sensor; the world's is built with
   // ~0.1 mm / 0.1 deg errors, which the procedure must catch.
-  const auto r = ypsrig("run " + kAcceptance + " --rig " + kSrc +
+  const auto r = ypsrig("run " + kAcceptance + " --rig " + kSourceDir +
                         "/fixtures/rigs/sim.yaml --serial YPS-000002 --batch --out " +
                         (dir_ / "out").string());
   ASSERT_EQ(r.code, 1) << r.output;
@@ -116,7 +117,7 @@ TEST_F(RunCli, AnUncalibratedSensorFailsOnRegistrationAndAccuracy) {
 TEST_F(RunCli, BadInputIsRefusedBeforeAnythingMoves) {
   std::ofstream(dir_ / "far.yaml") << "procedure: far\nversion: 1\nmain:\n"
                                       "  - measure: {poses: {list: [[0, 0, 500, 0]]}}\n";
-  const auto r = ypsrig("run " + (dir_ / "far.yaml").string() + " --rig " + kSrc +
+  const auto r = ypsrig("run " + (dir_ / "far.yaml").string() + " --rig " + kSourceDir +
                         "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string());
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("far.yaml:4:"), std::string::npos) << r.output;
@@ -127,7 +128,7 @@ TEST_F(RunCli, BadInputIsRefusedBeforeAnythingMoves) {
 TEST_F(RunCli, JournalSyncTakesFullOrNormalAndRefusesOtherValues) {
   std::ofstream(dir_ / "one.yaml") << "procedure: one\nversion: 1\nsetup:\n  - home: all\n"
                                       "main:\n  - measure: {poses: {list: [[0, 0, 60, 0]]}}\n";
-  const std::string base = "run " + (dir_ / "one.yaml").string() + " --rig " + kSrc +
+  const std::string base = "run " + (dir_ / "one.yaml").string() + " --rig " + kSourceDir +
                            "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string();
   for (const char* mode : {"full", "normal"}) {
     const auto r = ypsrig(base + " --journal-sync " + mode);
@@ -141,7 +142,7 @@ TEST_F(RunCli, JournalSyncTakesFullOrNormalAndRefusesOtherValues) {
 // --batch asks nothing: a prompt without its answer is refused before the
 // run, saying which prompt and which option answers it.
 TEST_F(RunCli, BatchPromptWithoutAnswerIsBadInputSayingWhy) {
-  const auto r = ypsrig("run " + kAcceptance + " --rig " + kSrc +
+  const auto r = ypsrig("run " + kAcceptance + " --rig " + kSourceDir +
                         "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string());
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("'--serial'"), std::string::npos) << r.output;
@@ -156,7 +157,7 @@ TEST_F(RunCli, BatchPromptWithoutAnswerIsBadInputSayingWhy) {
 // not a unit that failed: exit 2 before anything is recorded.
 TEST_F(RunCli, ASerialThatDoesNotMatchThePromptIsBadInput) {
   const auto r =
-      ypsrig("run " + kAcceptance + " --rig " + kSrc +
+      ypsrig("run " + kAcceptance + " --rig " + kSourceDir +
              "/fixtures/rigs/sim.yaml --serial YPS-12 --batch --out " + (dir_ / "out").string());
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("got 'YPS-12'"), std::string::npos) << r.output;
@@ -168,7 +169,7 @@ TEST_F(RunCli, ASerialThatDoesNotMatchThePromptIsBadInput) {
 // CSV: not UTF-8 or with control characters, they are refused first.
 TEST_F(RunCli, OperatorTextThatIsNotUtf8OrHasControlCharactersIsRefused) {
   write_one_pose_procedure();
-  const std::string base = "run " + (dir_ / "one.yaml").string() + " --rig " + kSrc +
+  const std::string base = "run " + (dir_ / "one.yaml").string() + " --rig " + kSourceDir +
                            "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string();
   struct Case {
     const char* option;  // the option and its value, as sh reads it
@@ -195,7 +196,7 @@ TEST_F(RunCli, ResumeRefusesAnotherSerial) {
       << "procedure: slow\nversion: 1\nsetup:\n  - home: all\nmain:\n"
          "  - name: m\n    timeout_s: 2\n    measure: {poses: {list: [[-150, 0, 60, 0], "
          "[150, 0, 60, 0], [-150, 0, 60, 0], [150, 0, 60, 0]]}}\n";
-  const std::string base = "run " + (dir_ / "slow.yaml").string() + " --rig " + kSrc +
+  const std::string base = "run " + (dir_ / "slow.yaml").string() + " --rig " + kSourceDir +
                            "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string();
   const auto first = ypsrig(base + " --serial YPS-111111");
   ASSERT_EQ(first.code, 3) << "ERROR (the step's timeout): " << first.output;
@@ -221,8 +222,8 @@ TEST_F(RunCli, ABadOutOrDbIsBadInputAndCreatesNothing) {
   std::ofstream(dir_ / "a-file") << "not a folder\n";
   std::ofstream(dir_ / "text.db") << "not a database, but a text file long enough to be read\n";
   fs::create_directories(dir_ / "a-folder");
-  const std::string base =
-      "run " + (dir_ / "one.yaml").string() + " --rig " + kSrc + "/fixtures/rigs/sim.yaml --batch ";
+  const std::string base = "run " + (dir_ / "one.yaml").string() + " --rig " + kSourceDir +
+                           "/fixtures/rigs/sim.yaml --batch ";
   const std::string fresh = (dir_ / "fresh" / "out").string();
   struct Case {
     std::string args, expect;
@@ -247,7 +248,7 @@ TEST_F(RunCli, ABadOutOrDbIsBadInputAndCreatesNothing) {
 TEST_F(RunCli, ResumeLastOnAFreshFolderCreatesNothing) {
   write_one_pose_procedure();
   const auto r =
-      ypsrig("run " + (dir_ / "one.yaml").string() + " --rig " + kSrc +
+      ypsrig("run " + (dir_ / "one.yaml").string() + " --rig " + kSourceDir +
              "/fixtures/rigs/sim.yaml --batch --resume last --out " + (dir_ / "out").string());
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("there is nothing to resume"), std::string::npos) << r.output;
@@ -261,7 +262,7 @@ TEST_F(RunCli, ResultsGoToStdoutAndLabelledProgressToStderr) {
                                       "main:\n  - measure: {name: m, poses: {list: [[0, 0, 60, 0], "
                                       "[10, 0, 60, 0]]}}\n";
   const auto r = ypsrig_sh(std::string(YPSRIG_EXE) + " run " + (dir_ / "two.yaml").string() +
-                           " --rig " + kSrc + "/fixtures/rigs/sim.yaml --out " +
+                           " --rig " + kSourceDir + "/fixtures/rigs/sim.yaml --out " +
                            (dir_ / "out").string() + " 2>" + (dir_ / "stderr").string());
   ASSERT_EQ(r.code, 0) << r.output;
   const std::string err = slurp((dir_ / "stderr").string());
@@ -285,7 +286,7 @@ TEST_F(RunCli, EveryStepOfTheRecordCarriesStationAndWallTime) {
   std::ofstream(dir_ / "two.yaml") << "procedure: two\nversion: 1\nsetup:\n  - home: all\n"
                                       "main:\n  - measure: {name: m, poses: {list: [[0, 0, 60, 0], "
                                       "[150, 0, 60, 0]]}}\n";
-  const auto r = ypsrig("run " + (dir_ / "two.yaml").string() + " --rig " + kSrc +
+  const auto r = ypsrig("run " + (dir_ / "two.yaml").string() + " --rig " + kSourceDir +
                         "/fixtures/rigs/sim.yaml --batch --out " + (dir_ / "out").string());
   ASSERT_EQ(r.code, 0) << r.output;
   auto j = ypsrig::rig::journal::Journal::open((dir_ / "out" / "journal.db").string());
@@ -324,7 +325,7 @@ TEST_F(RunCli, ReportLastReadsTheDefaultJournalOfRun) {
   write_one_pose_procedure();
   const std::string in_dir = "cd " + dir_.string() + " && " + YPSRIG_EXE;
   const std::string run =
-      in_dir + " run one.yaml --rig " + kSrc + "/fixtures/rigs/sim.yaml --batch";
+      in_dir + " run one.yaml --rig " + kSourceDir + "/fixtures/rigs/sim.yaml --batch";
   ASSERT_EQ(ypsrig_sh(run).code, 0);
   ASSERT_EQ(ypsrig_sh(run).code, 0);
   const auto last = ypsrig::testing::run_shell(in_dir + " report last");
@@ -435,7 +436,7 @@ TEST_F(RunCli, OnATerminalAMistypedSerialIsAskedAgainAndColourFollowsNoColor) {
       << "procedure: ask\nversion: 1\nsetup:\n"
          "  - prompt: {text: \"Scan the serial\", pattern: \"^YPS-[0-9]{6}$\", into: serial}\n"
          "  - home: all\nmain:\n  - measure: {poses: {list: [[0, 0, 60, 0]]}}\n";
-  const std::string args = "run " + (dir_ / "ask.yaml").string() + " --rig " + kSrc +
+  const std::string args = "run " + (dir_ / "ask.yaml").string() + " --rig " + kSourceDir +
                            "/fixtures/rigs/sim.yaml --out " + (dir_ / "out").string();
   const auto r = on_a_terminal(args, {{"Scan the serial: ", "YPS-12"}, {"again", "YPS-000123"}},
                                /*no_color=*/false);
@@ -457,7 +458,7 @@ TEST_F(RunCli, OnATerminalAMistypedSerialIsAskedAgainAndColourFollowsNoColor) {
 TEST_F(RunCli, OffATerminalAMistypedSerialIsBadInput) {
   const auto r =
       ypsrig_sh("echo YPS-12 | " + std::string(YPSRIG_EXE) + " run " + kAcceptance + " --rig " +
-                kSrc + "/fixtures/rigs/sim.yaml --out " + (dir_ / "out").string());
+                kSourceDir + "/fixtures/rigs/sim.yaml --out " + (dir_ / "out").string());
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("does not match ^YPS-[0-9]{6}$"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir_ / "out"));

@@ -8,12 +8,13 @@
 #include <gtest/gtest.h>
 
 #include "coverage_util.hpp"
+#include "support/paths.hpp"
 
 namespace ypsrig::rig::engine {
 namespace {
 
 using testing::Coverage;
-const std::string kSource = YPSRIG_SOURCE_DIR;
+using ypsrig::test::kSourceDir;
 
 // 800 poses (the issue asks >= 400); the share's sampling sd is then
 // sqrt(0.95 * 0.05 / 800) = 0.77 %, and the band below is the issue's.
@@ -33,12 +34,12 @@ void expect_coverage(const Coverage& c) {
 }
 
 TEST(UncertaintyCoverage, SimRigPositionAndAttitudeWithin93To97Percent) {
-  expect_coverage(testing::measure_coverage(kSource, "sim.yaml", "", kPoses, kSeed));
+  expect_coverage(testing::measure_coverage(kSourceDir, "sim.yaml", "", kPoses, kSeed));
 }
 
 TEST(UncertaintyCoverage, TiltedSimRigPositionAndAttitudeWithin93To97Percent) {
-  expect_coverage(
-      testing::measure_coverage(kSource, "sim-tilt.yaml", ", pitch_deg: [-10, 10]", kPoses, kSeed));
+  expect_coverage(testing::measure_coverage(kSourceDir, "sim-tilt.yaml", ", pitch_deg: [-10, 10]",
+                                            kPoses, kSeed));
 }
 
 }  // namespace

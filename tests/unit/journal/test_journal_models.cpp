@@ -33,7 +33,7 @@ class JournalModels : public ypsrig::testing::JournalDirFixture {
   }
 };
 
-RunIdentity identity() {
+RunIdentity minimal_identity() {
   RunIdentity id;
   id.procedure_name = "acceptance";
   id.serial = "YPS-000001";
@@ -51,7 +51,7 @@ PoseRecord pose(const std::string& step, std::int64_t index) {
 TEST_F(JournalModels, ModelsAndPlacementsApplyAfterThePoseCommittedBeforeThem) {
   auto j = Journal::open(db());
   ASSERT_TRUE(j);
-  const RunId run = *j->begin_run(identity());
+  const RunId run = *j->begin_run(minimal_identity());
   const auto nominal = solver::paper_prototype_sensor();
   ASSERT_TRUE(j->add_sensor_model(run, rig_sensor_record(nominal, "yps-paper.yaml", "abc")));
   ASSERT_TRUE(j->add_placement(
@@ -116,7 +116,7 @@ TEST_F(JournalModels, JournaledSensorReadsBackToTheSameModel) {
 
 TEST_F(JournalModels, LedsAttachmentsLogsAndStepGroupsRoundTrip) {
   auto j = Journal::open(db());
-  const RunId run = *j->begin_run(identity());
+  const RunId run = *j->begin_run(minimal_identity());
   ASSERT_TRUE(j->set_leds(run, {{0, "L1", {-500, -500, 2000}}, {1, "L2", {0, -500, 2010.5}}}));
   ASSERT_TRUE(j->add_attachment(run, {"rig", "rigs/sim.yaml", "application/yaml", "ff", 123}));
   ASSERT_TRUE(j->add_log(run, {"", 5, "WARNING", "accuracy", 2, "retrying accuracy in 1 s"}));

@@ -14,14 +14,14 @@
 namespace ypsrig::solver {
 namespace {
 
-constexpr std::uint64_t kSeed = 180501;
+constexpr std::uint64_t kSmearSeed = 180501;
 // Issue 18: the position's standard deviation within 1.05x the bound.
-constexpr double kMaxStdOverCrb = 1.05;
+constexpr double kMaxSmearedStdOverCrb = 1.05;
 // Lines per case: the ratio's own relative standard error is 1/sqrt(2N) =
 // 1.6 %, so a finder at the bound (measured 0.95..1.03) passes with a margin
 // of 3 standard errors, and one 1.10x off fails by more than 3.
 constexpr int kTrials = 2000;
-constexpr int kPhases = 10;  // sub-pixel phases cycled through
+constexpr int kSmearPhases = 10;  // sub-pixel phases cycled through
 
 struct Case {
   const char* name;
@@ -53,13 +53,13 @@ Outcome measure(const Case& c, int trials = kTrials) {
   Outcome out;
   out.crb = position_crb_px(img, ccd, cond, e);
   std::vector<std::vector<double>> expected;
-  for (int k = 0; k < kPhases; ++k) {
+  for (int k = 0; k < kSmearPhases; ++k) {
     LineImage at = img;
-    at.u_px = 256 + static_cast<double>(k) / kPhases;
+    at.u_px = 256 + static_cast<double>(k) / kSmearPhases;
     expected.emplace_back(512, bg);
     add_line_profile_e(at, expected.back());
   }
-  std::mt19937_64 rng(kSeed);
+  std::mt19937_64 rng(kSmearSeed);
   LineScratch scratch(ccd);
   std::vector<std::uint16_t> raw(static_cast<std::size_t>(ccd.raw_elements));
   PeakOptions opt;
@@ -67,11 +67,11 @@ Outcome measure(const Case& c, int trials = kTrials) {
   opt.smear_px = c.told_smear_px;
   double s1 = 0, s2 = 0;
   for (int i = 0; i < trials; ++i) {
-    render_raw_line_from_expected(expected[static_cast<std::size_t>(i % kPhases)], ccd, cond, e,
-                                  rng, raw);
+    render_raw_line_from_expected(expected[static_cast<std::size_t>(i % kSmearPhases)], ccd, cond,
+                                  e, rng, raw);
     const auto r = process_line(raw, ccd, {}, opt, scratch);
     if (!r || r->status != PeakStatus::kOk) ++out.not_ok;
-    const double err = r->u_px - (256 + static_cast<double>(i % kPhases) / kPhases);
+    const double err = r->u_px - (256 + static_cast<double>(i % kSmearPhases) / kSmearPhases);
     s1 += err;
     s2 += err * err;
   }
@@ -98,7 +98,7 @@ LineImage smeared(LineImage img, double smear_px) {
 TEST(LinePeaksSmear, SmearedLinesStayWithin1_05xOfTheirBoundUpToTheMaximum) {
   for (const double smear : {0.0, 5.0, 10.0, kMaxSmearPx}) {
     const auto o = measure({"defocused", smeared(kDefocused, smear), 60, smear});
-    EXPECT_LT(o.ratio, kMaxStdOverCrb) << "smear " << smear;
+    EXPECT_LT(o.ratio, kMaxSmearedStdOverCrb) << "smear " << smear;
     EXPECT_EQ(o.not_ok, 0) << "smear " << smear;
   }
   // The smear widens the line: its bound grows (a sanity check of the bound).
@@ -109,7 +109,7 @@ TEST(LinePeaksSmear, SmearedLinesStayWithin1_05xOfTheirBoundUpToTheMaximum) {
 TEST(LinePeaksSmear, ToldNoSmearTheFitTakesUpASmearedLine) {
   for (const double smear : {10.0}) {
     const auto o = measure({"defocused", smeared(kDefocused, smear), 60, 0.0});
-    EXPECT_LT(o.ratio, kMaxStdOverCrb) << "smear " << smear;
+    EXPECT_LT(o.ratio, kMaxSmearedStdOverCrb) << "smear " << smear;
   }
 }
 
@@ -121,7 +121,7 @@ TEST(LinePeaksSmear, StaticShapesStayWithin1_05xOfTheBound) {
   for (const Case& c :
        {Case{"wide", kWide, 20, 0}, Case{"wide", kWide, 200, 0}, Case{"narrow", kNarrow, 20, 0}}) {
     const auto o = measure(c);
-    EXPECT_LT(o.ratio, kMaxStdOverCrb) << c.name << " snr " << c.snr;
+    EXPECT_LT(o.ratio, kMaxSmearedStdOverCrb) << c.name << " snr " << c.snr;
   }
 }
 
@@ -134,7 +134,7 @@ TEST(LinePeaksSmear, LineSmearedBeyondTheMaximumIsFlagged) {
   img.electrons = 2e5;
   std::vector<double> expected(3648, e.dark_current_e_per_s * cond.integration_s);
   add_line_profile_e(img, expected);
-  std::mt19937_64 rng(kSeed);
+  std::mt19937_64 rng(kSmearSeed);
   std::vector<std::uint16_t> raw(3694);
   render_raw_line_from_expected(expected, ccd, cond, e, rng, raw);
   LineScratch scratch(ccd);

@@ -16,11 +16,11 @@
 namespace ypsrig::solver {
 namespace {
 
-constexpr std::uint64_t kSeed = 20261212;
+constexpr std::uint64_t kRenderSeed = 20261212;
 // Closed-form profile vs its total: quadrature and erf round-off only.
 constexpr double kProfileSumRelTol = 1e-6;
 
-struct Scene {
+struct RenderScene {
   Sensor sensor = paper_prototype_sensor();
   RenderConditions conditions;
   Tcd1304Electronics electronics;
@@ -28,10 +28,10 @@ struct Scene {
 };
 
 TEST(LineRender, SameSeedGivesBitIdenticalLines) {
-  Scene s;
+  RenderScene s;
   s.electronics.prnu_rms = 0.01;
   s.conditions.stray = Reflection{};
-  std::mt19937_64 a(kSeed), b(kSeed), c(kSeed + 1);
+  std::mt19937_64 a(kRenderSeed), b(kRenderSeed), c(kRenderSeed + 1);
   const auto la =
       render_raw_line(s.sensor.units[0], s.sensor.ccd, s.leds, s.conditions, s.electronics, a);
   const auto lb =
@@ -44,7 +44,7 @@ TEST(LineRender, SameSeedGivesBitIdenticalLines) {
 }
 
 TEST(LineRender, ProfileHoldsAllElectronsOfTheImage) {
-  Scene s;
+  RenderScene s;
   const auto img = line_image(s.sensor.units[1], s.sensor.ccd, s.leds[0], s.conditions);
   ASSERT_TRUE(img);
   std::vector<double> e(3648, 0.0);
@@ -141,7 +141,7 @@ TEST(LineRenderSmear, ZeroSmearIsTheStaticPathAndTinySmearIsDrawnStatic) {
 }
 
 TEST(LineRenderSmear, MovingEmitterSmearsBetweenItsStartAndEndProjections) {
-  Scene s;
+  RenderScene s;
   s.conditions.integration_s = 0.01;
   LineEmitter led = s.leds[0];
   led.v_body_mm_per_s = Vec3(0, 300, 0);  // 3 mm per exposure along unit 0's e_y
@@ -165,7 +165,7 @@ TEST(LineRenderSmear, MovingEmitterSmearsBetweenItsStartAndEndProjections) {
 }
 
 TEST(LineRender, InFocusImageIsEmitterSizedAndDefocusWidens) {
-  Scene s;
+  RenderScene s;
   s.leds[0].p_body_mm = Vec3(0, 0, s.conditions.optics.focus_distance_mm + 38.0);
   const auto focused = line_image(s.sensor.units[0], s.sensor.ccd, s.leds[0], s.conditions);
   ASSERT_TRUE(focused);
@@ -181,9 +181,9 @@ TEST(LineRender, InFocusImageIsEmitterSizedAndDefocusWidens) {
 }
 
 TEST(LineRender, RawLayoutInvertsLightAndKeepsShieldedDark) {
-  Scene s;
+  RenderScene s;
   s.conditions.integration_s = 0.05;
-  std::mt19937_64 rng(kSeed);
+  std::mt19937_64 rng(kRenderSeed);
   const auto raw =
       render_raw_line(s.sensor.units[0], s.sensor.ccd, s.leds, s.conditions, s.electronics, rng);
   const auto img = line_image(s.sensor.units[0], s.sensor.ccd, s.leds[0], s.conditions);
@@ -202,9 +202,9 @@ TEST(LineRender, RawLayoutInvertsLightAndKeepsShieldedDark) {
 }
 
 TEST(LineRender, BrightImageSaturatesFlatAtFullWell) {
-  Scene s;
+  RenderScene s;
   s.conditions.integration_s = 0.5;
-  std::mt19937_64 rng(kSeed);
+  std::mt19937_64 rng(kRenderSeed);
   const auto raw =
       render_raw_line(s.sensor.units[0], s.sensor.ccd, s.leds, s.conditions, s.electronics, rng);
   const auto lowest = *std::min_element(raw.begin(), raw.end());
@@ -218,7 +218,7 @@ TEST(LineRender, BrightImageSaturatesFlatAtFullWell) {
 }
 
 TEST(LineRender, LinearUnitModelsRenderLikeThePhysicalUnit) {
-  Scene s;
+  RenderScene s;
   const auto& phys = s.sensor.units[2];
   const UnitModel dlt = UnitModel::from_dlt7(phys.linear());
   const auto a = line_image(phys, s.sensor.ccd, s.leds[0], s.conditions);
@@ -231,7 +231,7 @@ TEST(LineRender, LinearUnitModelsRenderLikeThePhysicalUnit) {
 }
 
 TEST(LineRender, FixedPatternBelongsToTheChipNotTheFrame) {
-  Scene s;
+  RenderScene s;
   s.electronics.prnu_rms = 0.02;
   const auto one =
       expected_electrons(s.sensor.units[0], s.sensor.ccd, s.leds, s.conditions, s.electronics);
@@ -307,7 +307,7 @@ TEST(LineRenderNoise, GaussianPathHasShotPlusReadVariance) {
   Tcd1304Electronics e;
   for (double m_e : {100.0, 10000.0}) {
     SCOPED_TRACE(m_e);
-    const Moments m = pixel_moments(m_e, e, kSeed);
+    const Moments m = pixel_moments(m_e, e, kRenderSeed);
     const double var = pixel_variance_e2(m_e, e);  // m + r² + gain²/12
     EXPECT_NEAR(m.mean, m_e, kMomentSigmas * se_mean(var, m.n));
     EXPECT_NEAR(m.var, var, kMomentSigmas * se_var(var, m.n));
@@ -324,7 +324,7 @@ TEST(LineRenderNoise, ExactPathIsPoissonWhereTheGaussianWouldBeTooSymmetric) {
   e.read_noise_e = 2.0;
   const double m_e = 20.0;
   ASSERT_GT(m_e / std::pow(m_e + e.read_noise_e * e.read_noise_e, 1.5), kMaxNoiseSkewness);
-  const Moments m = pixel_moments(m_e, e, kSeed + 1);
+  const Moments m = pixel_moments(m_e, e, kRenderSeed + 1);
   const double var = pixel_variance_e2(m_e, e);
   EXPECT_NEAR(m.mean, m_e, kMomentSigmas * se_mean(var, m.n));
   EXPECT_NEAR(m.var, var, kMomentSigmas * se_var(var, m.n));
@@ -338,14 +338,14 @@ TEST(LineRenderNoise, ExactPathClipsTheSignalAtFullWellBeforeTheReadNoise) {
   // (what one unclipped Gaussian N(m, m + r²) would give).
   Tcd1304Electronics e;
   const double fw = e.full_well_e;
-  const Moments m = pixel_moments(fw, e, kSeed + 2);
+  const Moments m = pixel_moments(fw, e, kRenderSeed + 2);
   const double clipped_mean = fw - std::sqrt(fw) / std::sqrt(2.0 * std::numbers::pi);
   const double var = pixel_variance_e2(fw, e);  // an upper bound of the clipped variance
   EXPECT_NEAR(m.mean, clipped_mean, kMomentSigmas * se_mean(var, m.n));
 }
 
 TEST(LineRender, RejectsIntegrationBelowTheSensorMinimum) {
-  Scene s;
+  RenderScene s;
   s.conditions.integration_s = 5e-6;
   const auto ok = validate_render_inputs(s.sensor.ccd, s.conditions, s.electronics);
   ASSERT_FALSE(ok);

@@ -18,7 +18,7 @@ namespace {
 
 using ::testing::HasSubstr;
 
-constexpr const char* kHead = "procedure: t\nversion: 1\n";
+constexpr const char* kBoundsHead = "procedure: t\nversion: 1\n";
 
 std::vector<ConfigError> errors_of(const std::string& text) {
   try {
@@ -28,7 +28,7 @@ std::vector<ConfigError> errors_of(const std::string& text) {
   }
 }
 
-std::string first_error(const std::string& text) {
+std::string first_error_message(const std::string& text) {
   const auto e = errors_of(text);
   EXPECT_FALSE(e.empty()) << "the text loaded, but must not";
   return e.empty() ? "" : e.front().what();
@@ -36,16 +36,16 @@ std::string first_error(const std::string& text) {
 
 TEST(PlanBounds, AGridStepTooSmallForItsMagnitudeIsRefused) {
   // 1e17 + 1 == 1e17 in double precision: the old loop never advanced.
-  const auto e = first_error(std::string(kHead) +
-                             "main:\n  - measure: {poses: {grid: {x: {from: 1e17, to: "
-                             "1.0000000000001e17, step: 1}}}}\n");
+  const auto e = first_error_message(std::string(kBoundsHead) +
+                                     "main:\n  - measure: {poses: {grid: {x: {from: 1e17, to: "
+                                     "1.0000000000001e17, step: 1}}}}\n");
   EXPECT_THAT(e, HasSubstr("p.yaml:4:"));
   EXPECT_THAT(e, HasSubstr("double precision"));
 }
 
 TEST(PlanBounds, AGridByStepEndsAtItsEndDespiteRoundOff) {
   const auto p = load_procedure_string(
-      std::string(kHead) +
+      std::string(kBoundsHead) +
           "main:\n  - measure: {poses: {grid: {x: {from: 0, to: 0.3, step: 0.1}}}}\n",
       "p.yaml");
   const auto& g = std::get<GridPlan>(std::get<MeasureStep>(p.main[0].body).poses.kind);
@@ -56,32 +56,34 @@ TEST(PlanBounds, AGridByStepEndsAtItsEndDespiteRoundOff) {
 
 TEST(PlanBounds, AGridOverTheDefaultMaximumIsRefused) {
   const auto e =
-      first_error(std::string(kHead) +
-                  "main:\n  - measure: {poses: {grid: {x: {from: 0, to: 1, count: 1000}, "
-                  "y: {from: 0, to: 1, count: 1000}}}}\n");
+      first_error_message(std::string(kBoundsHead) +
+                          "main:\n  - measure: {poses: {grid: {x: {from: 0, to: 1, count: 1000}, "
+                          "y: {from: 0, to: 1, count: 1000}}}}\n");
   EXPECT_THAT(e, HasSubstr("at most 100000 poses"));
 }
 
 TEST(PlanBounds, MaxPosesOverridesTheBoundForEveryPlanKind) {
-  const std::string head = std::string(kHead) + "max_poses: 3\nmain:\n";
-  EXPECT_THAT(first_error(head + "  - measure: {poses: {list: [[0,0,0,0],[1,0,0,0],[2,0,0,0],"
-                                 "[3,0,0,0]]}}\n"),
-              HasSubstr("at most 3 poses"));
-  EXPECT_THAT(first_error(head + "  - measure: {poses: {grid: {x: [0, 1], y: [0, 1]}}}\n"),
-              HasSubstr("at most 3 poses"));
+  const std::string head = std::string(kBoundsHead) + "max_poses: 3\nmain:\n";
   EXPECT_THAT(
-      first_error(head + "  - measure: {poses: {random: {count: 4, seed: 1, x: [0, 1]}}}\n"),
-      HasSubstr("a pose count from 1 to 3"));
+      first_error_message(head + "  - measure: {poses: {list: [[0,0,0,0],[1,0,0,0],[2,0,0,0],"
+                                 "[3,0,0,0]]}}\n"),
+      HasSubstr("at most 3 poses"));
+  EXPECT_THAT(first_error_message(head + "  - measure: {poses: {grid: {x: [0, 1], y: [0, 1]}}}\n"),
+              HasSubstr("at most 3 poses"));
+  EXPECT_THAT(first_error_message(
+                  head + "  - measure: {poses: {random: {count: 4, seed: 1, x: [0, 1]}}}\n"),
+              HasSubstr("a pose count from 1 to 3"));
   EXPECT_TRUE(errors_of(head + "  - measure: {poses: {grid: {x: [0, 1, 2]}}}\n").empty());
-  EXPECT_THAT(first_error(std::string(kHead) + "max_poses: 0\nmain:\n  - home: all\n"),
-              HasSubstr("a pose bound from 1 to"));
+  EXPECT_THAT(
+      first_error_message(std::string(kBoundsHead) + "max_poses: 0\nmain:\n  - home: all\n"),
+      HasSubstr("a pose bound from 1 to"));
 }
 
 TEST(PlanBounds, ACsvPlanOverTheBoundIsRefusedNamingTheLine) {
   const auto dir = std::filesystem::temp_directory_path() / "ypsrig_plan_bounds";
   std::filesystem::create_directories(dir);
   std::ofstream(dir / "poses.csv") << "x,z\n0,60\n1,60\n2,60\n";
-  std::ofstream(dir / "p.yaml") << kHead
+  std::ofstream(dir / "p.yaml") << kBoundsHead
                                 << "max_poses: 2\nmain:\n  - measure: {poses: {csv: "
                                    "poses.csv}}\n";
   const auto r = parse_procedure_file((dir / "p.yaml").string());
@@ -96,8 +98,8 @@ TEST(PlanBounds, ACsvPlanOverTheBoundIsRefusedNamingTheLine) {
 std::size_t predictions_until_refused(std::size_t count,
                                       const std::function<bool(std::size_t)>& visible) {
   const auto p = load_procedure_string(
-      std::string(kHead) + "main:\n  - measure: {poses: {random: {count: " + std::to_string(count) +
-          ", seed: 3, inside: field_of_view, x: [0, 10]}}}\n",
+      std::string(kBoundsHead) + "main:\n  - measure: {poses: {random: {count: " +
+          std::to_string(count) + ", seed: 3, inside: field_of_view, x: [0, 10]}}}\n",
       "p.yaml");
   StageEnvelope env = StageEnvelope::unlimited();
   std::size_t predictions = 0;
@@ -119,40 +121,40 @@ TEST(PlanBounds, ARarelySatisfiedRandomPlanStopsAtTheRateBound) {
 
 TEST(ProcedureOutputs, AreConfinedToTheRunsDirectory) {
   for (const char* bad : {"../../x.yaml", "/tmp/x.yaml", "sub/../../x.yaml", "''"}) {
-    const auto e =
-        first_error(std::string(kHead) +
-                    "main:\n  - calibrate: {poses: {list: [[0,0,60,0]]}, output: " + bad + "}\n");
+    const auto e = first_error_message(
+        std::string(kBoundsHead) +
+        "main:\n  - calibrate: {poses: {list: [[0,0,60,0]]}, output: " + bad + "}\n");
     EXPECT_THAT(e, HasSubstr("inside the run's --out directory")) << bad;
   }
-  EXPECT_TRUE(errors_of(std::string(kHead) +
+  EXPECT_TRUE(errors_of(std::string(kBoundsHead) +
                         "main:\n  - calibrate: {poses: {list: [[0,0,60,0]]}, output: "
                         "cal/unit.yaml}\n")
                   .empty());
 }
 
 TEST(ProcedureKeys, ADuplicatedLimitIsAnErrorNamingBothLines) {
-  const auto e = first_error(std::string(kHead) +
-                             "main:\n  - measure:\n      poses: {list: [[0,0,60,0]]}\n"
-                             "      limits:\n        point_error_mm: {max: 3}\n"
-                             "        point_error_mm: {max: 30}\n");
+  const auto e = first_error_message(std::string(kBoundsHead) +
+                                     "main:\n  - measure:\n      poses: {list: [[0,0,60,0]]}\n"
+                                     "      limits:\n        point_error_mm: {max: 3}\n"
+                                     "        point_error_mm: {max: 30}\n");
   EXPECT_THAT(e, HasSubstr("p.yaml:8:9"));
   EXPECT_THAT(e, HasSubstr("also given at p.yaml:7:9"));
 }
 
 TEST(ProcedureKeys, AMistypedStepKindGetsADidYouMean) {
-  const auto e =
-      first_error(std::string(kHead) + "main:\n  - mesure: {poses: {list: [[0,0,60,0]]}}\n");
+  const auto e = first_error_message(std::string(kBoundsHead) +
+                                     "main:\n  - mesure: {poses: {list: [[0,0,60,0]]}}\n");
   EXPECT_THAT(e, HasSubstr("did you mean 'measure'?"));
 }
 
 TEST(ProcedureKeys, MistypedMeasurementsAndAxesGetADidYouMean) {
-  EXPECT_THAT(
-      first_error(std::string(kHead) + "main:\n  - measure: {poses: {list: [[0,0,60,0]]}, limits: "
-                                       "{point_eror_mm: {max: 3}}}\n"),
-      HasSubstr("did you mean 'point_error_mm'?"));
-  EXPECT_THAT(
-      first_error(std::string(kHead) + "main:\n  - measure: {poses: {grid: {yaw_dg: [0, 90]}}}\n"),
-      HasSubstr("did you mean 'yaw_deg'?"));
+  EXPECT_THAT(first_error_message(std::string(kBoundsHead) +
+                                  "main:\n  - measure: {poses: {list: [[0,0,60,0]]}, limits: "
+                                  "{point_eror_mm: {max: 3}}}\n"),
+              HasSubstr("did you mean 'point_error_mm'?"));
+  EXPECT_THAT(first_error_message(std::string(kBoundsHead) +
+                                  "main:\n  - measure: {poses: {grid: {yaw_dg: [0, 90]}}}\n"),
+              HasSubstr("did you mean 'yaw_deg'?"));
 }
 
 TEST(ProcedureKeys, ARigFileGivenAsAProcedureSaysWhatItIs) {

@@ -10,13 +10,14 @@
 #include <nlohmann/json.hpp>
 
 #include "report_test_util.hpp"
+#include "support/paths.hpp"
 #include "ypsrig/reports/writers.hpp"
 
 namespace ypsrig::reports {
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kSrc = YPSRIG_SOURCE_DIR;
+using ypsrig::test::kSourceDir;
 
 testing::CommandResult ypsrig(const std::string& args) {
   return testing::run_command(std::string(YPSRIG_EXE) + " " + args);
@@ -29,7 +30,7 @@ class ReportCli : public ::testing::Test {
     dir_ = fs::temp_directory_path() / ("ypsrig-report-cli-" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
-    run_ = ypsrig("run " + kSrc + "/procedures/acceptance.yaml --rig " + kSrc +
+    run_ = ypsrig("run " + kSourceDir + "/procedures/acceptance.yaml --rig " + kSourceDir +
                   "/fixtures/rigs/sim.yaml --serial YPS-000002 --station bench-7 --batch --out " +
                   (dir_ / "out").string());
   }
@@ -126,7 +127,7 @@ TEST_F(ReportCli, JunitOfTheFailingRunValidates) {
   if (testing::run_command("xmllint --version").code != 0) GTEST_SKIP() << "xmllint missing";
   const fs::path xml = dir_ / "run.xml";
   ASSERT_EQ(ypsrig("report 1 --format junit -o " + xml.string() + db()).code, 0);
-  const auto v = testing::run_command("xmllint --noout --schema " + kSrc +
+  const auto v = testing::run_command("xmllint --noout --schema " + kSourceDir +
                                       "/tests/data/junit-10.xsd " + xml.string());
   EXPECT_EQ(v.code, 0) << v.output;
   EXPECT_NE(testing::slurp(xml).find("<failure "), std::string::npos);
@@ -162,7 +163,7 @@ TEST(ReportCliTimeout, TimedOutAndNeverRunStepsFromTheJournal) {
                       "              limits: {leds_seen: {min: 3}}}\n"
                       "teardown:\n  - leds: off\n");
   const auto run =
-      ypsrig("run " + proc.string() + " --rig " + kSrc +
+      ypsrig("run " + proc.string() + " --rig " + kSourceDir +
              "/fixtures/rigs/sim.yaml --serial YPS-000009 --batch --out " + (dir / "out").string());
   ASSERT_EQ(run.code, 3) << "a timeout is an error: " << run.output;
   const std::string db = " --db " + (dir / "out" / "journal.db").string();

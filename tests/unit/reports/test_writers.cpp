@@ -1,8 +1,8 @@
 // JUnit XML (validated by xmllint against the Jenkins xunit schema), CSV and
 // HTML content, and goldens with volatile fields stripped.
-#include <regex>
 #include <gtest/gtest.h>
 #include <unistd.h>
+#include <regex>
 
 #include <algorithm>
 #include <cstdlib>
@@ -10,6 +10,7 @@
 
 #include "../../reports/sample_records.hpp"
 #include "report_test_util.hpp"
+#include "support/paths.hpp"
 #include "ypsrig/foundation/utc.hpp"
 #include "ypsrig/reports/writers.hpp"
 
@@ -19,7 +20,7 @@ namespace {
 namespace fs = std::filesystem;
 using testing::Kind;
 using testing::sample_record;
-const std::string kSrc = YPSRIG_SOURCE_DIR;
+using ypsrig::test::kSourceDir;
 
 class Writers : public ::testing::Test {
  protected:
@@ -34,8 +35,8 @@ class Writers : public ::testing::Test {
   testing::CommandResult validate(const std::string& xml, const std::string& name) {
     const fs::path f = dir_ / name;
     testing::write_file(f, xml);
-    return testing::run_command("xmllint --noout --schema " + kSrc + "/tests/data/junit-10.xsd " +
-                                f.string());
+    return testing::run_command("xmllint --noout --schema " + kSourceDir +
+                                "/tests/data/junit-10.xsd " + f.string());
   }
   fs::path dir_;
 };
@@ -107,8 +108,8 @@ TEST_F(Writers, JunitAsAnIndependentReaderSeesIt) {
   rec.phases.push_back(testing::never_ran("park"));
   const fs::path f = dir_ / "run.xml";
   testing::write_file(f, to_junit(rec));
-  const auto r = testing::run_command("python3 " + kSrc + "/tests/unit/reports/junit_summary.py " +
-                                      f.string());
+  const auto r = testing::run_command("python3 " + kSourceDir +
+                                      "/tests/unit/reports/junit_summary.py " + f.string());
   ASSERT_EQ(r.code, 0) << r.output;
   const auto j = nlohmann::json::parse(r.output);
   EXPECT_EQ(j["properties"], 6 + rec.metadata.size()) << "the run's properties, once";
@@ -143,8 +144,8 @@ TEST_F(Writers, JunitReaderNoticesTimesThatDoNotAddUp) {
   xml.replace(at, xml.find('"', at + 6) + 1 - at, "time=\"999.000\"");
   const fs::path f = dir_ / "bad.xml";
   testing::write_file(f, xml);
-  const auto r = testing::run_command("python3 " + kSrc + "/tests/unit/reports/junit_summary.py " +
-                                      f.string());
+  const auto r = testing::run_command("python3 " + kSourceDir +
+                                      "/tests/unit/reports/junit_summary.py " + f.string());
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_NE(r.output.find("add up"), std::string::npos) << r.output;
 }
@@ -263,7 +264,7 @@ TEST_F(Writers, GoldenFilesMatch) {
        {std::pair{"failing.json", to_json(r)}, std::pair{"failing.junit.xml", to_junit(r)},
         std::pair{"failing.csv", to_csv(r)},
         std::pair{"erroring.junit.xml", to_junit(sample_record(Kind::kErroring))}}) {
-    const fs::path golden = fs::path(kSrc) / "tests/data/golden" / name;
+    const fs::path golden = fs::path(kSourceDir) / "tests/data/golden" / name;
     const std::string got = testing::strip_volatile(text);
     if (update) testing::write_file(golden, got);
     ASSERT_TRUE(fs::exists(golden)) << golden << " (YPSRIG_UPDATE_GOLDEN=1 writes it)";

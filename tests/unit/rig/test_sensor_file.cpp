@@ -11,14 +11,14 @@ namespace {
 
 using ::testing::HasSubstr;
 
-solver::Sensor parse(const std::string& text) {
+solver::Sensor sensor_from_text(const std::string& text) {
   return parse_sensor(YamlNode::load_string(text, "s.yaml"));
 }
 
 // Returns the ConfigError message for text that must not load.
 std::string error_of(const std::string& text) {
   try {
-    parse(text);
+    sensor_from_text(text);
   } catch (const ConfigError& e) {
     return e.what();
   }

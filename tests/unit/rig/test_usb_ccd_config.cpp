@@ -8,13 +8,13 @@
 namespace ypsrig::rig {
 namespace {
 
-drivers::UsbCcdArrayOptions parse(const std::string& text) {
+drivers::UsbCcdArrayOptions parse_ccd_options(const std::string& text) {
   const YamlNode root = YamlNode::load_string(text, "rig.yaml");
   return parse_usb_ccd(root.at("ccd"), solver::paper_prototype_sensor());
 }
 
 TEST(UsbCcdConfig, DefaultsAreTheDesignsBoard) {
-  const auto o = parse("ccd: {driver: usb}\n");
+  const auto o = parse_ccd_options("ccd: {driver: usb}\n");
   EXPECT_EQ(o.link.vid, 0x1d50);
   EXPECT_EQ(o.link.pid, 0x6130);
   EXPECT_TRUE(o.link.serial.empty());
@@ -23,7 +23,7 @@ TEST(UsbCcdConfig, DefaultsAreTheDesignsBoard) {
 }
 
 TEST(UsbCcdConfig, ReadsHexIdsSerialAndTiming) {
-  const auto o = parse(
+  const auto o = parse_ccd_options(
       "ccd: {driver: usb, vid: 0x1234, pid: 0xabcd, serial: YPSB-000123,\n"
       "      master_clock_hz: 800000, integration_us: 250, transfers: 6}\n");
   EXPECT_EQ(o.link.vid, 0x1234);
@@ -36,7 +36,7 @@ TEST(UsbCcdConfig, ReadsHexIdsSerialAndTiming) {
 
 TEST(UsbCcdConfig, OutOfRangeValueNamesLineKeyAndRange) {
   try {
-    (void)parse("rig: x\nccd: {driver: usb, pid: 0x10000}\n");
+    (void)parse_ccd_options("rig: x\nccd: {driver: usb, pid: 0x10000}\n");
     FAIL() << "accepted a 17-bit PID";
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.where().line, 2) << e.what();
@@ -45,7 +45,7 @@ TEST(UsbCcdConfig, OutOfRangeValueNamesLineKeyAndRange) {
 }
 
 TEST(UsbCcdConfig, UnknownKeyIsRefused) {
-  EXPECT_THROW((void)parse("ccd: {driver: usb, endpoint: 0x81}\n"), ConfigError);
+  EXPECT_THROW((void)parse_ccd_options("ccd: {driver: usb, endpoint: 0x81}\n"), ConfigError);
 }
 
 }  // namespace

@@ -7,7 +7,7 @@
 namespace ypsrig::solver {
 namespace {
 
-Sensor as_built_sensor() {
+Sensor fov_as_built_sensor() {
   auto units = nominal_y_units(YLayout{});
   units[0].alpha_rad = deg2rad(0.5);
   units[1].beta_rad = deg2rad(-0.4);
@@ -19,7 +19,7 @@ Sensor as_built_sensor() {
 }
 
 TEST(Fov, HalfSpacesAgreeWithTheProjection) {
-  const Sensor s = as_built_sensor();
+  const Sensor s = fov_as_built_sensor();
   const FieldOfView fov(s);
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> xy(-1500, 1500), z(-500, 4000);
@@ -70,7 +70,7 @@ TEST(Fov, LevelRegionGrowsFromAPointToATriangleToAHexagon) {
 }
 
 TEST(Fov, RegionMatchesPointwiseVisibilityAtAPose) {
-  const Sensor s = as_built_sensor();
+  const Sensor s = fov_as_built_sensor();
   const FieldOfView fov(s);
   const Rigid T = rigid_from_xyz_rpy(Vec3(-50, 80, 30), {deg2rad(70), deg2rad(6), deg2rad(-4)});
   const double z = 2200;

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <array>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -74,5 +75,9 @@ struct SoftLimits {
   std::optional<AxisKind> first_violation(const StagePose& target,
                                           const std::vector<AxisKind>& axes) const;
 };
+
+// Degrees per radian: revolute axes are in degrees in rig files, drive
+// registers and reports.
+inline constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 
 }  // namespace ypsrig::drivers

@@ -118,6 +118,11 @@ using Axes = std::array<double, 6>;
 // x, y, z (mm); qw, qx, qy, qz (Hamilton, w >= 0). T_world_body.
 using Pose = std::array<double, 7>;
 
+// The depth bands of the per-depth error statistics and plots: 50 mm of the
+// reference's z (the shipped acceptance splits its volume at 60 / 100 mm;
+// finer bands stay populated with its 10-pose steps).
+inline constexpr double kDepthBandMm = 50.0;
+
 struct PoseSample {
   std::int64_t index = 0;
   int repeat = 0;
