@@ -18,8 +18,7 @@ namespace {
 
 using namespace std::chrono_literals;
 using solver::Vec3;
-
-constexpr std::size_t kCentreLed = 4;  // (0, 0, 2000) in the test world
+using testing::kCentreLed;
 
 struct Rig {
   SimClock clock{0.0};
