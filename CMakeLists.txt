@@ -23,6 +23,12 @@ target_compile_options(ypsrig_build_flags INTERFACE -Wall -Wextra -Wpedantic -Ws
 if(YPSRIG_WERROR)
   target_compile_options(ypsrig_build_flags INTERFACE -Werror)
 endif()
+if(CMAKE_UNITY_BUILD AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # A unity build includes every source into one unit, so gcc takes each for
+  # a header and warns about a class that has a member of a type from the
+  # source's anonymous namespace (-Wsubobject-linkage, meant for headers).
+  target_compile_options(ypsrig_build_flags INTERFACE -Wno-subobject-linkage)
+endif()
 if(YPSRIG_SANITIZE)
   list(JOIN YPSRIG_SANITIZE "," _san)
   target_compile_options(ypsrig_build_flags INTERFACE -fsanitize=${_san} -fno-omit-frame-pointer
