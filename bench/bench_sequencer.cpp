@@ -36,7 +36,15 @@
 // wall, 24.8 s CPU (controller 1.34 ms/pose, rendering 6.8 ms/pose, all
 // inflated by the load). Projected on an idle machine from the 2026-12-16
 // figures: rendering 18-23 s / 1.69 / 2 threads = 5.4-6.8 s + controller
-// ~5 s = ~10.5-12 s (target 10 s: close, not shown met).
+// ~5 s = ~10.5-12 s. That projection was wrong; measured 2026-12-17 15:01 UTC
+// on the same VM with nothing else running (load average 1.2, falling):
+//   normal: 20.7 s wall, 19.8 s CPU, 482 poses/s: 1.44 ms/pose in the CCD
+//           (rendering, 8.2 captures; was 2.31), 0.55 ms/pose controller
+//           (zero-latency 5.54 s: met)
+//   full:   24.0 s wall, 30.0 s CPU; zero-latency 8.31 s (met)
+//   RSS 14.7 MB at pose 1000, 14.9 MB at 10000.
+// The physics run's 10 s target is not met (2.1x off): rendering is still
+// 70 % of the time and the pool's second thread gains little.
 // Run (both durabilities, ~2 min):
 //   build/bench/bench_sequencer --benchmark_filter=SimRun10000
 // Everything: build/bench/bench_sequencer
