@@ -31,39 +31,13 @@ J arr(const std::array<double, N>& a) {
   return j;
 }
 
-// OpenHTF's log records carry Python logging's numeric levels.
-int log_level_number(LogLevel level) {
-  switch (level) {
-    case LogLevel::kNotSet:
-      return 0;
-    case LogLevel::kDebug:
-      return 10;
-    case LogLevel::kInfo:
-      return 20;
-    case LogLevel::kWarning:
-      return 30;
-    case LogLevel::kError:
-      return 40;
-    case LogLevel::kCritical:
-      return 50;
-  }
-  return 0;
-}
-LogLevel log_level_of_number(std::int64_t level) {
-  switch (level) {
-    case 10:
-      return LogLevel::kDebug;
-    case 20:
-      return LogLevel::kInfo;
-    case 30:
-      return LogLevel::kWarning;
-    case 40:
-      return LogLevel::kError;
-    case 50:
-      return LogLevel::kCritical;
-    default:
-      return LogLevel::kNotSet;
-  }
+// OpenHTF's log records carry Python logging's numbers (LogLevel's values);
+// any other number reads as NOTSET.
+LogLevel log_level_of_number(std::int64_t n) {
+  for (LogLevel l : {LogLevel::kDebug, LogLevel::kInfo, LogLevel::kWarning, LogLevel::kError,
+                     LogLevel::kCritical})
+    if (n == static_cast<std::int64_t>(l)) return l;
+  return LogLevel::kNotSet;
 }
 
 J unit_json(const Unit& u) {
@@ -537,7 +511,7 @@ std::string to_json(const Record& r) {
   }
   J logs = J::array();
   for (const auto& l : r.log_records)
-    logs.push_back(J{{"level", log_level_number(l.level)},
+    logs.push_back(J{{"level", static_cast<int>(l.level)},
                      {"logger_name", l.logger},
                      {"source", "ypsrig"},
                      {"lineno", 0},

@@ -1,17 +1,10 @@
 #include "executor_support.hpp"
 
-#include <Eigen/Geometry>
 #include <algorithm>
 
 namespace ypsrig::rig::engine {
 
 namespace detail {
-
-journal::PoseValues pose_values(const solver::Rigid& T) {
-  Eigen::Quaterniond q(T.R);
-  if (q.w() < 0) q.coeffs() = -q.coeffs();
-  return {T.t.x(), T.t.y(), T.t.z(), q.w(), q.x(), q.y(), q.z()};
-}
 
 Error with_step(Error e, const std::string& step) {
   if (e.where.empty()) e.where = "step " + step;

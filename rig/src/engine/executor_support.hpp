@@ -14,6 +14,7 @@
 
 #include "ypsrig/rig/engine/measurement_path.hpp"
 #include "ypsrig/rig/engine/statistics.hpp"
+#include "ypsrig/rig/journal/run_models.hpp"
 #include "ypsrig/rig/procedure/procedure.hpp"
 #include "ypsrig/solver/line_peaks.hpp"
 #include "ypsrig/solver/uncertainty.hpp"
@@ -26,7 +27,7 @@ inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Stage polls while settling; a stop request is seen within one period.
 inline constexpr drivers::Nanoseconds kSettlePoll = std::chrono::milliseconds(10);
 
-journal::PoseValues pose_values(const solver::Rigid& T);
+using journal::pose_values;  // w >= 0 (journal/run_models.hpp)
 // The step's name as the error's `where` when the device left it empty.
 Error with_step(Error e, const std::string& step);
 

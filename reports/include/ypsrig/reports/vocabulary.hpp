@@ -34,9 +34,16 @@ const char* to_string(Outcome o);
 // The exact spelling of to_string(); nullopt for any other text.
 std::optional<Outcome> parse_outcome(std::string_view text);
 
-// Python logging's levels (OpenHTF's log records carry their numbers 0, 10,
-// 20, 30, 40, 50).
-enum class LogLevel { kNotSet, kDebug, kInfo, kWarning, kError, kCritical };
+// Python logging's levels, valued as its numbers (OpenHTF's log records
+// carry them).
+enum class LogLevel {
+  kNotSet = 0,
+  kDebug = 10,
+  kInfo = 20,
+  kWarning = 30,
+  kError = 40,
+  kCritical = 50
+};
 // "NOTSET", "DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL".
 const char* to_string(LogLevel l);
 // The exact spelling of to_string(); nullopt for any other text.
