@@ -7,6 +7,8 @@
 #include <string>
 
 #include "ypsrig/rig/config/rig_file.hpp"
+#include "ypsrig/drivers/clock.hpp"
+#include "ypsrig/drivers/sim/sim_world.hpp"
 #include "ypsrig/rig/rig_factory.hpp"
 
 namespace {
@@ -40,6 +42,19 @@ void BM_RenderLineSet(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(b.dev.world->render_lines(5000us));
 }
 BENCHMARK(BM_RenderLineSet)->Unit(benchmark::kMillisecond);
+
+// The same line set on a world of its own with range(0) render threads (1:
+// the caller alone): wall time against the caller's CPU shows what the pool
+// gains.
+void BM_RenderLineSetThreads(benchmark::State& state) {
+  auto cfg = ypsrig::rig::sim_world_config(ypsrig::rig::load_rig_file(sim_rig()));
+  cfg.render_threads = static_cast<std::size_t>(state.range(0));
+  ypsrig::drivers::SimClock clock(0.0);
+  ypsrig::drivers::sim::SimWorld world(cfg, clock);
+  world.set_led(12, true);
+  for (auto _ : state) benchmark::DoNotOptimize(world.render_lines(5000us));
+}
+BENCHMARK(BM_RenderLineSetThreads)->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMicrosecond);
 
 void BM_FlashOneLed(benchmark::State& state) {
   SimBench b;
