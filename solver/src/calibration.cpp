@@ -3,6 +3,7 @@
 #include "ceres_options.hpp"
 #include "sfmt.hpp"
 #include "ypsrig/solver/reconstruction.hpp"
+#include "ypsrig/solver/uncertainty.hpp"
 
 #include <ceres/ceres.h>
 
@@ -313,10 +314,7 @@ Result<UnitCalibration> calibrate_physical(const Sensor& nominal, std::size_t un
                      kPhysicalInfo, nominal.ccd, static_cast<int>(obs->size()));
 }
 
-namespace {
-
-// dy/dparams of a calibrated unit at p (internal units, fit order).
-Eigen::RowVectorXd unit_gradient(const UnitModel& m, const Vec3& p) {
+Eigen::RowVectorXd parameter_gradient(const UnitModel& m, const Vec3& p) {
   switch (m.kind()) {
     case UnitModelKind::kPhysical: {
       const auto a = to_array(*m.physical());
@@ -329,8 +327,6 @@ Eigen::RowVectorXd unit_gradient(const UnitModel& m, const Vec3& p) {
   }
   return {};
 }
-
-}  // namespace
 
 DesignCheck check_design(const Sensor& sensor, const std::vector<UnitCalibration>& units,
                          const std::vector<CalibrationPoint>& points, const CalibrationOptions& o) {
@@ -361,6 +357,8 @@ DesignCheck check_design(const Sensor& sensor, const std::vector<UnitCalibration
   }
   d.height_span_mm = nz > 0 ? zmax - zmin : 0.0;
   const double sigma_mm = sigma_mm_of(sensor, o);
+  std::vector<Eigen::MatrixXd> covariances;
+  for (const auto& u : units) covariances.push_back(u.covariance);
   if (nz > 0) {
     const double zmean = zsum / nz;
     for (double factor : o.probe_height_factors) {
@@ -375,19 +373,16 @@ DesignCheck check_design(const Sensor& sensor, const std::vector<UnitCalibration
         const Mat3 info = A.transpose() * A;
         Eigen::FullPivLU<Mat3> lu(info);
         if (!lu.isInvertible()) continue;
-        const Eigen::MatrixXd P = lu.inverse() * A.transpose();  // dp/dy
-        Eigen::VectorXd var(static_cast<Eigen::Index>(units.size()));
+        // A free direction that moves a unit's prediction leaves it undetermined.
         for (std::size_t i = 0; i < units.size(); ++i) {
-          const Eigen::RowVectorXd g = unit_gradient(units[i].model, q);
-          var(static_cast<Eigen::Index>(i)) = (g * units[i].covariance * g.transpose())(0, 0);
-          // A free direction that moves this prediction leaves it undetermined.
+          const Eigen::RowVectorXd g = parameter_gradient(units[i].model, q);
           const auto& ns = units[i].null_space;
           for (Eigen::Index k = 0; k < ns.cols(); ++k) {
             const Eigen::VectorXd v = ns.col(k);
             if (std::abs(g.dot(v)) > 1e-6 * g.cwiseAbs().dot(v.cwiseAbs())) undetermined = true;
           }
         }
-        cal_sq += (P * var.asDiagonal() * P.transpose()).trace();
+        cal_sq += calibration_point_covariance(sensor, q, covariances).trace();
         noise_sq += sigma_mm * sigma_mm * lu.inverse().trace();
         ++probe.points;
       }

@@ -1,5 +1,9 @@
 #include "ypsrig/solver/uncertainty.hpp"
 
+#include "ypsrig/solver/calibration.hpp"
+#include "readings.hpp"
+#include "ypsrig/solver/reconstruction.hpp"
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -93,6 +97,61 @@ Mat6 led_survey_pose_covariance(const Sensor& sensor, const Rigid& T_world_body,
     const double s = k < sigma_led_mm.size() ? sigma_led_mm[k] : 0.0;
     cov += s * s * M * M.transpose();
     row += n;
+  }
+  return cov;
+}
+
+namespace {
+// Unit i's parameter covariance, or nullptr when it has none.
+const Eigen::MatrixXd* unit_cov(const std::vector<Eigen::MatrixXd>& c, std::size_t i) {
+  return i < c.size() && c[i].size() > 0 ? &c[i] : nullptr;
+}
+}  // namespace
+
+Mat6 calibration_pose_covariance(const Sensor& sensor, const Rigid& T_world_body,
+                                 const std::vector<LedObservation>& leds,
+                                 const std::vector<Eigen::MatrixXd>& unit_covariance,
+                                 double sigma_y_mm) {
+  const Eigen::MatrixXd J = pose_jacobian(sensor, T_world_body, leds, sigma_y_mm);
+  const Mat6 H = J.transpose() * J;
+  Eigen::FullPivLU<Mat6> lu(H);
+  if (!lu.isInvertible()) return Mat6::Zero();
+  const Mat6 Hinv = lu.inverse();
+  // M_i = H^-1 J^T D_i, accumulated row by row (pose_jacobian's order: LED by
+  // LED, the seen units of each).
+  std::vector<Eigen::MatrixXd> M(sensor.size());
+  for (std::size_t i = 0; i < sensor.size(); ++i)
+    if (const auto* c = unit_cov(unit_covariance, i)) M[i] = Eigen::MatrixXd::Zero(6, c->rows());
+  Eigen::Index row = 0;
+  for (const auto& led : leds) {
+    const Vec3 p = T_world_body.R.transpose() * (led.p_world_mm - T_world_body.t);
+    for (std::size_t i = 0; i < led.y_mm.size() && i < sensor.size(); ++i) {
+      if (!detail::seen(led.y_mm[i])) continue;
+      if (M[i].size() > 0 && J.row(row).squaredNorm() > 0)  // a zero row: behind the lens
+        M[i] += Hinv * J.row(row).transpose() * (parameter_gradient(sensor.units[i], p) / sigma_y_mm);
+      ++row;
+    }
+  }
+  Mat6 cov = Mat6::Zero();
+  for (std::size_t i = 0; i < sensor.size(); ++i)
+    if (M[i].size() > 0) cov += M[i] * unit_covariance[i] * M[i].transpose();
+  return cov;
+}
+
+Mat3 calibration_point_covariance(const Sensor& sensor, const Vec3& p_body,
+                                  const std::vector<Eigen::MatrixXd>& unit_covariance) {
+  const Eigen::MatrixXd A = image_jacobian(sensor, p_body);
+  const Mat3 info = A.transpose() * A;
+  Eigen::FullPivLU<Mat3> lu(info);
+  if (!lu.isInvertible()) return Mat3::Zero();
+  const Eigen::MatrixXd P = lu.inverse() * A.transpose();  // dp_body / dy
+  Mat3 cov = Mat3::Zero();
+  for (std::size_t i = 0; i < sensor.size(); ++i) {
+    const auto* c = unit_cov(unit_covariance, i);
+    const auto col = static_cast<Eigen::Index>(i);
+    if (!c || A.row(col).squaredNorm() == 0) continue;  // no term, or not seen
+    const Eigen::RowVectorXd g = parameter_gradient(sensor.units[i], p_body);
+    cov += P.col(col) * (g * *c * g.transpose())(0, 0) * P.col(col).transpose();
   }
   return cov;
 }

@@ -101,6 +101,11 @@ solver::PoseErrorUncertainty pose_uncertainty(
       {"led_survey",
        solver::led_survey_pose_covariance(m.sensor, pose.T_world_body, obs, sigma_led, sigma_y_mm),
        true});
+  if (!m.calibration_covariance.empty())
+    c.push_back({"calibration",
+                 solver::calibration_pose_covariance(m.sensor, pose.T_world_body, obs,
+                                                     m.calibration_covariance, sigma_y_mm),
+                 true});
   return solver::pose_error_uncertainty(c);
 }
 
@@ -137,6 +142,14 @@ solver::LengthUncertainty point_uncertainty(
     c.push_back({r.source, G * r.covariance * G.transpose(), r.systematic});
   const double s = survey_sigma(m, led);
   c.push_back({"led_survey", solver::Mat3::Identity() * s * s, true});
+  if (!m.calibration_covariance.empty()) {
+    const auto r = solver::reconstruct(m.sensor, obs.y_mm);
+    if (r.status == solver::ReconstructionStatus::kOk)
+      c.push_back({"calibration",
+                   solver::calibration_point_covariance(m.sensor, r.p_body,
+                                                        m.calibration_covariance),
+                   true});
+  }
   return solver::length_uncertainty(c);
 }
 

@@ -9,6 +9,8 @@ RigModel RigModel::from(const RigDescription& rig,
   RigModel model;
   model.sensor = calibration ? calibration->sensor : rig.sensor;
   model.nominal_sensor = rig.sensor;
+  if (calibration)
+    for (const auto& u : calibration->units) model.calibration_covariance.push_back(u.covariance);
   for (const auto& l : rig.leds.leds) {
     model.leds_world_mm.push_back(l.position_world_mm);
     model.led_survey_mm.push_back(l.survey_uncertainty_mm.value_or(rig.uncertainty.led_survey_mm));

@@ -6,6 +6,8 @@
 #include <random>
 
 #include "observe_util.hpp"
+#include "ypsrig/solver/calibration.hpp"
+#include "ypsrig/solver/reconstruction.hpp"
 #include "ypsrig/solver/uncertainty.hpp"
 
 namespace ypsrig::solver {
@@ -134,6 +136,136 @@ TEST(LedSurveyPoseCovariance, AgreesWithMonteCarloOfTheSolver) {
   EXPECT_NEAR(pos, pos_mc, kSolverMcTolerance * pos_mc) << "position";
   EXPECT_NEAR(att, att_mc, kSolverMcTolerance * att_mc) << "attitude";
 }
+
+// A calibration's parameter errors: the covariance of a real fit
+// (calibrate_sensor) of the paper's sensor from 0.05 px readings of points at
+// three heights, 1.6 to 2.4 m (as fixtures/calibration's points); one seed.
+struct CalibrationCase {
+  Sensor sensor;  // the fitted units
+  std::vector<Eigen::MatrixXd> covariance;
+  std::vector<Eigen::MatrixXd> factor;  // F F^T = covariance
+};
+
+CalibrationCase calibration_case(UnitModelKind kind, std::mt19937_64& rng) {
+  const Sensor truth = paper_prototype_sensor();
+  constexpr double kSigmaPx = 0.05;
+  std::normal_distribution<double> noise(0, kSigmaPx * truth.ccd.pitch_mm);
+  std::vector<CalibrationPoint> points;
+  for (double z : {1600.0, 2000.0, 2400.0})
+    for (double x = -300; x <= 300; x += 150)
+      for (double y = -300; y <= 300; y += 150) {
+        const Vec3 p(x, y, z);
+        if (!truth.visible_on_all(p)) continue;
+        CalibrationPoint cp{p, {}};
+        for (std::size_t u = 0; u < truth.size(); ++u)
+          cp.y_mm.push_back(*truth.reading_mm(u, p) + noise(rng));
+        points.push_back(std::move(cp));
+      }
+  CalibrationOptions o;
+  o.sigma_px = kSigmaPx;
+  const auto fit = calibrate_sensor(truth, points, kind, o);
+  EXPECT_TRUE(fit) << fit.error().describe();
+  CalibrationCase c{fit->sensor, {}, {}};
+  for (const auto& u : fit->units) {
+    c.covariance.push_back(u.covariance);
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(u.covariance);
+    c.factor.push_back(es.eigenvectors() *
+                       es.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal());
+  }
+  return c;
+}
+
+// The unit with its parameters moved by dp (the covariance's order).
+UnitModel moved(const UnitModel& m, const Eigen::VectorXd& dp) {
+  if (m.kind() == UnitModelKind::kPhysical) {
+    auto a = to_array(*m.physical());
+    for (std::size_t j = 0; j < a.size(); ++j) a[j] += dp[static_cast<Eigen::Index>(j)];
+    return UnitModel::from_physical(physical_from_array(a));
+  }
+  Dlt7 l = m.linear();
+  for (std::size_t j = 0; j < l.L.size(); ++j) l.L[j] += dp[static_cast<Eigen::Index>(j)];
+  return UnitModel::from_dlt7(l);
+}
+
+// A sensor as built whose units differ from the calibrated ones by a draw
+// from the calibration's covariance.
+Sensor draw_as_built(const CalibrationCase& c, std::mt19937_64& rng) {
+  std::normal_distribution<double> n(0, 1);
+  Sensor s = c.sensor;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    Eigen::VectorXd z(c.covariance[i].rows());
+    for (Eigen::Index j = 0; j < z.size(); ++j) z[j] = n(rng);
+    s.units[i] = moved(s.units[i], c.factor[i] * z);
+  }
+  return s;
+}
+
+class CalibrationCovariance : public ::testing::TestWithParam<UnitModelKind> {};
+
+// Readings made by the sensor as built, solved with the calibrated model: the
+// pose scatters as calibration_pose_covariance predicts.
+TEST_P(CalibrationCovariance, PoseAgreesWithMonteCarloOfTheSolver) {
+  std::mt19937_64 rng(17025);
+  const auto cal = calibration_case(GetParam(), rng);
+  const std::vector<Vec3> leds = {Vec3(250, 0, 2000), Vec3(-125, 216.5, 2010),
+                                  Vec3(-125, -216.5, 1990), Vec3(500, 500, 2000)};
+  const Rigid T{rotation_from_vector(Vec3(0, 0, 0.4)), Vec3(30, -20, 60)};
+  const double sigma_y = 0.0004;
+  const Mat6 cov = calibration_pose_covariance(cal.sensor, T, observe(cal.sensor, T, leds),
+                                               cal.covariance, sigma_y);
+  constexpr int kSolves = 8000;  // each a Levenberg–Marquardt solve: 1.6 % sampling error
+  Mat6 mc = Mat6::Zero();
+  for (int i = 0; i < kSolves; ++i) {
+    const auto obs = observe(draw_as_built(cal, rng), T, leds);
+    PoseOptions po;
+    po.initial_T_world_body = T;
+    po.sigma_y_mm = sigma_y;
+    const auto r = solve_pose_direct(cal.sensor, obs, po);
+    ASSERT_EQ(r.status, PoseStatus::kOk);
+    Eigen::Matrix<double, 6, 1> d;
+    d.head<3>() = rotation_vector(T.R.transpose() * r.T_world_body.R);
+    d.tail<3>() = r.T_world_body.t - T.t;
+    mc += d * d.transpose() / kSolves;
+  }
+  constexpr double kSolverMcTolerance = 0.10;  // 1.6 % sampling (x 3) + nonlinearity
+  const double pos = cov.block<3, 3>(3, 3).trace(), pos_mc = mc.block<3, 3>(3, 3).trace();
+  const double att = cov.block<3, 3>(0, 0).trace(), att_mc = mc.block<3, 3>(0, 0).trace();
+  ASSERT_GT(pos_mc, 0);
+  EXPECT_NEAR(pos, pos_mc, kSolverMcTolerance * pos_mc) << "position";
+  EXPECT_NEAR(att, att_mc, kSolverMcTolerance * att_mc) << "attitude";
+  // A unit without a covariance adds nothing.
+  auto partial = cal.covariance;
+  partial[1] = Eigen::MatrixXd();
+  const Mat6 less = calibration_pose_covariance(cal.sensor, T, observe(cal.sensor, T, leds),
+                                                partial, sigma_y);
+  EXPECT_LT(less.trace(), cov.trace());
+  EXPECT_GT(less.trace(), 0);
+}
+
+// The same for one reconstructed point (reconstruct with the calibrated model).
+TEST_P(CalibrationCovariance, PointAgreesWithMonteCarloOfTheReconstruction) {
+  std::mt19937_64 rng(17026);
+  const auto cal = calibration_case(GetParam(), rng);
+  const Vec3 p(120, -80, 1500);
+  const Mat3 cov = calibration_point_covariance(cal.sensor, p, cal.covariance);
+  constexpr int kDraws = 5000;  // 1.4 % sampling error of a variance
+  Mat3 mc = Mat3::Zero();
+  for (int i = 0; i < kDraws; ++i) {
+    const Sensor built = draw_as_built(cal, rng);
+    std::vector<std::optional<double>> y;
+    for (std::size_t u = 0; u < built.size(); ++u) y.push_back(built.reading_mm(u, p));
+    const auto r = reconstruct(cal.sensor, y);
+    ASSERT_EQ(r.status, ReconstructionStatus::kOk);
+    mc += (r.p_body - p) * (r.p_body - p).transpose() / kDraws;
+  }
+  constexpr double kPointMcTolerance = 0.06;  // 1.4 % sampling (x 3) + nonlinearity
+  ASSERT_GT(mc.trace(), 0);
+  EXPECT_NEAR(cov.trace(), mc.trace(), kPointMcTolerance * mc.trace());
+}
+
+INSTANTIATE_TEST_SUITE_P(Kinds, CalibrationCovariance,
+                         ::testing::Values(UnitModelKind::kPhysical, UnitModelKind::kDlt7),
+                         [](const auto& kind) { return std::string(to_string(kind.param)); });
 
 TEST(PoseErrorUncertainty, BudgetCombinesInQuadratureToTheStandard) {
   PoseErrorContribution a{"image_noise", Mat6::Identity() * 0.01, false};

@@ -127,6 +127,8 @@ Result<std::vector<double>> HardwareExecutor::calibrate(StepContext& ctx,
     outcome.written = path.string();
   }
   model_.sensor = cal->sensor;
+  model_.calibration_covariance.clear();
+  for (const auto& u : cal->units) model_.calibration_covariance.push_back(u.covariance);
   model_.T_flange_body = X;
   model_.T_world_base = Y;
   model_.registration_covariance = joint_covariance;

@@ -132,6 +132,11 @@ Result<SensorCalibration> calibrate_sensor(const Sensor& nominal,
                                            UnitModelKind kind,
                                            const CalibrationOptions& options = {});
 
+// dy/dparams of unit model m at body point p (1/mm per internal unit): the
+// parameters in the order of UnitCalibration::covariance (physical: the 8 of
+// PhysicalParam; dlt7: L1..L7; lcoef4: L1..L4, f known), distortion included.
+Eigen::RowVectorXd parameter_gradient(const UnitModel& m, const Vec3& p_body);
+
 // The design check alone (calibrate_sensor runs it).
 DesignCheck check_design(const Sensor& calibrated, const std::vector<UnitCalibration>& units,
                          const std::vector<CalibrationPoint>& points,

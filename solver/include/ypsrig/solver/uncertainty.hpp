@@ -89,6 +89,26 @@ Mat6 led_survey_pose_covariance(const Sensor& sensor, const Rigid& T_world_body,
                                 const std::vector<LedObservation>& leds,
                                 const std::vector<double>& sigma_led_mm, double sigma_y_mm);
 
+// The same for errors of the units' calibrated parameters: unit_covariance[i]
+// is unit i's parameter covariance in internal units and the fit's order
+// (UnitCalibration::covariance, calibration.hpp's parameter_gradient); an
+// empty matrix, or a missing entry, adds nothing for that unit. Units are
+// fitted independently, so their errors are uncorrelated:
+// dx = -(J^T J)^-1 J^T D_i dp_i with D_i = dy_pred/dp_i / sigma_y_mm.
+// Zero when the information matrix is singular. Precondition: each non-empty
+// matrix is square with as many rows as its unit's model has parameters.
+Mat6 calibration_pose_covariance(const Sensor& sensor, const Rigid& T_world_body,
+                                 const std::vector<LedObservation>& leds,
+                                 const std::vector<Eigen::MatrixXd>& unit_covariance,
+                                 double sigma_y_mm);
+
+// The covariance (mm^2, body frame) of a point reconstructed from the units
+// that see p_body (reconstruction.hpp) caused by the same parameter errors:
+// dp_body = (A^T A)^-1 A^T dy with A = image_jacobian and dy_i the reading
+// error of unit i, var(dy_i) = g_i C_i g_i^T. Zero when A^T A is singular.
+Mat3 calibration_point_covariance(const Sensor& sensor, const Vec3& p_body,
+                                  const std::vector<Eigen::MatrixXd>& unit_covariance);
+
 // Radius r with P(|e| <= r) = p for e ~ N(0, cov) (see the header comment).
 // 0 for a zero covariance. Precondition: cov symmetric positive semi-definite.
 double coverage_radius(const Mat3& cov, double p = kCoverageProbability);

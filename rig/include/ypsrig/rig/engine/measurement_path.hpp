@@ -114,6 +114,11 @@ struct RigModel {
   // nullopt while X and Y are the rig file's (their uncertainty is then in
   // the rig file's extra terms, if any).
   std::optional<Eigen::Matrix<double, 12, 12>> registration_covariance{};
+  // Per unit of `sensor`: its calibrated parameters' covariance (internal
+  // units, solver::UnitCalibration::covariance); empty while `sensor` is the
+  // rig's nominal one (its error is then in the rig file's extra terms, if any)
+  // or a calibration file stores none.
+  std::vector<Eigen::MatrixXd> calibration_covariance{};
   // The stage's motion per axis (x, y, z, yaw, pitch, roll: mm, rad; one
   // entry per AxisKind, kAllAxes order) for ordering poses; empty = unknown, the
   // poses stay in their drawn order.
@@ -141,15 +146,16 @@ struct RigModel {
 std::vector<solver::PoseErrorContribution> reference_contributions(const RigModel& model,
                                                                    const drivers::StagePose& q);
 // Position and attitude error: the reference's terms, image noise (the
-// solve's covariance) and the LED survey. `leds[k]` is the LedBank index of
+// solve's covariance), the LED survey and the calibration (when the model
+// has its covariance). `leds[k]` is the LedBank index of
 // `obs[k]`.
 solver::PoseErrorUncertainty pose_uncertainty(
     const RigModel& model, const std::vector<solver::PoseErrorContribution>& reference,
     const solver::PoseResult& pose, const std::vector<solver::LedObservation>& obs,
     const std::vector<std::size_t>& leds, double sigma_y_mm);
 // Point error of one reconstructed LED, p_body - T_ref^-1 · A (body, mm): the
-// reconstruction's image noise, the reference's terms through T_ref^-1, and
-// the LED's survey.
+// reconstruction's image noise, the reference's terms through T_ref^-1, the
+// LED's survey and the calibration.
 solver::LengthUncertainty point_uncertainty(
     const RigModel& model, const std::vector<solver::PoseErrorContribution>& reference,
     const solver::Rigid& T_ref, const solver::LedObservation& obs, std::size_t led,
