@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <functional>
 #include <random>
 
 #include "observe_util.hpp"
@@ -102,6 +103,35 @@ TEST(PropagatePoseCovariance, AgreesWithMonteCarlo) {
 
 using testing::observe;
 
+// The scatter of direct solves about T (covariance in the pose
+// parameterisation) over `solves` draws of observations; `draw` gives each.
+Mat6 solver_scatter(const Sensor& sensor, const Rigid& T, double sigma_y, int solves,
+                    const std::function<std::vector<LedObservation>()>& draw) {
+  Mat6 mc = Mat6::Zero();
+  for (int i = 0; i < solves; ++i) {
+    PoseOptions po;
+    po.initial_T_world_body = T;
+    po.sigma_y_mm = sigma_y;
+    const auto r = solve_pose_direct(sensor, draw(), po);
+    EXPECT_EQ(r.status, PoseStatus::kOk);
+    Eigen::Matrix<double, 6, 1> d;
+    d.head<3>() = rotation_vector(T.R.transpose() * r.T_world_body.R);
+    d.tail<3>() = r.T_world_body.t - T.t;
+    mc += d * d.transpose() / solves;
+  }
+  return mc;
+}
+
+// Position and attitude variances (traces of the blocks) agree within tol.
+void expect_pose_variances_near(const Mat6& cov, const Mat6& mc, double tol) {
+  const double pos = cov.block<3, 3>(3, 3).trace(), pos_mc = mc.block<3, 3>(3, 3).trace();
+  const double att = cov.block<3, 3>(0, 0).trace(), att_mc = mc.block<3, 3>(0, 0).trace();
+  ASSERT_GT(pos_mc, 0);
+  ASSERT_GT(att_mc, 0);
+  EXPECT_NEAR(pos, pos_mc, tol * pos_mc) << "position";
+  EXPECT_NEAR(att, att_mc, tol * att_mc) << "attitude";
+}
+
 // The LED survey's effect on the direct solution: re-solving with perturbed
 // LED positions (and exact readings) scatters the pose as predicted.
 TEST(LedSurveyPoseCovariance, AgreesWithMonteCarloOfTheSolver) {
@@ -116,25 +146,13 @@ TEST(LedSurveyPoseCovariance, AgreesWithMonteCarloOfTheSolver) {
   constexpr int kSolves = 2000;  // each a Levenberg–Marquardt solve: 2 % sampling error
   std::mt19937_64 rng(14253);
   std::normal_distribution<double> n(0, sigma_led);
-  Mat6 mc = Mat6::Zero();
-  for (int i = 0; i < kSolves; ++i) {
+  const Mat6 mc = solver_scatter(sensor, T, sigma_y, kSolves, [&] {
     auto o = obs;
     for (auto& l : o) l.p_world_mm += Vec3(n(rng), n(rng), n(rng));
-    PoseOptions po;
-    po.initial_T_world_body = T;
-    po.sigma_y_mm = sigma_y;
-    const auto r = solve_pose_direct(sensor, o, po);
-    ASSERT_EQ(r.status, PoseStatus::kOk);
-    Eigen::Matrix<double, 6, 1> d;
-    d.head<3>() = rotation_vector(T.R.transpose() * r.T_world_body.R);
-    d.tail<3>() = r.T_world_body.t - T.t;
-    mc += d * d.transpose() / kSolves;
-  }
+    return o;
+  });
   constexpr double kSolverMcTolerance = 0.10;  // 2 % sampling (x 3) + nonlinearity
-  const double pos = cov.block<3, 3>(3, 3).trace(), pos_mc = mc.block<3, 3>(3, 3).trace();
-  const double att = cov.block<3, 3>(0, 0).trace(), att_mc = mc.block<3, 3>(0, 0).trace();
-  EXPECT_NEAR(pos, pos_mc, kSolverMcTolerance * pos_mc) << "position";
-  EXPECT_NEAR(att, att_mc, kSolverMcTolerance * att_mc) << "attitude";
+  expect_pose_variances_near(cov, mc, kSolverMcTolerance);
 }
 
 // A calibration's parameter errors: the covariance of a real fit
@@ -214,25 +232,10 @@ TEST_P(CalibrationCovariance, PoseAgreesWithMonteCarloOfTheSolver) {
   const Mat6 cov = calibration_pose_covariance(cal.sensor, T, observe(cal.sensor, T, leds),
                                                cal.covariance, sigma_y);
   constexpr int kSolves = 8000;  // each a Levenberg–Marquardt solve: 1.6 % sampling error
-  Mat6 mc = Mat6::Zero();
-  for (int i = 0; i < kSolves; ++i) {
-    const auto obs = observe(draw_as_built(cal, rng), T, leds);
-    PoseOptions po;
-    po.initial_T_world_body = T;
-    po.sigma_y_mm = sigma_y;
-    const auto r = solve_pose_direct(cal.sensor, obs, po);
-    ASSERT_EQ(r.status, PoseStatus::kOk);
-    Eigen::Matrix<double, 6, 1> d;
-    d.head<3>() = rotation_vector(T.R.transpose() * r.T_world_body.R);
-    d.tail<3>() = r.T_world_body.t - T.t;
-    mc += d * d.transpose() / kSolves;
-  }
+  const Mat6 mc = solver_scatter(cal.sensor, T, sigma_y, kSolves,
+                                 [&] { return observe(draw_as_built(cal, rng), T, leds); });
   constexpr double kSolverMcTolerance = 0.10;  // 1.6 % sampling (x 3) + nonlinearity
-  const double pos = cov.block<3, 3>(3, 3).trace(), pos_mc = mc.block<3, 3>(3, 3).trace();
-  const double att = cov.block<3, 3>(0, 0).trace(), att_mc = mc.block<3, 3>(0, 0).trace();
-  ASSERT_GT(pos_mc, 0);
-  EXPECT_NEAR(pos, pos_mc, kSolverMcTolerance * pos_mc) << "position";
-  EXPECT_NEAR(att, att_mc, kSolverMcTolerance * att_mc) << "attitude";
+  expect_pose_variances_near(cov, mc, kSolverMcTolerance);
   // A unit without a covariance adds nothing.
   auto partial = cal.covariance;
   partial[1] = Eigen::MatrixXd();
