@@ -158,8 +158,9 @@ RenderedLines SimWorld::render_lines(Microseconds integration) {
         e[j] += s.peak_e_per_px_per_s * rc.integration_s * std::exp(-0.5 * z * z);
       }
     }
-    std::mt19937_64 rng(stream_seed(config_.seed, kCcdUnitStream + u, n));
-    solver::render_raw_line_from_expected(e, ccd, rc, el, rng, out.lines[u]);
+    solver::render_raw_line_from_expected(e, ccd, rc, el,
+                                          stream_seed(config_.seed, kCcdUnitStream + u, n),
+                                          out.lines[u]);
     for (double v : e)
       if (v >= el.full_well_e) {
         saturated[u] = 1;

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
@@ -342,8 +343,10 @@ class NoiseStream {
     const std::uint64_t b = (*this)();
     const auto i = static_cast<std::size_t>(b & 0xFF);
     const double x = static_cast<double>(b >> 11) * 0x1.0p-53 * z.x[i];
-    if (x < z.x[i + 1]) [[likely]]
-      return (b & 0x100) ? -x : x;  // inside the layer's rectangle
+    if (x < z.x[i + 1]) [[likely]]  // inside the layer's rectangle
+      // The sign bit set from bit 8, without a branch: the bit is random, so
+      // a branch on it is mispredicted half the time (the same value as -x).
+      return std::bit_cast<double>(std::bit_cast<std::uint64_t>(x) ^ ((b & 0x100) << 55));
     return edge(z, i, x, (b & 0x100) ? -1.0 : 1.0);
   }
   // The ~1 % outside the rectangles: the tail beyond r (Marsaglia 1964), the
@@ -480,6 +483,12 @@ double pixel_variance_e2(double mean_e, const Tcd1304Electronics& e) {
 void render_raw_line_from_expected(std::span<const double> expected_e, const CcdGeometry& ccd,
                                    const RenderConditions& c, const Tcd1304Electronics& e,
                                    std::mt19937_64& rng, std::span<std::uint16_t> raw) {
+  render_raw_line_from_expected(expected_e, ccd, c, e, std::uint64_t{rng()}, raw);
+}
+
+void render_raw_line_from_expected(std::span<const double> expected_e, const CcdGeometry& ccd,
+                                   const RenderConditions& c, const Tcd1304Electronics& e,
+                                   std::uint64_t noise_seed, std::span<std::uint16_t> raw) {
   if (const auto ok = validate_render_inputs(ccd, c, e); !ok) {
     std::cerr << "render_raw_line: " << ok.error().describe() << "\n";
     std::abort();
@@ -499,7 +508,7 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
     const auto k = static_cast<int>(i);
     return k >= ccd.shielded_first && k <= ccd.shielded_last ? dark : 0.0;
   };
-  NoiseStream noise(rng());
+  NoiseStream noise(noise_seed);
   const double r2 = e.read_noise_e * e.read_noise_e;
   const double inv_gain = 1.0 / e.gain_e_per_adu;
   const double adc_max = e.adc_max();
@@ -522,7 +531,13 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
   for (std::size_t b0 = 0; b0 < n; b0 += kEvalBlock) {
     const std::size_t len = std::min(kEvalBlock, n - b0);
     noise.normals(z.data(), len);
-    for (std::size_t k = 0; k < len; ++k) m[static_cast<Eigen::Index>(k)] = mean_of(b0 + k);
+    // The effective pixels' part of the block in one branch-free loop.
+    const std::size_t eff_lo = std::clamp(lead, b0, b0 + len);
+    const std::size_t eff_hi = std::clamp(lead + expected_e.size(), eff_lo, b0 + len);
+    for (std::size_t k = b0; k < eff_lo; ++k) m[static_cast<Eigen::Index>(k - b0)] = mean_of(k);
+    for (std::size_t k = eff_lo; k < eff_hi; ++k)
+      m[static_cast<Eigen::Index>(k - b0)] = std::max(0.0, expected_e[k - lead]);
+    for (std::size_t k = eff_hi; k < b0 + len; ++k) m[static_cast<Eigen::Index>(k - b0)] = mean_of(k);
     for (std::size_t k = len; k < kEvalBlock; ++k)
       m[static_cast<Eigen::Index>(k)] = z[static_cast<Eigen::Index>(k)] = 0;
     adu = (e.dark_level_adu - (m + (m + r2).sqrt() * z) * inv_gain).max(0.0).min(adc_max) + 0.5;

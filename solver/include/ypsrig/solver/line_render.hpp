@@ -229,5 +229,12 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
                                    const RenderConditions& conditions,
                                    const Tcd1304Electronics& electronics, std::mt19937_64& rng,
                                    std::span<std::uint16_t> raw);
+// The same with the line's noise stream chosen by `noise_seed` (the overload
+// above takes it as one draw of rng): a caller that already has a seed per
+// line (the simulator's per-unit streams) builds no generator per line.
+void render_raw_line_from_expected(std::span<const double> expected_e, const CcdGeometry& ccd,
+                                   const RenderConditions& conditions,
+                                   const Tcd1304Electronics& electronics,
+                                   std::uint64_t noise_seed, std::span<std::uint16_t> raw);
 
 }  // namespace ypsrig::solver
