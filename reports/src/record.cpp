@@ -120,20 +120,6 @@ double PoseSample::rotation_error_rad() const {
   return 2 * std::acos(d);
 }
 
-std::string Decision::describe_acceptance() const {
-  // Shown, not computed with: 4 significant digits, like the measured values.
-  const auto g = [](double v) {
-    char b[32];
-    std::snprintf(b, sizeof b, "%.4g", v);
-    return std::string(b);
-  };
-  if (acceptance_min && acceptance_max)
-    return "[" + g(*acceptance_min) + ", " + g(*acceptance_max) + "]";
-  if (acceptance_max) return "<= " + g(*acceptance_max);
-  if (acceptance_min) return ">= " + g(*acceptance_min);
-  return "-";
-}
-
 std::optional<solver::PoseErrorStatistics> phase_statistics(const Phase& p) {
   // A repeat's poses follow the plan again: the plan size is the count of repeat 0.
   std::int64_t plan = 0;

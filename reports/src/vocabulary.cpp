@@ -1,5 +1,7 @@
 #include "ypsrig/reports/vocabulary.hpp"
 
+#include <cstdio>
+
 namespace ypsrig::reports {
 
 namespace {
@@ -60,6 +62,20 @@ std::optional<LogLevel> parse_log_level(std::string_view text) {
   for (LogLevel l : kLevels)
     if (text == to_string(l)) return l;
   return std::nullopt;
+}
+
+std::string Decision::describe_acceptance() const {
+  // Shown, not computed with: 4 significant digits, like the measured values.
+  const auto g = [](double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.4g", v);
+    return std::string(b);
+  };
+  if (acceptance_min && acceptance_max)
+    return "[" + g(*acceptance_min) + ", " + g(*acceptance_max) + "]";
+  if (acceptance_max) return "<= " + g(*acceptance_max);
+  if (acceptance_min) return ">= " + g(*acceptance_min);
+  return "-";
 }
 
 }  // namespace ypsrig::reports

@@ -315,13 +315,8 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
       out.outcome = m.outcome;
       out.marginal = m.marginal;
       out.retry_count = m.attempt - 1;
-      if (m.uncertainty) {
-        reports::Uncertainty u{
-            m.uncertainty->standard, m.uncertainty->expanded, m.uncertainty->coverage_factor, {}};
-        for (const auto& b : m.uncertainty->budget) u.budget.push_back({b.source, b.standard});
-        out.uncertainty = std::move(u);
-      }
-      out.decision = {m.rule, m.guard_band, m.acceptance_min, m.acceptance_max, m.pfa, m.decision};
+      out.uncertainty = m.uncertainty;
+      out.decision = m.decision;
       p.measurements.push_back(out);
     }
     auto poses = j.poses(run, s.step, s.attempt);

@@ -61,12 +61,12 @@ inline rig::journal::RunId journal_run(rig::journal::Journal& j, const Synthetic
     r.outcome = m.value >= 0 && m.value <= m.max ? jr::Outcome::kPass : jr::Outcome::kFail;
     if (m.expanded_uncertainty) {
       const double u = *m.expanded_uncertainty / 2;
-      r.uncertainty = jr::MeasurementRecord::Uncertainty{u, 2 * u, 2, {{"image_noise", u}}};
-      r.rule = "guarded";
-      r.guard_band = 1;
-      r.acceptance_min = 0.0;
-      r.acceptance_max = m.max - 2 * u;
-      r.decision = m.value <= m.max - 2 * u ? "accept" : "inconclusive";
+      r.uncertainty = jr::Uncertainty{u, 2 * u, 2, {{"image_noise", u}}};
+      r.decision.rule = "guarded";
+      r.decision.guard_band = 1;
+      r.decision.acceptance_min = 0.0;
+      r.decision.acceptance_max = m.max - 2 * u;
+      r.decision.outcome = m.value <= m.max - 2 * u ? "accept" : "inconclusive";
     }
     pass = pass && r.outcome == jr::Outcome::kPass;
     check(j.add_measurement(*run, r));

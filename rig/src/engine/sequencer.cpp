@@ -307,21 +307,21 @@ struct Sequencer::Impl {
           mr.outcome = m.verdict.pass ? Outcome::kPass : Outcome::kFail;
           mr.marginal = m.verdict.marginal;
           if (m.uncertainty) {
-            journal::MeasurementRecord::Uncertainty u{m.uncertainty->standard,
-                                                      m.uncertainty->expanded,
-                                                      m.uncertainty->coverage_factor,
-                                                      {}};
+            // The solver's budget (with its systematic flags) as the record keeps it.
+            journal::Uncertainty u{m.uncertainty->standard,
+                                   m.uncertainty->expanded,
+                                   m.uncertainty->coverage_factor,
+                                   {}};
             for (const auto& b : m.uncertainty->budget) u.budget.push_back({b.source, b.standard});
             mr.uncertainty = std::move(u);
           }
-          mr.rule = solver::to_string(m.spec.decision.rule);
-          mr.guard_band = m.spec.decision.rule == solver::DecisionRule::kGuarded
-                              ? m.spec.decision.guard_band
-                              : 0;
-          mr.acceptance_min = m.decision.acceptance.lower;
-          mr.acceptance_max = m.decision.acceptance.upper;
-          mr.pfa = m.decision.pfa;
-          mr.decision = solver::to_string(m.decision.decision);
+          const auto& policy = m.spec.decision;
+          mr.decision = {solver::to_string(policy.rule),
+                         policy.rule == solver::DecisionRule::kGuarded ? policy.guard_band : 0,
+                         m.decision.acceptance.lower,
+                         m.decision.acceptance.upper,
+                         m.decision.pfa,
+                         solver::to_string(m.decision.decision)};
           journal_check(s.journal_->add_measurement(s.run_, mr));
         }
         journal_check(s.journal_->finish_step(s.run_, jr));

@@ -127,14 +127,8 @@ Result<std::vector<MeasurementRecord>> Journal::measurements(RunId run) {
     m.statistic = s.text(10);
     m.outcome = reports::parse_outcome(s.text(11)).value_or(Outcome::kError);
     m.marginal = s.i64(12) != 0;
-    if (const auto u = s.opt(13))
-      m.uncertainty = MeasurementRecord::Uncertainty{*u, s.real(14), s.real(15), {}};
-    m.rule = s.text(16);
-    m.guard_band = s.real(17);
-    m.acceptance_min = s.opt(18);
-    m.acceptance_max = s.opt(19);
-    m.pfa = s.real(20);
-    m.decision = s.text(21);
+    if (const auto u = s.opt(13)) m.uncertainty = Uncertainty{*u, s.real(14), s.real(15), {}};
+    m.decision = {s.text(16), s.real(17), s.opt(18), s.opt(19), s.real(20), s.text(21)};
     ids.push_back(s.i64(22));
     out.push_back(m);
   }

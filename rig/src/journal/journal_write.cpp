@@ -95,8 +95,9 @@ Result<void> Journal::add_measurement(RunId run, const MeasurementRecord& m) {
   s.bind(m.statistic).bind(std::string(to_string(m.outcome))).bind(int(m.marginal));
   const auto& u = m.uncertainty;
   s.bind(u ? u->standard : kNaN).bind(u ? u->expanded : kNaN).bind(u ? u->coverage_factor : kNaN);
-  s.bind(m.rule).bind(m.guard_band).bind(m.acceptance_min).bind(m.acceptance_max).bind(m.pfa);
-  s.bind(m.decision);
+  const Decision& d = m.decision;
+  s.bind(d.rule).bind(d.guard_band).bind(d.acceptance_min).bind(d.acceptance_max).bind(d.pfa);
+  s.bind(d.outcome);
   if (auto r = impl_->done(s); !r) return r;
   if (!u) return {};
   const std::int64_t id = sqlite3_last_insert_rowid(impl_->db);

@@ -32,7 +32,8 @@
 
 namespace ypsrig::reports {
 
-// kNaN, Outcome, LogLevel, Limits, Observation and Pose: vocabulary.hpp.
+// kNaN, Outcome, LogLevel, Limits, Uncertainty, Decision, Observation and
+// Pose: vocabulary.hpp.
 
 // A unit of measure: UNECE Recommendation 20 common code and display suffix
 // (OpenHTF's `units` object), e.g. {"millimetre", "MMT", "mm"}.
@@ -43,31 +44,6 @@ struct Unit {
 // The unit for a procedure's unit text ("mm", "deg", "rad", "px", "s", "%",
 // "" ...); an unknown suffix keeps the suffix with an empty code.
 Unit unit_for(const std::string& suffix);
-
-// Measurement uncertainty of a value (README "Uncertainty and decision
-// rules"): standard u, expanded U = k u (95 %), and the budget whose lines
-// combine in quadrature to u. Same unit as the value.
-struct BudgetLine {
-  std::string source{};  // "image_noise", "stage", "registration", "led_survey", ...
-  double standard = kNaN;
-  bool operator==(const BudgetLine&) const = default;
-};
-struct Uncertainty {
-  double standard = kNaN, expanded = kNaN, coverage_factor = 2;
-  std::vector<BudgetLine> budget{};
-  bool operator==(const Uncertainty&) const = default;
-};
-// How the value was judged against its limits.
-struct Decision {
-  std::string rule = "simple";  // "simple" (ILAC-G8) | "guarded" (ISO 14253-1)
-  double guard_band = 0;        // w = guard_band * U; 0 for simple
-  std::optional<double> acceptance_min{}, acceptance_max{};
-  double pfa = 0;         // specific probability of false accept (JCGM 106)
-  std::string outcome{};  // "accept" | "reject" | "inconclusive" ("" = not recorded)
-  bool operator==(const Decision&) const = default;
-  // "[a, b]", "<= b", ">= a" or "-" (no acceptance limit).
-  std::string describe_acceptance() const;
-};
 
 struct Measurement {
   std::string name;

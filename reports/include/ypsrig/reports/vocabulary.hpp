@@ -1,6 +1,7 @@
 // The words the run's records share, defined once: outcomes, log levels,
-// measurement limits, a unit's reading of an LED and rigid poses (stage axes
-// and positions are foundation's: AxisKind, StagePose). reports/ is the
+// measurement limits, uncertainty and decision, a unit's reading of an LED
+// and rigid poses (stage axes and positions are foundation's: AxisKind,
+// StagePose). reports/ is the
 // lowest module that needs them (rig/ depends on reports/; reports/ on
 // neither rig/ nor drivers/): the procedure, the journal, the engine and the
 // report writers all use these, so no converter sits between copies.
@@ -71,6 +72,32 @@ struct Limits {
   // The record's wording: "[0, 3]", "<= 3", "== 4 ± 0.1", "none" (record.cpp).
   std::string describe() const;
   bool operator==(const Limits&) const = default;
+};
+
+// Measurement uncertainty of a value (README "Uncertainty and decision
+// rules"): standard u, expanded U = k u (95 %), and the budget whose lines
+// combine in quadrature to u. Same unit as the value.
+struct BudgetLine {
+  std::string source{};  // "image_noise", "stage", "registration", "led_survey", ...
+  double standard = kNaN;
+  bool operator==(const BudgetLine&) const = default;
+};
+struct Uncertainty {
+  double standard = kNaN, expanded = kNaN, coverage_factor = 2;
+  std::vector<BudgetLine> budget{};
+  bool operator==(const Uncertainty&) const = default;
+};
+// How the value was judged against its limits (the engine decides with
+// solver::decide(); the journal stores this, outcome in column `decision`).
+struct Decision {
+  std::string rule = "simple";  // "simple" (ILAC-G8) | "guarded" (ISO 14253-1)
+  double guard_band = 0;        // w = guard_band * U; 0 for simple
+  std::optional<double> acceptance_min{}, acceptance_max{};
+  double pfa = 0;         // specific probability of false accept (JCGM 106)
+  std::string outcome{};  // "accept" | "reject" | "inconclusive" ("" = not recorded)
+  bool operator==(const Decision&) const = default;
+  // "[a, b]", "<= b", ">= a" or "-" (no acceptance limit); vocabulary.cpp.
+  std::string describe_acceptance() const;
 };
 
 // One unit's reading of one LED at one pose.

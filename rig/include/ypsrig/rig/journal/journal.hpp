@@ -75,11 +75,13 @@ struct RunIdentity {
 // The shared vocabulary (reports/vocabulary.hpp). The journal stores an
 // outcome as its text: PASS / FAIL / ERROR / ABORTED, and RUNNING while a run
 // or step is open; a level as DEBUG / INFO / WARNING / ERROR.
+using reports::Decision;
 using reports::Limits;
 using reports::LogLevel;
 using reports::Observation;
 using reports::Outcome;
 using reports::to_string;
+using reports::Uncertainty;
 
 struct RunSummary {
   RunId id = 0;
@@ -118,24 +120,13 @@ struct MeasurementRecord {
   std::string statistic;  // "max", "rms", ...
   Outcome outcome = Outcome::kPass;
   bool marginal = false;
-  // Conformity (README "Uncertainty and decision rules"). Uncertainty of the
-  // value: standard u, expanded U = k u, its budget (sources in quadrature);
-  // nullopt when the metric has none (counts) or the file predates it.
-  struct BudgetLine {
-    std::string source{};
-    double standard = 0;
-  };
-  struct Uncertainty {
-    double standard = 0, expanded = 0, coverage_factor = 2;
-    std::vector<BudgetLine> budget{};
-  };
+  // Conformity (README "Uncertainty and decision rules"; reports/vocabulary.hpp).
+  // nullopt when the metric has none (counts) or the file predates it
+  // (columns u_standard, u_expanded, u_k; table measurement_budget).
   std::optional<Uncertainty> uncertainty{};
-  std::string rule = "simple";  // "simple" | "guarded"
-  double guard_band = 0;        // w = guard_band * U (guarded)
-  std::optional<double> acceptance_min{},
-      acceptance_max{};    // the limits the value was compared with
-  double pfa = 0;          // specific probability of false accept (JCGM 106)
-  std::string decision{};  // "accept" | "reject" | "inconclusive" ("" in older files)
+  // Columns rule, guard_band, acc_min, acc_max, pfa and decision (the
+  // outcome; "" in older files).
+  Decision decision{};
 };
 
 // A raw captured line; led = -1 is the dark line.
