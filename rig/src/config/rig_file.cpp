@@ -25,19 +25,8 @@ std::string resolve(const std::string& base_dir, const std::string& p) {
   return (std::filesystem::path(base_dir) / path).lexically_normal().string();
 }
 
-// Axis keys of per-axis mappings: x, y, z (mm) or yaw_deg, pitch_deg, roll_deg.
-struct AxisKey {
-  AxisKind axis;
-  double to_code;  // file value * to_code = mm or rad
-};
-std::optional<AxisKey> axis_key(const std::string& key) {
-  for (AxisKind a : drivers::kAllAxes) {
-    const std::string name = drivers::to_string(a);
-    if (drivers::is_prismatic(a) && key == name) return AxisKey{a, 1.0};
-    if (!drivers::is_prismatic(a) && key == name + "_deg") return AxisKey{a, deg2rad(1.0)};
-  }
-  return std::nullopt;
-}
+// Per-axis mappings are keyed by file_key() (foundation/axis.hpp); a value
+// times file_to_code() is in mm or rad.
 const char* kExpectedAxisKey =
     "an axis key: x, y, z (mm) or yaw_deg, pitch_deg, roll_deg (degrees)";
 
@@ -51,19 +40,18 @@ bool has_axis(const std::vector<AxisKind>& axes, AxisKind a) {
 template <typename F>
 void for_each_axis(const YamlNode& map, const std::vector<AxisKind>& axes, F&& f) {
   for (const auto& [key, value] : map.entries()) {
-    const auto ak = axis_key(key);
-    if (!ak) {
+    const auto a = axis_from_file_key(key);
+    if (!a) {
       std::vector<std::string> keys;
-      for (AxisKind a : drivers::kAllAxes)
-        keys.push_back(drivers::to_string(a) + std::string(drivers::is_prismatic(a) ? "" : "_deg"));
+      for (AxisKind k : drivers::kAllAxes) keys.emplace_back(file_key(k));
       const std::string guess = closest_key(key, keys);
       value.fail(std::string(kExpectedAxisKey) + " (got key '" + key + "'" +
                  (guess.empty() ? "" : "; did you mean '" + guess + "'?") + ")");
     }
-    if (!has_axis(axes, ak->axis))
+    if (!has_axis(axes, *a))
       value.fail(std::string("an axis listed in stage.axes (this stage has no ") +
-                 drivers::to_string(ak->axis) + " axis)");
-    f(*ak, value);
+                 drivers::to_string(*a) + " axis)");
+    f(*a, value);
   }
 }
 
@@ -164,8 +152,8 @@ drivers::AxisGeometry parse_axis_error(const YamlNode& n, AxisKind a) {
 
 drivers::StagePose parse_axis_values(const YamlNode& n, const std::vector<AxisKind>& axes) {
   drivers::StagePose q;
-  for_each_axis(n, axes, [&](const AxisKey& ak, const YamlNode& v) {
-    q[ak.axis] = v.as_double("a position (mm or degrees)") * ak.to_code;
+  for_each_axis(n, axes, [&](AxisKind a, const YamlNode& v) {
+    q[a] = v.as_double("a position (mm or degrees)") * file_to_code(a);
   });
   return q;
 }
@@ -204,8 +192,8 @@ StageDescription parse_stage(const YamlNode& n) {
   }
   if (s.axes.empty()) axes.fail("a list of 1 to 6 axes");
   const YamlNode limits = n.at("soft_limits");
-  for_each_axis(limits, s.axes, [&](const AxisKey& ak, const YamlNode& v) {
-    s.soft_limits.range[ak.axis] = parse_range(v, ak.to_code);
+  for_each_axis(limits, s.axes, [&](AxisKind a, const YamlNode& v) {
+    s.soft_limits.range[a] = parse_range(v, file_to_code(a));
   });
   for (AxisKind a : s.axes)
     if (!s.soft_limits.range[a])
@@ -218,16 +206,16 @@ StageDescription parse_stage(const YamlNode& n) {
   spec.soft_limits = s.soft_limits;
   for (AxisKind a : s.axes) spec.dynamics[a] = default_dynamics(a);
   if (auto t = n.find("travel"))
-    for_each_axis(*t, s.axes, [&](const AxisKey& ak, const YamlNode& v) {
-      spec.travel[ak.axis] = parse_range(v, ak.to_code);
+    for_each_axis(*t, s.axes, [&](AxisKind a, const YamlNode& v) {
+      spec.travel[a] = parse_range(v, file_to_code(a));
     });
   if (auto d = n.find("dynamics"))
-    for_each_axis(*d, s.axes, [&](const AxisKey& ak, const YamlNode& v) {
-      spec.dynamics[ak.axis] = parse_dynamics(v, ak.axis, ak.to_code);
+    for_each_axis(*d, s.axes, [&](AxisKind a, const YamlNode& v) {
+      spec.dynamics[a] = parse_dynamics(v, a, file_to_code(a));
     });
   if (auto e = n.find("kinematic_errors"))
-    for_each_axis(*e, s.axes, [&](const AxisKey& ak, const YamlNode& v) {
-      spec.true_kinematics.axis[ak.axis] = parse_axis_error(v, ak.axis);
+    for_each_axis(*e, s.axes, [&](AxisKind a, const YamlNode& v) {
+      spec.true_kinematics.axis[a] = parse_axis_error(v, a);
     });
   if (auto p = n.find("power_on")) spec.power_on = parse_axis_values(*p, s.axes);
   if (auto h = n.find("home")) {
@@ -418,13 +406,12 @@ UncertaintyDescription parse_uncertainty(const YamlNode& n, const std::vector<Ax
         u.stage_angular_rad = parse_standard(value, deg2rad(1.0), "degrees");
         continue;
       }
-      const auto ak = axis_key(key);
-      if (!ak)
-        value.fail(std::string(kExpectedAxisKey) + " or angular_deg (got key '" + key + "')");
-      if (!has_axis(axes, ak->axis))
+      const auto a = axis_from_file_key(key);
+      if (!a) value.fail(std::string(kExpectedAxisKey) + " or angular_deg (got key '" + key + "')");
+      if (!has_axis(axes, *a))
         value.fail(std::string("an axis listed in stage.axes (this stage has no ") +
-                   drivers::to_string(ak->axis) + " axis)");
-      u.stage_axis[ak->axis] = parse_standard(value, ak->to_code, "mm or degrees");
+                   drivers::to_string(*a) + " axis)");
+      u.stage_axis[*a] = parse_standard(value, file_to_code(*a), "mm or degrees");
     }
   }
   if (auto l = n.find("led_survey_mm")) u.led_survey_mm = parse_standard(*l, 1.0, "mm");

@@ -53,13 +53,13 @@ const char* kAxisChoice = "an axis: x, y, z, yaw_deg, pitch_deg or roll_deg";
 // "an axis: ..." and, for a near miss such as `yaw`, the key meant.
 std::string axis_expected(const std::string& key) {
   std::vector<std::string> keys;
-  for (AxisKind a : kAllAxes) keys.emplace_back(axis_key(a));
+  for (AxisKind a : kAllAxes) keys.emplace_back(file_key(a));
   const std::string guess = closest_key(key, keys);
   return kAxisChoice + (guess.empty() ? "" : "; did you mean '" + guess + "'?");
 }
 
 AxisKind parse_axis_key(const YamlNode& key_node, const std::string& key) {
-  auto a = axis_from_key(key);
+  auto a = axis_from_file_key(key);
   if (!a) key_node.fail(axis_expected(key));
   return *a;
 }
@@ -82,7 +82,7 @@ PlannedPose parse_pose_row(const YamlNode& item, const std::vector<AxisKind>& ax
     for (std::size_t i = 0; i < vals.size(); ++i) p.target[axes[i]] = axis_value(axes[i], vals[i]);
   } else if (item.is_map()) {
     for (const auto& [key, v] : item.entries()) {
-      const auto a = axis_from_key(key);
+      const auto a = axis_from_file_key(key);
       if (!a) throw ConfigError(v.location(), v.path(), key, axis_expected(key));
       p.target[*a] = axis_value(*a, v);
     }
@@ -160,7 +160,7 @@ std::vector<PlannedPose> read_csv_poses(const YamlNode& where, const std::string
   const CsvTable t = CsvTable::read_file(path, {}, max_poses);
   std::vector<AxisKind> present;
   for (AxisKind a : kAllAxes)
-    if (t.has_column(axis_key(a))) present.push_back(a);
+    if (t.has_column(file_key(a))) present.push_back(a);
   if (present.empty())
     throw ConfigError({path, 1, 1}, "", "",
                       "a header with at least one axis column (x, y, z, "
@@ -170,7 +170,7 @@ std::vector<PlannedPose> read_csv_poses(const YamlNode& where, const std::string
     PlannedPose p;
     p.where = {path, t.line_of(r), 0};
     for (AxisKind a : present) {
-      const double v = t.number(r, axis_key(a));
+      const double v = t.number(r, file_key(a));
       p.target[a] = !is_prismatic(a) ? solver::deg2rad(v) : v;
     }
     out.push_back(p);
@@ -222,9 +222,9 @@ PosePlan parse_plan(const YamlNode& n, Context& ctx) {
     GridPlan gp;
     std::size_t total = 1;
     for (const auto& [key, v] : g->entries()) {
-      if (!axis_from_key(key))
+      if (!axis_from_file_key(key))
         throw ConfigError(key_location(*g, key), v.path(), key, axis_expected(key));
-      const AxisKind a = *axis_from_key(key);
+      const AxisKind a = *axis_from_file_key(key);
       gp.axes.push_back({a, parse_grid_axis(a, v, ctx.max_poses), v.location()});
       total *= gp.axes.back().values.size();  // each factor <= max_poses: no overflow
       if (total > ctx.max_poses) g->fail("a grid of " + at_most_poses(ctx.max_poses));
@@ -267,11 +267,11 @@ PosePlan parse_plan(const YamlNode& n, Context& ctx) {
         in->fail("'soft_limits' or 'field_of_view'");
     }
     for (const auto& [key, v] : r.entries()) {
-      const auto a = axis_from_key(key);
+      const auto a = axis_from_file_key(key);
       if (!a) continue;
       const auto lohi = v.as_doubles(2, "a range [lo, hi]");
       if (!(lohi[0] <= lohi[1])) v.fail("a range [lo, hi] with lo <= hi");
-      const double s = !is_prismatic(*a) ? solver::deg2rad(1.0) : 1.0;
+      const double s = file_to_code(*a);
       rp.ranges.push_back({*a, s * lohi[0], s * lohi[1], v.location()});
     }
     plan.kind = std::move(rp);

@@ -20,7 +20,7 @@ std::string describe_target(const StagePose& t) {
   std::string s;
   for (AxisKind a : kAllAxes) {
     const double v = !is_prismatic(a) ? t[a] * 180.0 / M_PI : t[a];
-    s += fmt::format("{}{}={:g}", s.empty() ? "" : " ", axis_key(a), v);
+    s += fmt::format("{}{}={:g}", s.empty() ? "" : " ", file_key(a), v);
   }
   return s;
 }
@@ -83,11 +83,11 @@ std::vector<PlannedPose> expand(const PosePlan& plan, const StageEnvelope& env, 
   std::vector<Draw> draws;
   for (const auto& rg : r.ranges) {
     const auto& lim = env.soft_limits[static_cast<std::size_t>(rg.axis)];
-    if (!lim) throw ConfigError(rg.where, axis_key(rg.axis), "", "an axis this rig's stage has");
+    if (!lim) throw ConfigError(rg.where, file_key(rg.axis), "", "an axis this rig's stage has");
     const double lo = std::max(rg.lo, lim->first), hi = std::min(rg.hi, lim->second);
     if (lo > hi)
       throw ConfigError(
-          rg.where, axis_key(rg.axis),
+          rg.where, file_key(rg.axis),
           fmt::format("[{:g}, {:g}]", display(rg.axis, rg.lo), display(rg.axis, rg.hi)),
           fmt::format("a range overlapping the soft limits [{:g}, {:g}]",
                       display(rg.axis, lim->first), display(rg.axis, lim->second)));
@@ -139,11 +139,11 @@ void check_plan(const PosePlan& plan, const StageEnvelope& env, int min_leds,
       if (shared && reported_limit) continue;
       reported_limit = true;
       const auto& lim = env.soft_limits[static_cast<std::size_t>(bad)];
-      errors.emplace_back(p.where, fmt::format("pose {} {}", i + 1, axis_key(bad)),
+      errors.emplace_back(p.where, fmt::format("pose {} {}", i + 1, file_key(bad)),
                           describe_target(p.target),
-                          lim ? fmt::format("{} within the soft limits [{:g}, {:g}]", axis_key(bad),
+                          lim ? fmt::format("{} within the soft limits [{:g}, {:g}]", file_key(bad),
                                             display(bad, lim->first), display(bad, lim->second))
-                              : fmt::format("{} = 0 (the stage has no such axis)", axis_key(bad)));
+                              : fmt::format("{} = 0 (the stage has no such axis)", file_key(bad)));
       continue;
     }
     if (env.visible_leds) {

@@ -5,21 +5,6 @@
 
 namespace ypsrig::rig::procedure {
 
-namespace {
-constexpr const char* kAxisKeys[kAxisKindCount] = {"x",       "y",         "z",
-                                                   "yaw_deg", "pitch_deg", "roll_deg"};
-}
-
-const char* axis_key(AxisKind a) {
-  return kAxisKeys[index_of(a)];
-}
-
-std::optional<AxisKind> axis_from_key(const std::string& key) {
-  for (AxisKind a : kAllAxes)
-    if (key == axis_key(a)) return a;
-  return std::nullopt;
-}
-
 const char* to_string(Statistic s) {
   switch (s) {
     case Statistic::kMax:

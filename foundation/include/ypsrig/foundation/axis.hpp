@@ -3,7 +3,7 @@
 //
 // Units: prismatic axes (x, y, z) in millimetres, revolute axes (yaw, pitch,
 // roll) in RADIANS, as everywhere inside the code (files and reports use
-// degrees; the loaders convert).
+// degrees; the loaders convert, with file_key() and file_to_code()).
 // Kinematic order (SENSOR_MODEL.md "Stage, mount and world"): prismatic X, Y,
 // Z, then revolute yaw (about Z), pitch (about Y'), roll (about X''), i.e.
 //   T_base_flange(q) = Trans(x, y, z) · Rz(yaw) · Ry(pitch) · Rx(roll).
@@ -34,6 +34,16 @@ const char* to_string(AxisKind a);
 std::optional<AxisKind> axis_from_string(std::string_view name);
 // "mm" or "rad": the unit of an axis value in code.
 const char* unit_of(AxisKind a);
+
+// The key of an axis's value in the files (rig files, procedures, pose CSV
+// columns), which give angles in degrees: "x", "y", "z" (mm), "yaw_deg",
+// "pitch_deg", "roll_deg" (degrees).
+const char* file_key(AxisKind a);
+// The exact spelling of file_key(); nullopt for any other text ("yaw" too).
+std::optional<AxisKind> axis_from_file_key(std::string_view key);
+// A file value times this is the value in code: 1 (mm to mm) or pi / 180
+// (degrees to rad).
+double file_to_code(AxisKind a);
 
 // A position of all six possible axes, commanded or actual: x, y, z (mm),
 // yaw, pitch, roll (rad). An axis a stage does not have is 0 (its kinematics

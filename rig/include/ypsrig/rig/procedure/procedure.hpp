@@ -30,10 +30,8 @@ namespace ypsrig::rig::procedure {
 
 // The axes a procedure may command are foundation's AxisKind (the rig file
 // says which the stage has) and a pose is a StagePose (mm, rad); axes a plan
-// does not mention are 0. File keys: "x", "y", "z" (mm), "yaw_deg",
-// "pitch_deg", "roll_deg" (degrees in the file, radians in the pose).
-const char* axis_key(AxisKind a);
-std::optional<AxisKind> axis_from_key(const std::string& key);
+// does not mention are 0. A file names an axis by file_key() ("x", "y", "z"
+// in mm, "yaw_deg", "pitch_deg", "roll_deg" in degrees; radians in the pose).
 
 // One expanded pose with where it came from (list item, CSV row, grid node).
 struct PlannedPose {
