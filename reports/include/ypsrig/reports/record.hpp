@@ -125,6 +125,12 @@ struct Attachment {
   int attempt = 0;
 };
 
+// OpenHTF's log record: the report's view of the run's events, holding only
+// what the JSON carries (so from_json gives it back whole). Not the journal's
+// LogRecord (a stored row keyed by step attempt, with the ISO wall time and
+// the run clock): the loader derives these from those rows (logger
+// "ypsrig.phase.<step>" or "ypsrig.run", epoch ms) and adds its own notes
+// (logger "ypsrig.report"), which no step logged.
 struct LogRecord {
   LogLevel level = LogLevel::kInfo;  // JSON: OpenHTF's numbers 10, 20, 30, 40
   std::string logger;

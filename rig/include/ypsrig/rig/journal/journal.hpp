@@ -205,7 +205,10 @@ struct AttachmentRecord {
 };
 
 // An event of the run: retries, timeouts, recovered faults, warnings, the
-// operator's prompts and answers.
+// operator's prompts and answers; a row of log_records. Not
+// reports::LogRecord, which is the report's (OpenHTF's) view with a logger
+// name and epoch ms and no attempt or run clock: rig/report_loader.cpp
+// derives those from these rows.
 struct LogRecord {
   std::string utc;  // wall clock; filled by add_log() when empty
   std::int64_t t_ns = 0;
