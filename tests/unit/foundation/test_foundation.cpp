@@ -1,10 +1,11 @@
-// The foundation every module shares: digests and UTC timestamps.
+// The foundation every module shares: digests, UTC timestamps and axis file keys.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 
+#include "ypsrig/foundation/axis.hpp"
 #include "ypsrig/foundation/digest.hpp"
 #include "ypsrig/foundation/utc.hpp"
 
@@ -14,6 +15,15 @@ namespace {
 // FIPS 180-2 test vector for "abc".
 constexpr const char* kAbcSha256 =
     "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad";
+
+TEST(AxisFileKey, SpellingsRoundTripAndScaleToCode) {
+  for (AxisKind a : kAllAxes) EXPECT_EQ(axis_from_file_key(file_key(a)), a) << file_key(a);
+  EXPECT_STREQ(file_key(AxisKind::kZ), "z");
+  EXPECT_STREQ(file_key(AxisKind::kYaw), "yaw_deg");
+  EXPECT_FALSE(axis_from_file_key("yaw")) << "the code's name, not the file's";
+  EXPECT_EQ(file_to_code(AxisKind::kY), 1.0);
+  EXPECT_EQ(file_to_code(AxisKind::kRoll), 3.14159265358979323846 / 180.0) << "exactly deg2rad(1)";
+}
 
 TEST(Sha256, KnownVectorOfBytes) {
   EXPECT_EQ(sha256_hex("abc"), kAbcSha256);
