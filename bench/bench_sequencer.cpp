@@ -45,6 +45,14 @@
 //   RSS 14.7 MB at pose 1000, 14.9 MB at 10000.
 // The physics run's 10 s target is not met (2.1x off): rendering is still
 // 70 % of the time and the pool's second thread gains little.
+// Then (2026-12-17 17:00 UTC, idle): the ziggurat's sign bit applied without
+// a branch (it was mispredicted half the time: one line 98.8 -> 80.8 us in
+// bench_lines' RenderLineSimRig) and no Mersenne Twister seeded per line:
+//   normal: 18.3 s wall, 24.7 s CPU, 546 poses/s: 1.12 ms/pose in the CCD,
+//           0.61 ms/pose controller (zero-latency 6.1 s)
+//   RSS 13.6 MB at pose 1000, 14.8 MB at 10000 (35 B/pose: flat).
+// A line set: 256 us on one thread, 182 us on two (bench_sim's
+// RenderLineSetThreads): the three units on two threads take two units' time.
 // Run (both durabilities, ~2 min):
 //   build/bench/bench_sequencer --benchmark_filter=SimRun10000
 // Everything: build/bench/bench_sequencer
