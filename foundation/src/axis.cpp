@@ -8,6 +8,13 @@ namespace {
 constexpr const char* kNames[kAxisKindCount] = {"x", "y", "z", "yaw", "pitch", "roll"};
 constexpr const char* kFileKeys[kAxisKindCount] = {"x",       "y",         "z",
                                                    "yaw_deg", "pitch_deg", "roll_deg"};
+
+// The axis whose entry in `table` is `text`.
+std::optional<AxisKind> axis_in(const char* const (&table)[kAxisKindCount], std::string_view text) {
+  for (AxisKind a : kAllAxes)
+    if (text == table[index_of(a)]) return a;
+  return std::nullopt;
+}
 }  // namespace
 
 const char* to_string(AxisKind a) {
@@ -15,9 +22,7 @@ const char* to_string(AxisKind a) {
 }
 
 std::optional<AxisKind> axis_from_string(std::string_view name) {
-  for (AxisKind a : kAllAxes)
-    if (name == kNames[index_of(a)]) return a;
-  return std::nullopt;
+  return axis_in(kNames, name);
 }
 
 const char* unit_of(AxisKind a) {
@@ -29,9 +34,7 @@ const char* file_key(AxisKind a) {
 }
 
 std::optional<AxisKind> axis_from_file_key(std::string_view key) {
-  for (AxisKind a : kAllAxes)
-    if (key == kFileKeys[index_of(a)]) return a;
-  return std::nullopt;
+  return axis_in(kFileKeys, key);
 }
 
 double file_to_code(AxisKind a) {
