@@ -7,6 +7,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 namespace ypsrig::solver {
 
@@ -75,14 +76,36 @@ Mat6 propagate_pose_covariance(const std::function<Rigid(const Eigen::VectorXd&)
   return J * cov_p * J.transpose();
 }
 
+namespace {
+// The direct solve's whitened Jacobian at T_world_body and its (J^T J)^-1:
+// dx = -Hinv J^T dr for a whitened residual change dr. nullopt when singular.
+struct SolveSensitivity {
+  Eigen::MatrixXd J;
+  Mat6 Hinv;
+};
+std::optional<SolveSensitivity> solve_sensitivity(const Sensor& sensor, const Rigid& T_world_body,
+                                                  const std::vector<LedObservation>& leds,
+                                                  double sigma_y_mm) {
+  SolveSensitivity s{pose_jacobian(sensor, T_world_body, leds, sigma_y_mm), Mat6::Zero()};
+  Eigen::FullPivLU<Mat6> lu(Mat6(s.J.transpose() * s.J));
+  if (!lu.isInvertible()) return std::nullopt;
+  s.Hinv = lu.inverse();
+  return s;
+}
+
+// Unit i's parameter covariance, or nullptr when it has none.
+const Eigen::MatrixXd* unit_cov(const std::vector<Eigen::MatrixXd>& c, std::size_t i) {
+  return i < c.size() && c[i].size() > 0 ? &c[i] : nullptr;
+}
+
+}  // namespace
+
 Mat6 led_survey_pose_covariance(const Sensor& sensor, const Rigid& T_world_body,
                                 const std::vector<LedObservation>& leds,
                                 const std::vector<double>& sigma_led_mm, double sigma_y_mm) {
-  const Eigen::MatrixXd J = pose_jacobian(sensor, T_world_body, leds, sigma_y_mm);
-  const Mat6 H = J.transpose() * J;
-  Eigen::FullPivLU<Mat6> lu(H);
-  if (!lu.isInvertible()) return Mat6::Zero();
-  const Mat6 Hinv = lu.inverse();
+  const auto sens = solve_sensitivity(sensor, T_world_body, leds, sigma_y_mm);
+  if (!sens) return Mat6::Zero();
+  const auto& [J, Hinv] = *sens;
   // Rows of J are the seen readings, LED by LED, unit by unit (pose_jacobian's
   // order). d y_pred / d A_k = (R g)^T = -(the translation columns of J).
   Mat6 cov = Mat6::Zero();
@@ -101,22 +124,13 @@ Mat6 led_survey_pose_covariance(const Sensor& sensor, const Rigid& T_world_body,
   return cov;
 }
 
-namespace {
-// Unit i's parameter covariance, or nullptr when it has none.
-const Eigen::MatrixXd* unit_cov(const std::vector<Eigen::MatrixXd>& c, std::size_t i) {
-  return i < c.size() && c[i].size() > 0 ? &c[i] : nullptr;
-}
-}  // namespace
-
 Mat6 calibration_pose_covariance(const Sensor& sensor, const Rigid& T_world_body,
                                  const std::vector<LedObservation>& leds,
                                  const std::vector<Eigen::MatrixXd>& unit_covariance,
                                  double sigma_y_mm) {
-  const Eigen::MatrixXd J = pose_jacobian(sensor, T_world_body, leds, sigma_y_mm);
-  const Mat6 H = J.transpose() * J;
-  Eigen::FullPivLU<Mat6> lu(H);
-  if (!lu.isInvertible()) return Mat6::Zero();
-  const Mat6 Hinv = lu.inverse();
+  const auto sens = solve_sensitivity(sensor, T_world_body, leds, sigma_y_mm);
+  if (!sens) return Mat6::Zero();
+  const auto& [J, Hinv] = *sens;
   // M_i = H^-1 J^T D_i, accumulated row by row (pose_jacobian's order: LED by
   // LED, the seen units of each).
   std::vector<Eigen::MatrixXd> M(sensor.size());

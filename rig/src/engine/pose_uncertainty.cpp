@@ -111,8 +111,8 @@ solver::PoseErrorUncertainty pose_uncertainty(
 
 solver::LengthUncertainty point_uncertainty(
     const RigModel& m, const std::vector<solver::PoseErrorContribution>& reference,
-    const solver::Rigid& T_ref, const solver::LedObservation& obs, std::size_t led,
-    double sigma_y_mm) {
+    const solver::Rigid& T_ref, const solver::LedObservation& obs, const solver::Vec3& p_body,
+    std::size_t led, double sigma_y_mm) {
   std::vector<solver::VectorErrorContribution> c;
   // Image noise through the reconstruction, by central differences.
   {
@@ -142,14 +142,10 @@ solver::LengthUncertainty point_uncertainty(
     c.push_back({r.source, G * r.covariance * G.transpose(), r.systematic});
   const double s = survey_sigma(m, led);
   c.push_back({"led_survey", solver::Mat3::Identity() * s * s, true});
-  if (!m.calibration_covariance.empty()) {
-    const auto r = solver::reconstruct(m.sensor, obs.y_mm);
-    if (r.status == solver::ReconstructionStatus::kOk)
-      c.push_back({"calibration",
-                   solver::calibration_point_covariance(m.sensor, r.p_body,
-                                                        m.calibration_covariance),
-                   true});
-  }
+  if (!m.calibration_covariance.empty())
+    c.push_back(
+        {"calibration",
+         solver::calibration_point_covariance(m.sensor, p_body, m.calibration_covariance), true});
   return solver::length_uncertainty(c);
 }
 

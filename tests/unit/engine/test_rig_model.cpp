@@ -9,6 +9,7 @@
 #include "ypsrig/rig/config/rig_file.hpp"
 #include "ypsrig/rig/engine/measurement_path.hpp"
 #include "ypsrig/solver/calibration.hpp"
+#include "ypsrig/solver/reconstruction.hpp"
 
 namespace ypsrig::rig::engine {
 namespace {
@@ -117,10 +118,12 @@ TEST(PoseUncertainty, ACalibrationsCovarianceIsASystematicSource) {
   EXPECT_GT(u_with.position_mm.expanded, u_without.position_mm.expanded);
   EXPECT_GT(u_with.attitude_rad.expanded, u_without.attitude_rad.expanded);
   // And the point error of a reconstructed LED.
+  const auto rc = solver::reconstruct(with.sensor, obs[0].y_mm);
+  ASSERT_EQ(rc.status, solver::ReconstructionStatus::kOk);
   const auto p_with = point_uncertainty(with, reference_contributions(with, q), T, obs[0],
-                                        leds[0], kSigmaY);
+                                        rc.p_body, leds[0], kSigmaY);
   const auto p_without = point_uncertainty(without, reference_contributions(without, q), T,
-                                           obs[0], leds[0], kSigmaY);
+                                           obs[0], rc.p_body, leds[0], kSigmaY);
   EXPECT_TRUE(budget_has(p_with, "calibration"));
   EXPECT_FALSE(budget_has(p_without, "calibration"));
   EXPECT_GT(p_with.expanded, p_without.expanded);

@@ -52,7 +52,8 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
       const solver::Vec3 truth_body = T_true.R.transpose() * (a.obs[k].p_world_mm - T_true.t);
       const solver::Vec3 d = rc.p_body - truth_body;
       s.add(Metric::kPointError, d.norm(),
-            point_uncertainty(model_, reference, T_true, a.obs[k], a.leds[k], po.sigma_y_mm));
+            point_uncertainty(model_, reference, T_true, a.obs[k], rc.p_body, a.leds[k],
+                              po.sigma_y_mm));
       s.add(Metric::kPointErrorX, std::abs(d.x()));
       s.add(Metric::kPointErrorY, std::abs(d.y()));
       s.add(Metric::kPointErrorZ, std::abs(d.z()));

@@ -155,11 +155,12 @@ solver::PoseErrorUncertainty pose_uncertainty(
     const std::vector<std::size_t>& leds, double sigma_y_mm);
 // Point error of one reconstructed LED, p_body - T_ref^-1 · A (body, mm): the
 // reconstruction's image noise, the reference's terms through T_ref^-1, the
-// LED's survey and the calibration.
+// LED's survey and the calibration. p_body: the point reconstructed from
+// obs.y_mm with model.sensor (solver::reconstruct, status kOk).
 solver::LengthUncertainty point_uncertainty(
     const RigModel& model, const std::vector<solver::PoseErrorContribution>& reference,
-    const solver::Rigid& T_ref, const solver::LedObservation& obs, std::size_t led,
-    double sigma_y_mm);
+    const solver::Rigid& T_ref, const solver::LedObservation& obs, const solver::Vec3& p_body,
+    std::size_t led, double sigma_y_mm);
 
 struct Devices {
   drivers::Stage& stage;
