@@ -338,6 +338,11 @@ describe('station on fixtures/rigs/sim.yaml, mid-run', () => {
     assert.equal(busy.run.serial, serial, 'the refused start did not replace the run');
     await stale.close();
 
+    // The second viewer follows the live states (asserted after the Stop);
+    // wait for enough of them rather than race the Stop against them.
+    await second.page.waitForFunction(() => window.ypsrigStation.drawMs.length > 10, null,
+                                      {timeout: UI_MS});
+
     // Stop, from the keyboard: the focus is on Stop while a run goes on.
     const stop = page.getByRole('button', {name: /^Stop/});
     await stop.focus();

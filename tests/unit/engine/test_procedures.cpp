@@ -9,15 +9,19 @@
 #include <unistd.h>
 
 #include <array>
+#include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <thread>
 #include <vector>
 
+#include "support/child_process.hpp"
 #include "support/paths.hpp"
 #include "support/run_command.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
@@ -30,10 +34,6 @@ const std::string kSim = kSourceDir + "/fixtures/rigs/sim.yaml";
 
 using Exec = ypsrig::testing::CommandRun;
 using ypsrig::testing::slurp;
-
-Exec shell(const std::string& cmd) {
-  return ypsrig::testing::run_shell(cmd);
-}
 
 Exec ypsrig_exec(const std::string& args) {
   return ypsrig::testing::run_ypsrig(args);
@@ -232,23 +232,36 @@ TEST_F(Procedures, ResumeContinuesAndMatchesAnUninterruptedRun) {
   ASSERT_EQ(full.code, 0) << full.output;
   const std::string out = (dir_ / "cut").string();
   const std::string db = out + "/journal.db";
-  // Stop (SIGTERM: teardown runs) once some poses are in the journal (bounded).
-  const std::string exe = YPSRIG_EXE;
-  const std::string line = "( " + exe + " run " + proc + " --rig " + kSim + " --batch --out " +
-                           out + " & p=$!; for i in $(seq 200); do [ $(" + exe +
-                           " report 1 --format csv --db " + db +
-                           " 2>/dev/null | grep -c ^observation) -gt 0 ] && break; sleep 0.05; "
-                           "done; kill -TERM $p; wait $p )";
-  const auto cut = shell("sh -c '" + line + "' 2>&1");
+  // Stop (SIGTERM: teardown runs) once some poses are in the journal. The
+  // whole run takes ~0.2 s, so the journal is polled from here every
+  // millisecond (read-only) rather than through a `ypsrig report` process.
+  const auto cut_log = dir_ / "cut.out";
+  ypsrig::testing::ChildProcess run(
+      {YPSRIG_EXE, "run", proc, "--rig", kSim, "--batch", "--out", out}, cut_log);
+  constexpr auto kPoseWait = std::chrono::seconds(20);  // bounded; the run's first pose comes in ms
+  const auto give_up = std::chrono::steady_clock::now() + kPoseWait;
+  while (std::chrono::steady_clock::now() < give_up) {
+    if (std::filesystem::exists(db)) {
+      auto r = ypsrig::rig::journal::Journal::open_read_only(db);
+      if (r) {
+        const auto n = r->pose_count(1);
+        if (n && *n > 0) break;
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ::kill(run.pid(), SIGTERM);
+  ASSERT_TRUE(run.wait(std::chrono::seconds(30)).has_value()) << "the run did not end";
+  const std::string cut_output = ypsrig::testing::slurp(cut_log);
   std::int64_t cut_poses = 0;
   {
     auto j = ypsrig::rig::journal::Journal::open(db);
     ASSERT_TRUE(j);
     cut_poses = *j->pose_count(1);
   }
-  ASSERT_GT(cut_poses, 0) << cut.output;
-  ASSERT_NE(cut.output.find("outcome=ABORTED"), std::string::npos)
-      << "stopped before its end: " << cut.output;
+  ASSERT_GT(cut_poses, 0) << cut_output;
+  ASSERT_NE(cut_output.find("outcome=ABORTED"), std::string::npos)
+      << "stopped before its end: " << cut_output;
   const auto resumed =
       ypsrig_exec("run " + proc + " --rig " + kSim + " --batch --out " + out + " --resume 1");
   ASSERT_EQ(resumed.code, 0) << resumed.output;
