@@ -142,7 +142,8 @@ Mat6 calibration_pose_covariance(const Sensor& sensor, const Rigid& T_world_body
     for (std::size_t i = 0; i < led.y_mm.size() && i < sensor.size(); ++i) {
       if (!detail::seen(led.y_mm[i])) continue;
       if (M[i].size() > 0 && J.row(row).squaredNorm() > 0)  // a zero row: behind the lens
-        M[i] += Hinv * J.row(row).transpose() * (parameter_gradient(sensor.units[i], p) / sigma_y_mm);
+        M[i] += Hinv * J.row(row).transpose() *
+                (parameter_gradient(sensor.units[i], p) / sigma_y_mm);
       ++row;
     }
   }

@@ -169,17 +169,18 @@ TEST(ReportCliTimeout, TimedOutAndNeverRunStepsFromTheJournal) {
              "/fixtures/rigs/sim.yaml --serial YPS-000009 --batch --out " + (dir / "out").string());
   ASSERT_EQ(run.code, 3) << "a timeout is an error: " << run.output;
   const std::string db = " --db " + (dir / "out" / "journal.db").string();
-  const auto json = ypsrig("report 1 --format json" + db);
-  ASSERT_EQ(json.code, 0) << json.output;
-  const Record rec = from_json(json.output);
+  const auto report = ypsrig("report 1 --format json" + db);
+  ASSERT_EQ(report.code, 0) << report.output;
+  const Record rec = from_json(report.output);
   EXPECT_EQ(rec.outcome, Outcome::kTimeout);
   std::map<std::string, const Phase*> by_name;
   for (const auto& p : rec.phases) by_name[p.name] = &p;
-  ASSERT_TRUE(by_name.contains("slow") && by_name.contains("never")) << json.output.substr(0, 2000);
+  ASSERT_TRUE(by_name.contains("slow") && by_name.contains("never"))
+      << report.output.substr(0, 2000);
   EXPECT_EQ(by_name["slow"]->outcome, Outcome::kTimeout);
   EXPECT_EQ(by_name["never"]->outcome, Outcome::kSkip);
   EXPECT_TRUE(by_name["never"]->never_ran());
-  const auto j = nlohmann::json::parse(json.output);
+  const auto j = nlohmann::json::parse(report.output);
   EXPECT_EQ(j["outcome"], "TIMEOUT");
   for (const auto& p : j["phases"])
     if (p["name"] == "slow") {
