@@ -87,6 +87,17 @@ Result<void> SimStage::move_to(const StagePose& target) {
   return world_.stage_move(target);
 }
 
+Result<void> SimStage::follow(const StageTrajectory& path) {
+  if (auto r = require(LifecycleState::kActive, "follow"); !r) return r;
+  if (auto v = validate_trajectory(name(), path, axes(), soft_limits()); !v) return v;
+  if (auto a = answer(); !a) return a;
+  const StageStatus st = world_.stage_status();
+  if (!st.homed())
+    return fail(Error{ErrorCode::kState, "the stage is not homed (home() first)", false, name(),
+                      "follow"});
+  return world_.stage_follow(path);
+}
+
 Result<void> SimStage::stop() {
   if (auto r = require(LifecycleState::kActive, "stop"); !r) return r;
   if (auto a = answer(); !a) return a;
@@ -219,7 +230,7 @@ Result<LineSet> SimCcdArray::capture(Nanoseconds timeout) {
     if (world_.consume_dropped_frame()) continue;  // lost in transport; the board counted it
     LineSet s;
     s.sequence = seq;
-    s.timestamp = end_of_integration;
+    s.timestamp = end_of_integration + world_.config().optics.timestamp_skew;
     s.integration = integration_;
     if (r.saturated) s.flags |= kLineSetSaturated;
     if (delivered_any_ && seq != last_delivered_ + 1) s.flags |= kLineSetSequenceGap;

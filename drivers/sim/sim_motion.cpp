@@ -192,6 +192,77 @@ Result<void> SimWorld::stage_move(const StagePose& target) {
   return {};
 }
 
+Result<void> SimWorld::stage_follow(const StageTrajectory& path) {
+  std::lock_guard lock(mu_);
+  const double t = seconds(clock_.now());
+  impl_->update(t);
+  if (!impl_->enabled)
+    return fail(Error{ErrorCode::kState, "drives are disabled", false, "sim stage", "follow"});
+  if (path.knots.size() < 2)
+    return fail(Error{ErrorCode::kInvalidArgument, "a trajectory needs at least 2 knots", false,
+                      "sim stage", "follow"});
+  for (auto& s : impl_->axes) {
+    if (s.alarm) return fail(alarm_error(s.axis, s.alarm));
+    if (s.moving(t) || s.homing) return fail(busy_error(s.axis));
+    const double gap = std::abs(path.knots.front().q[s.axis] - s.motor(t));
+    if (gap > s.dyn.in_position_window)
+      return fail(Error{ErrorCode::kState,
+                        std::string("axis ") + to_string(s.axis) + " is " + std::to_string(gap) +
+                            " " + unit_of(s.axis) + " from the trajectory's start (window " +
+                            std::to_string(s.dyn.in_position_window) + ")",
+                        false, "sim stage", std::string("axis ") + to_string(s.axis)});
+  }
+  // The drive's limits, checked on every knot and segment before anything moves.
+  auto limit_error = [](std::size_t k, AxisKind a, const char* what, double v, double lim,
+                        const char* unit) {
+    char buf[240];
+    std::snprintf(buf, sizeof buf, "trajectory knot %zu: %s %s = %.6g %s exceeds the limit %.6g",
+                  k, to_string(a), what, v, unit, lim);
+    return fail(Error{ErrorCode::kInvalidArgument, buf, false, "sim stage",
+                      "knot " + std::to_string(k) + " " + to_string(a)});
+  };
+  for (auto& s : impl_->axes) {
+    const std::string u = unit_of(s.axis);
+    const std::string vu = u + "/s", au = u + "/s^2";
+    for (std::size_t k = 0; k < path.knots.size(); ++k) {
+      const auto& kn = path.knots[k];
+      if (std::abs(kn.v[s.axis]) > s.dyn.max_velocity * (1 + 1e-9))
+        return limit_error(k, s.axis, "velocity", kn.v[s.axis], s.dyn.max_velocity, vu.c_str());
+      if (const auto& tr = config_.stage.travel[s.axis]; tr && !tr->contains(kn.q[s.axis]))
+        return limit_error(k, s.axis, "position (travel)", kn.q[s.axis],
+                           kn.q[s.axis] < tr->min ? tr->min : tr->max, u.c_str());
+      if (k == 0) continue;
+      const double dt = kn.t_s - path.knots[k - 1].t_s;
+      const double a = (kn.v[s.axis] - path.knots[k - 1].v[s.axis]) / dt;
+      if (!(dt > 0) || std::abs(a) > s.dyn.max_acceleration * (1 + 1e-9))
+        return limit_error(k, s.axis, "acceleration", a, s.dyn.max_acceleration, au.c_str());
+    }
+  }
+  for (auto& s : impl_->axes) {
+    const double from = s.motor(t);
+    s.pieces.clear();
+    double p = from;
+    for (std::size_t k = 1; k < path.knots.size(); ++k) {
+      const auto& k0 = path.knots[k - 1];
+      const auto& k1 = path.knots[k];
+      const double dt = k1.t_s - k0.t_s;
+      const double v0 = k0.v[s.axis];
+      const double a = (k1.v[s.axis] - v0) / dt;
+      s.pieces.push_back({t + k0.t_s, p, v0, a, dt});
+      p += v0 * dt + 0.5 * a * dt * dt;
+    }
+    s.rest_pos = p;
+    s.end_time = t + path.duration_s();
+    s.set_ringing(0);  // a contour ends at rest at its own pace: no step to ring from
+    if (s.stall_armed) {
+      s.stall_time = t;
+      s.stall_pos = from;
+      s.pending_alarm = {t + seconds(s.dyn.stall_detect_time), kAlarmStall};
+    }
+  }
+  return {};
+}
+
 void SimWorld::stage_stop() {
   std::lock_guard lock(mu_);
   const double t = seconds(clock_.now());

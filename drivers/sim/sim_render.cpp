@@ -92,7 +92,26 @@ RenderedLines SimWorld::render_lines(Microseconds integration) {
   impl_->update(t);
   const SimOptics& o = config_.optics;
   const solver::Sensor& sensor = config_.sensor_as_built;
-  const Rigid T_body_world = true_world_body(config_, impl_->axes, t).inverse();
+  // In motion during the exposure: the pose at mid-exposure, and each
+  // emitter's travel over the exposure in the body frame (the smear). At rest
+  // (no profile running in it) the pose at its end, as always.
+  const double t_start = t - seconds(integration);
+  bool moving = false;
+  for (const auto& s : impl_->axes) moving = moving || s.profile_running(t_start);
+  const double t_pose = moving ? 0.5 * (t_start + t) : t;
+  const Rigid T_body_world = true_world_body(config_, impl_->axes, t_pose).inverse();
+  Rigid T_body_world_start, T_body_world_end;
+  if (moving) {
+    T_body_world_start = true_world_body(config_, impl_->axes, t_start).inverse();
+    T_body_world_end = true_world_body(config_, impl_->axes, t).inverse();
+  }
+  auto emitter = [&](const Vec3& p_world, double e_per_s) {
+    solver::LineEmitter em{T_body_world.apply(p_world), e_per_s, o.led_diameter_mm};
+    if (moving && t > t_start)
+      em.v_body_mm_per_s =
+          (T_body_world_end.apply(p_world) - T_body_world_start.apply(p_world)) / (t - t_start);
+    return em;
+  };
   const std::uint64_t n = impl_->renders++;
 
   // Which LEDs emit, and how much (flicker drawn per line set).
@@ -123,14 +142,13 @@ RenderedLines SimWorld::render_lines(Microseconds integration) {
   for (std::size_t i = 0; i < emit.size(); ++i) {
     if (emit[i] <= 0) continue;
     const Vec3& p = config_.leds[i].position_world_mm;
-    emitters.push_back({T_body_world.apply(p), emit[i], o.led_diameter_mm});
+    emitters.push_back(emitter(p, emit[i]));
   }
   for (const auto& m : impl_->mirrors) {
     if (m.led >= emit.size() || emit[m.led] <= 0) continue;
     const Vec3 ghost =
         mirror(config_.leds[m.led].position_world_mm, m.plane_point_world_mm, m.plane_normal_world);
-    emitters.push_back(
-        {T_body_world.apply(ghost), emit[m.led] * m.relative_intensity, o.led_diameter_mm});
+    emitters.push_back(emitter(ghost, emit[m.led] * m.relative_intensity));
   }
 
   solver::RenderConditions rc;

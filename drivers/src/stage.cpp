@@ -95,6 +95,50 @@ Result<void> validate_target(const std::string& device, const StagePose& target,
   return {};
 }
 
+Result<void> Stage::follow(const StageTrajectory& /*path*/) {
+  return fail(Error{ErrorCode::kState,
+                    "this stage has no contouring mode: it cannot follow a trajectory", false,
+                    name(), "follow"});
+}
+
+Result<void> validate_trajectory(const std::string& device, const StageTrajectory& path,
+                                 const std::vector<AxisKind>& axes, const SoftLimits& limits) {
+  auto bad = [&](std::size_t i, const std::string& what) {
+    return fail(Error{ErrorCode::kInvalidArgument, "trajectory knot " + std::to_string(i) + ": " + what,
+                      false, device, "knot " + std::to_string(i)});
+  };
+  if (path.knots.size() < 2)
+    return fail(Error{ErrorCode::kInvalidArgument,
+                      "a trajectory needs at least 2 knots, got " +
+                          std::to_string(path.knots.size()),
+                      false, device, "trajectory"});
+  for (std::size_t i = 0; i < path.knots.size(); ++i) {
+    const auto& k = path.knots[i];
+    if (!std::isfinite(k.t_s)) return bad(i, "time is not a finite number");
+    if (i == 0 && k.t_s != 0) return bad(i, "time " + std::to_string(k.t_s) + " s, expected 0");
+    if (i > 0 && !(k.t_s > path.knots[i - 1].t_s))
+      return bad(i, "time " + std::to_string(k.t_s) + " s is not after the previous knot's " +
+                        std::to_string(path.knots[i - 1].t_s) + " s");
+    if (auto r = validate_target(device, k.q, axes, limits); !r) {
+      Error e = r.error();
+      e.message = "trajectory knot " + std::to_string(i) + ": " + e.message;
+      e.where = "knot " + std::to_string(i) + " " + e.where;
+      return fail(std::move(e));
+    }
+    const bool ends = i == 0 || i + 1 == path.knots.size();
+    for (AxisKind a : kAllAxes) {
+      const double v = k.v[a];
+      const bool has = std::find(axes.begin(), axes.end(), a) != axes.end();
+      if (!std::isfinite(v) || (v != 0 && (!has || ends)))
+        return bad(i, std::string("velocity ") + to_string(a) + " = " + std::to_string(v) + " " +
+                          unit_of(a) + "/s, expected " +
+                          (ends ? "0 (the path starts and ends at rest)"
+                                : has ? "a finite number" : "0 (the stage has no such axis)"));
+    }
+  }
+  return {};
+}
+
 Error soft_limit_error(const std::string& device, AxisKind axis, double value,
                        const AxisRange& range) {
   char buf[200];

@@ -315,8 +315,8 @@ drivers::sim::SimOptics parse_optics(const YamlNode& n) {
   n.expect_keys({"driver", "optics", "lens", "electronics"});
   drivers::sim::SimOptics o;
   if (auto op = n.find("optics")) {
-    op->expect_keys(
-        {"led_intensity_e_per_s", "led_diameter_mm", "ambient_e_per_px_per_s", "master_clock_hz"});
+    op->expect_keys({"led_intensity_e_per_s", "led_diameter_mm", "ambient_e_per_px_per_s",
+                     "master_clock_hz", "timestamp_skew_ms"});
     o.led_intensity_e_per_s =
         positive(*op, "led_intensity_e_per_s", o.led_intensity_e_per_s, 1, "electrons per s");
     o.led_diameter_mm = positive(*op, "led_diameter_mm", o.led_diameter_mm, 1, "a diameter in mm");
@@ -325,6 +325,11 @@ drivers::sim::SimOptics parse_optics(const YamlNode& n) {
     o.master_clock_hz = op->get_double("master_clock_hz", o.master_clock_hz, "a clock in Hz");
     if (!(o.master_clock_hz >= 0.8e6 && o.master_clock_hz <= 4e6))
       op->at("master_clock_hz").fail("a TCD1304 master clock from 0.8e6 to 4e6 Hz");
+    if (auto sk = op->find("timestamp_skew_ms")) {
+      const double ms = sk->as_double("a time in ms from -1000 to 1000");
+      if (!(ms >= -1000 && ms <= 1000)) sk->fail("a time in ms from -1000 to 1000");
+      o.timestamp_skew = drivers::Nanoseconds(static_cast<std::int64_t>(std::llround(ms * 1e6)));
+    }
   }
   if (auto l = n.find("lens")) {
     l->expect_keys({"focus_distance_mm", "aperture_mm", "psf_sigma_px"});

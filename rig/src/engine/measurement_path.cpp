@@ -90,6 +90,7 @@ Result<std::vector<double>> HardwareExecutor::execute_step(StepContext& ctx) {
   }
   if (const auto* m = std::get_if<procedure::MeasureStep>(&body)) return measure(ctx, *m);
   if (const auto* c = std::get_if<procedure::CheckStep>(&body)) return check(ctx, *c);
+  if (const auto* t = std::get_if<procedure::TrackStep>(&body)) return track(ctx, *t);
   if (const auto* r = std::get_if<procedure::RegisterStep>(&body)) return register_xy(ctx, *r);
   if (const auto* c = std::get_if<procedure::CalibrateStep>(&body)) return calibrate(ctx, *c);
   return fail(

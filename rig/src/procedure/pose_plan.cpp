@@ -159,6 +159,37 @@ void check_plan(const PosePlan& plan, const StageEnvelope& env, int min_leds,
   }
 }
 
+// Every knot of a track path within the soft limits, and the LEDs visible
+// along it (checked every 0.1 s of the path); the first failure of each kind.
+void check_path(const TrackPath& path, const StageEnvelope& env, int min_leds,
+                std::vector<ConfigError>& errors) {
+  const auto traj = sample_path(path);
+  bool reported_limit = false, reported_fov = false;
+  double next_fov = 0;
+  for (const auto& k : traj.knots) {
+    AxisKind bad{};
+    if (!reported_limit && !env.within(k.q, &bad)) {
+      reported_limit = true;
+      const auto& lim = env.soft_limits[static_cast<std::size_t>(bad)];
+      errors.emplace_back(path.where, fmt::format("path at t = {:.3f} s {}", k.t_s, file_key(bad)),
+                          describe_target(k.q),
+                          lim ? fmt::format("{} within the soft limits [{:g}, {:g}]", file_key(bad),
+                                            display(bad, lim->first), display(bad, lim->second))
+                              : fmt::format("{} = 0 (the stage has no such axis)", file_key(bad)));
+    }
+    if (env.visible_leds && !reported_fov && k.t_s >= next_fov) {
+      next_fov = k.t_s + 0.1;
+      const int n = env.visible_leds(k.q);
+      if (n < min_leds) {
+        reported_fov = true;
+        errors.emplace_back(path.where, fmt::format("path at t = {:.3f} s", k.t_s),
+                            describe_target(k.q) + fmt::format(" ({} LEDs visible)", n),
+                            fmt::format("a path where at least {} LEDs are visible", min_leds));
+      }
+    }
+  }
+}
+
 void check_steps(const std::vector<Step>& steps, const StageEnvelope& env, int min_leds,
                  std::vector<ConfigError>& errors) {
   for (const auto& s : steps) {
@@ -168,6 +199,8 @@ void check_steps(const std::vector<Step>& steps, const StageEnvelope& env, int m
           if constexpr (std::is_same_v<T, MeasureStep> || std::is_same_v<T, CalibrateStep> ||
                         std::is_same_v<T, RegisterStep>)
             check_plan(b.poses, env, min_leds, errors);
+          else if constexpr (std::is_same_v<T, TrackStep>)
+            check_path(b.path, env, min_leds, errors);
           else if constexpr (std::is_same_v<T, GroupStep>)
             check_steps(b.steps, env, min_leds, errors);
         },
@@ -176,6 +209,97 @@ void check_steps(const std::vector<Step>& steps, const StageEnvelope& env, int m
 }
 
 }  // namespace
+
+namespace {
+
+// The path at its own parameter s (seconds of nominal motion): position and
+// derivative d/ds.
+std::pair<StagePose, StagePose> path_at(const TrackPath& p, double s) {
+  StagePose q, dq;
+  switch (p.kind) {
+    case TrackPath::Kind::kLine: {
+      const double len = std::hypot(p.to[AxisKind::kX] - p.from[AxisKind::kX],
+                                    p.to[AxisKind::kY] - p.from[AxisKind::kY],
+                                    p.to[AxisKind::kZ] - p.from[AxisKind::kZ]);
+      const double T = len / p.speed_mm_s;
+      for (AxisKind a : kAllAxes) {
+        const double d = p.to[a] - p.from[a];
+        q[a] = p.from[a] + d * (s / T);
+        dq[a] = d / T;
+      }
+      break;
+    }
+    case TrackPath::Kind::kArc: {
+      const double w = p.speed_mm_s / p.radius_mm;  // rad/s along the circle
+      const double th = p.start_angle_rad + w * s;
+      q[AxisKind::kX] = p.center_x + p.radius_mm * std::cos(th);
+      q[AxisKind::kY] = p.center_y + p.radius_mm * std::sin(th);
+      dq[AxisKind::kX] = -p.radius_mm * w * std::sin(th);
+      dq[AxisKind::kY] = p.radius_mm * w * std::cos(th);
+      q[AxisKind::kZ] = p.z;
+      q[AxisKind::kYaw] = p.yaw_start_rad + p.yaw_rate_rad_s * s;
+      dq[AxisKind::kYaw] = p.yaw_rate_rad_s;
+      break;
+    }
+    case TrackPath::Kind::kLissajous:
+      for (AxisKind a : kAllAxes) {
+        const double w = 2 * solver::kPi * p.frequency_hz[a];
+        q[a] = p.center[a] + p.amplitude[a] * std::sin(w * s);
+        dq[a] = p.amplitude[a] * w * std::cos(w * s);
+      }
+      break;
+  }
+  return {q, dq};
+}
+
+double nominal_seconds(const TrackPath& p) {
+  switch (p.kind) {
+    case TrackPath::Kind::kLine:
+      return std::hypot(p.to[AxisKind::kX] - p.from[AxisKind::kX],
+                        p.to[AxisKind::kY] - p.from[AxisKind::kY],
+                        p.to[AxisKind::kZ] - p.from[AxisKind::kZ]) /
+             p.speed_mm_s;
+    case TrackPath::Kind::kArc:
+      return 2 * solver::kPi * p.radius_mm * p.turns / p.speed_mm_s;
+    case TrackPath::Kind::kLissajous:
+      return p.duration_s;
+  }
+  return 0;
+}
+
+}  // namespace
+
+drivers::StageTrajectory sample_path(const TrackPath& path) {
+  // Time scaling s(t): the rate ds/dt rises as (1 - cos(pi t / r)) / 2 over
+  // the ramp r, is 1 in the middle and falls the same way at the end, so the
+  // path's nominal part takes S seconds of s and the whole T = S + r.
+  const double S = nominal_seconds(path), r = std::min(path.ramp_s, S), T = S + r;
+  auto scale = [&](double t) -> std::pair<double, double> {  // s(t), ds/dt
+    auto ramp_s = [&](double u) {  // s accumulated over the first u of a ramp
+      return 0.5 * (u - r / solver::kPi * std::sin(solver::kPi * u / r));
+    };
+    if (t <= 0) return {0, 0};
+    if (t >= T) return {S, 0};
+    if (t < r) return {ramp_s(t), 0.5 * (1 - std::cos(solver::kPi * t / r))};
+    if (t > S) {  // the end ramp, mirrored
+      const double u = T - t;
+      return {S - ramp_s(u), 0.5 * (1 - std::cos(solver::kPi * u / r))};
+    }
+    return {t - r / 2, 1};
+  };
+  drivers::StageTrajectory out;
+  const auto n = static_cast<std::size_t>(std::ceil(T / kTrackKnotSeconds));
+  out.knots.reserve(n + 1);
+  for (std::size_t k = 0; k <= n; ++k) {
+    const double t = k == n ? T : static_cast<double>(k) * kTrackKnotSeconds;
+    const auto [s, rate] = scale(t);
+    const auto [q, dq] = path_at(path, s);
+    drivers::StageTrajectory::Knot kn{t, q, {}};
+    for (AxisKind a : kAllAxes) kn.v[a] = k == 0 || k == n ? 0.0 : dq[a] * rate;
+    out.knots.push_back(kn);
+  }
+  return out;
+}
 
 std::vector<ConfigError> check_against_rig(const Procedure& p, const StageEnvelope& env) {
   std::vector<ConfigError> errors;

@@ -82,6 +82,17 @@ constexpr std::array<MetricInfo, kMetricCount> kCatalogue = {{
      "mean dark-line level per unit (inverted ADC counts)"},
     {Metric::kPeakSnr, "peak_snr", "1", Statistic::kMin, kInCheck,
      "signal-to-noise of each LED's line image"},
+    {Metric::kDynamicPositionError, "dynamic_position_error_mm", "mm", Statistic::kRms, kInTrack,
+     "distance between the tracked and the true sensor origin at each flash (after settle_s)"},
+    {Metric::kDynamicAttitudeError, "dynamic_attitude_error_deg", "deg", Statistic::kRms, kInTrack,
+     "angle of R_tracked^T R_true at each flash (after settle_s)"},
+    {Metric::kLatency, "latency_ms", "ms", Statistic::kP95, kInTrack,
+     "time from a flash's mid-exposure to its pose being available"},
+    {Metric::kTrackRejected, "track_rejected_flashes", "1", Statistic::kMax, kInTrack,
+     "flashes the filter did not use: gated as outliers, coasted, lost or bad input"},
+    {Metric::kTimestampOffset, "timestamp_offset_ms", "ms", Statistic::kMean, kInTrack,
+     "how late the flashes' timestamps are against the stage's clock: the least-squares fit of "
+     "the dynamic errors to -offset x the true velocity (linear and angular)"},
 }};
 
 // The catalogue is indexed by Metric.
@@ -124,6 +135,8 @@ const char* Step::kind() const {
           return "register";
         else if constexpr (std::is_same_v<T, CheckStep>)
           return "check";
+        else if constexpr (std::is_same_v<T, TrackStep>)
+          return "track";
         else if constexpr (std::is_same_v<T, PromptStep>)
           return "prompt";
         else if constexpr (std::is_same_v<T, WaitStep>)

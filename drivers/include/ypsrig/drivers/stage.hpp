@@ -68,6 +68,23 @@ struct StageStatus {
   std::optional<StageAlarm> alarm() const;  // first axis in alarm
 };
 
+// A path in axis space for a stage's contouring mode (a continuous motion
+// through many points, as PVT / linear-interpolation modes of motion
+// controllers run it): knots at increasing times t_s (s, from 0 = when
+// follow() is called) with each axis' position q (mm, rad) and velocity v
+// (mm/s, rad/s). Between two knots an axis moves at the constant acceleration
+// that takes its velocity from one knot's to the next's. The first knot is
+// where the stage rests (velocities 0); the last knot's velocities are 0.
+struct StageTrajectory {
+  struct Knot {
+    double t_s = 0;
+    StagePose q;
+    StagePose v;
+  };
+  std::vector<Knot> knots;
+  double duration_s() const { return knots.empty() ? 0.0 : knots.back().t_s; }
+};
+
 class Stage : public Device {
  public:
   // The axes this stage has, in kinematic order. No I/O; any state.
@@ -82,6 +99,14 @@ class Stage : public Device {
   // kActive, homed, not busy, no alarm: starts a move of the stage's axes to
   // `target`. Values for axes the stage does not have must be 0.
   virtual Result<void> move_to(const StagePose& target) = 0;
+  // kActive, homed, at rest at the trajectory's first knot, no alarm: starts
+  // following `path` (StageTrajectory); poll() reports kMoving until its end
+  // has settled, stop() and quick_stop() end it as they end a move. Every
+  // knot is checked against the soft limits (validate_target) and the
+  // drive's velocity and acceleration limits before anything moves
+  // (kInvalidArgument naming the knot, axis and value). A stage without a
+  // contouring mode returns kState (the default).
+  virtual Result<void> follow(const StageTrajectory& path);
   // kActive: decelerates every axis to standstill with the normal profile.
   virtual Result<void> stop() = 0;
   // kConfigured or kActive: stops at the drives' maximum deceleration (the
@@ -108,6 +133,14 @@ Result<StageStatus> wait_until_settled(
 // kInvalidArgument with Error::where "axis <name>" or "soft limit <name>".
 Result<void> validate_target(const std::string& device, const StagePose& target,
                              const std::vector<AxisKind>& axes, const SoftLimits& limits);
+
+// The checks every follow() makes before anything moves: at least 2 knots,
+// times finite, starting at 0 and strictly increasing; every knot's q passes
+// validate_target (its Error::where prefixed "knot <i> "), every v is finite
+// and 0 on axes the stage does not have, the first and last knots' v are 0.
+// kInvalidArgument, the message naming the knot, the axis and the value.
+Result<void> validate_trajectory(const std::string& device, const StageTrajectory& path,
+                                 const std::vector<AxisKind>& axes, const SoftLimits& limits);
 
 // The error move_to() returns for a target outside the soft limits.
 Error soft_limit_error(const std::string& device, AxisKind axis, double value,

@@ -33,6 +33,8 @@ class SimStage final : public Stage {
   Result<StageStatus> poll() override;
   Result<void> home() override;
   Result<void> move_to(const StagePose& target) override;
+  // The simulated drives' contouring mode (SimWorld::stage_follow).
+  Result<void> follow(const StageTrajectory& path) override;
   Result<void> stop() override;
   Result<void> quick_stop() override;
   Result<void> reset_alarm() override;

@@ -113,6 +113,9 @@ struct SimOptics {
   double led_diameter_mm = 5.0;          // emitting disc of every LED
   double ambient_e_per_px_per_s = 2000;  // uniform ambient light on every effective pixel
   double master_clock_hz = 2.0e6;        // readout of one set takes 4 * raw_elements / fM
+  // The board's line-set timestamps are late by this (a unit whose clock or
+  // trigger is skewed; 0 = exact). Only the stamp is off, not the exposure.
+  Nanoseconds timestamp_skew{0};
 };
 
 // Stray light on one unit: a broad Gaussian hump of extra light.
@@ -176,6 +179,16 @@ class SimWorld final {
   // is active (Error::where names the axis and code).
   Result<void> stage_home();
   Result<void> stage_move(const StagePose& target);
+  // Start following `path` (stage.hpp, StageTrajectory) from now: each axis
+  // at the constant acceleration between knots that joins their velocities
+  // (so velocity is continuous; positions follow by integration), then at
+  // rest at the end, in position after the settle time. kState when disabled,
+  // busy, or an axis is more than its in-position window away from the first
+  // knot; kDevice on an alarm; kInvalidArgument when a knot's velocity or a
+  // segment's acceleration exceeds the axis' max_velocity / max_acceleration
+  // (message: knot, axis, value, limit) or the path leaves the travel.
+  // Every axis the stage has must be in `path` (absent axes are held at 0).
+  Result<void> stage_follow(const StageTrajectory& path);
   void stage_stop();        // normal deceleration
   void stage_quick_stop();  // quick-stop deceleration
   // Clears latched alarms whose cause is gone; kDevice when one remains.
@@ -188,6 +201,10 @@ class SimWorld final {
   std::vector<bool> led_states();
 
   // ---- CCD: render the line set integrated over `integration`, ending now ----
+  // While the stage moves during the exposure each emitter is drawn at the
+  // body pose of mid-exposure and smeared by its motion relative to the body
+  // over the exposure (LineEmitter::v_body_mm_per_s, the mean velocity from
+  // the start to the end pose); at rest the pose at the end is used as is.
   RenderedLines render_lines(Microseconds integration);
   // Readout time of one line set (4 * raw_elements / master clock).
   Nanoseconds readout_time() const;

@@ -16,7 +16,8 @@
 //  6. compare with the ground truth (point errors, position, attitude);
 //  7. commit the pose (every unit's reading of every LED) to the journal in
 //     one transaction before the next pose starts.
-// Step kinds: home, leds, measure, check, register, calibrate.
+// Step kinds: home, leds, measure, check, register, calibrate, track
+// (rig/src/engine/steps/track.cpp: the sensor in motion, flash by flash).
 //
 // Pose order (measure, register, calibrate): unless the step says
 // `order: as-written`, its poses are visited in the order of the least
@@ -316,6 +317,7 @@ class HardwareExecutor final : public StepExecutor {
   Result<std::vector<double>> measure(StepContext& ctx, const procedure::MeasureStep& m);
   Result<std::vector<double>> calibrate(StepContext& ctx, const procedure::CalibrateStep& c);
   Result<std::vector<double>> check(StepContext& ctx, const procedure::CheckStep& c);
+  Result<std::vector<double>> track(StepContext& ctx, const procedure::TrackStep& t);
   Result<void> home(StepContext& ctx, const procedure::HomeStep& h);
   Result<void> leds(StepContext& ctx, const procedure::LedsStep& l);
   // After safe_state()'s stop the axes may still be decelerating, and a drive

@@ -19,6 +19,7 @@
 #include <utility>
 #include <vector>
 
+#include "ypsrig/drivers/stage.hpp"
 #include "ypsrig/rig/procedure/procedure.hpp"
 
 namespace ypsrig::rig::procedure {
@@ -46,6 +47,20 @@ inline constexpr std::size_t kRateDraws = 100'000;
 
 // Expands a plan; `env` clips random ranges and drives rejection sampling.
 std::vector<PlannedPose> expand(const PosePlan& plan, const StageEnvelope& env, int min_leds);
+
+// Knot spacing of a sampled track path: a contouring drive interpolates
+// between its points at a few ms (PVT segments); 5 ms keeps a 100 mm/s,
+// 1 Hz path's chord error far below a micrometre.
+inline constexpr double kTrackKnotSeconds = 0.005;
+
+// A track step's path as the stage follows it: knots every kTrackKnotSeconds
+// (the last at the path's end) from t = 0, positions and velocities of the
+// path under the raised-cosine time scaling of TrackPath::ramp_s at both
+// ends (so the path starts and ends at rest; drivers::StageTrajectory). The
+// path's nominal part lasts its length / speed (line, arc) or duration_s
+// (Lissajous); the ramps add ramp_s in all. Axes the path does not move stay
+// at its start's values (line: `from`; arc: z, yaw; Lissajous: `center`).
+drivers::StageTrajectory sample_path(const TrackPath& path);
 
 // Expands every plan in the procedure and checks each pose against the soft
 // limits and the visibility requirement; returns every error found.

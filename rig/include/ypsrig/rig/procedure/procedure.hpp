@@ -99,6 +99,7 @@ enum StepMask : unsigned {
   kInCalibrate = 1u << 1,
   kInRegister = 1u << 2,
   kInCheck = 1u << 3,
+  kInTrack = 1u << 4,
 };
 // Every metric, by identity: the engine samples these; their keys, units and
 // the step kinds that produce them are in the one catalogue (metric_info),
@@ -119,8 +120,13 @@ enum class Metric {
   kRegistrationRms,
   kDarkLevel,
   kPeakSnr,
+  kDynamicPositionError,
+  kDynamicAttitudeError,
+  kLatency,
+  kTrackRejected,
+  kTimestampOffset,
 };
-inline constexpr std::size_t kMetricCount = 15;
+inline constexpr std::size_t kMetricCount = 20;
 struct MetricInfo {
   Metric id;
   const char* key;         // e.g. "point_error_mm"
@@ -189,6 +195,38 @@ struct RegisterStep {
 struct CheckStep {
   std::vector<MeasurementSpec> measurements;
 };
+// `track`: the stage follows a continuous path (its contouring mode) while
+// the LEDs flash one per exposure at `flash_rate_hz`; the SCAAT filter
+// (solver/tracking.hpp) updates the pose with each flash; every flash's pose
+// is compared with the stage's truth at that flash's mid-exposure time.
+// Paths are in stage axis space (mm, rad); every path starts and ends at
+// rest: its speed ramps up over `ramp_s` (a raised-cosine time scaling)
+// and down the same way at its end.
+struct TrackPath {
+  enum class Kind { kLine, kArc, kLissajous };
+  Kind kind = Kind::kLine;
+  // line: from -> to (every axis linearly), at speed_mm_s along x, y, z.
+  StagePose from, to;
+  double speed_mm_s = 50;
+  // arc: a circle in x-y about (center_x, center_y) at height z: radius,
+  // start angle (from +x, counter-clockwise), turns, speed along the circle;
+  // yaw at yaw_rate on top (rad/s), from the start pose's yaw.
+  double center_x = 0, center_y = 0, z = 0, radius_mm = 100, start_angle_rad = 0, turns = 1;
+  double yaw_start_rad = 0, yaw_rate_rad_s = 0;
+  // lissajous: center + amplitude[a] * sin(2 pi frequency[a] t) per axis, for duration_s.
+  StagePose center, amplitude, frequency_hz;
+  double duration_s = 10;
+  double ramp_s = 0.5;
+  SourceLocation where;
+};
+struct TrackStep {
+  TrackPath path;
+  double flash_rate_hz = 100;
+  // Errors are taken from this time after the path's start (the filter
+  // acquires and converges first).
+  double settle_s = 1.0;
+  std::vector<MeasurementSpec> measurements;
+};
 struct PromptStep {
   std::string text;
   std::string pattern;  // ECMAScript regex the answer must match ("" = any)
@@ -204,8 +242,8 @@ struct GroupStep {
 
 struct Step {
   std::string name;  // unique in the procedure; defaults to "<section>[i]"
-  std::variant<HomeStep, LedsStep, MeasureStep, CalibrateStep, RegisterStep, CheckStep, PromptStep,
-               WaitStep, GroupStep>
+  std::variant<HomeStep, LedsStep, MeasureStep, CalibrateStep, RegisterStep, CheckStep, TrackStep,
+               PromptStep, WaitStep, GroupStep>
       body;
   std::optional<RetryPolicy> retry;
   std::optional<std::chrono::milliseconds> timeout;
