@@ -200,6 +200,49 @@ TEST_F(Procedures, ATiltedUnitFailsAcceptanceOnAccuracy) {
   EXPECT_EQ(o["lights-and-dark.dark_level_counts"], "PASS");
 }
 
+// The dynamic procedure (a track step on a Lissajous path after a joint
+// calibration) passes on the sim rig, and fails a unit whose line-set
+// timestamps are 2 ms late — on the timestamp offset, which the fit recovers
+// (measured: -0.12 ms on the sim rig, 1.88 ms with the skew; the fit's
+// spread on this path is ~0.1 ms).
+constexpr double kOffsetToleranceMs = 0.4;
+
+TEST_F(Procedures, DynamicPassesAndFailsAUnitWithSkewedTimestamps) {
+  auto r = run("dynamic.yaml", kSim);
+  ASSERT_EQ(r.code, 0) << r.output;
+  auto rec = record(r.output);
+  auto o = outcomes(rec);
+  for (const char* m : {"dynamic_position_error_mm", "dynamic_attitude_error_deg", "latency_ms",
+                        "timestamp_offset_ms", "track_rejected_flashes"})
+    EXPECT_EQ(o[std::string("lissajous.") + m], "PASS") << m;
+  auto value = [](const nlohmann::json& rc, const std::string& name) {
+    for (const auto& p : rc["phases"])
+      if (p["name"] == "lissajous")
+        for (const auto& m : p["measurements"])
+          if (m["name"] == name) return m["measured_value"].get<double>();
+    return std::nan("");
+  };
+  EXPECT_NEAR(value(rec, "timestamp_offset_ms"), 0.0, kOffsetToleranceMs);
+  // The per-flash file is attached and has one row per flash.
+  EXPECT_TRUE(rec["ypsrig"]["attachments"].contains("lissajous-1.track.csv"))
+      << rec["ypsrig"]["attachments"].dump();
+  std::ifstream csv(dir_ / "out" / "lissajous-1.track.csv");
+  std::string line;
+  int rows = -1;
+  while (std::getline(csv, line)) ++rows;
+  EXPECT_GT(rows, 500) << "10.5 s at 50 flashes/s";
+
+  const std::string skewed = sim_variant("skewed.yaml", "master_clock_hz: 2.0e6}",
+                                         "master_clock_hz: 2.0e6, timestamp_skew_ms: 2}");
+  fs::remove_all(dir_ / "out");
+  r = run("dynamic.yaml", skewed);
+  ASSERT_EQ(r.code, 1) << r.output;
+  rec = record(r.output);
+  o = outcomes(rec);
+  EXPECT_EQ(o["lissajous.timestamp_offset_ms"], "FAIL");
+  EXPECT_NEAR(value(rec, "timestamp_offset_ms"), 2.0, kOffsetToleranceMs);
+}
+
 TEST_F(Procedures, FovSurveyRuns) {
   const auto r = run("fov-survey.yaml", kSim);
   ASSERT_EQ(r.code, 0) << r.output;

@@ -134,6 +134,7 @@ Result<std::vector<double>> HardwareExecutor::track(StepContext& ctx,
   std::optional<Prev> prev;
   double offset_num = 0, offset_den = 0;
   std::int64_t flashes = 0, rejected = 0;
+  int logged_losses = 0;
   const double period_ns = period_s * 1e9;
   for (;;) {
     if (auto e = ctx.interruption()) return fail(std::move(*e));
@@ -175,6 +176,15 @@ Result<std::vector<double>> HardwareExecutor::track(StepContext& ctx,
       f.t_s = slot_s;  // nothing to flash: the filter coasts
     }
     const solver::TrackUpdate up = tracker->update(f);
+    // Why the filter gave up (or failed to start), logged for the first few.
+    if ((up.status == solver::TrackStatus::kLost || !up.message.empty()) && logged_losses < 10) {
+      ++logged_losses;
+      if (auto j = ctx.log(LogLevel::kWarning, fmt::format("track: flash at {:.4f} s: {} ({})",
+                                                           f.t_s, solver::to_string(up.status),
+                                                           up.message));
+          !j)
+        return fail(j.error());
+    }
     const double latency_ms = (seconds_of(dev_.clock.now() - t0) - f.t_s) * 1e3;
     ++flashes;
     if (up.status != solver::TrackStatus::kTracking && up.status != solver::TrackStatus::kInit)
