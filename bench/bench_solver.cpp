@@ -1,14 +1,17 @@
 // Solver hot paths, ns per call: reconstruction of one LED, pose from three
-// LEDs (direct ML and Horn), and the field-of-view check a sequencer makes
-// before each pose. Targets on the lead's machine: direct pose <= 20 µs,
-// reconstruction <= 200 ns.
+// LEDs (direct ML and Horn), the field-of-view check a sequencer makes
+// before each pose; and one LED re-survey fit (ms). Targets on the lead's
+// machine: direct pose <= 20 µs, reconstruction <= 200 ns.
 #include <benchmark/benchmark.h>
 
 #include <random>
 
+#include "ypsrig/solver/calibration.hpp"
 #include "ypsrig/solver/fov.hpp"
+#include "ypsrig/solver/led_survey.hpp"
 #include "ypsrig/solver/pose.hpp"
 #include "ypsrig/solver/reconstruction.hpp"
+#include "ypsrig/solver/tracking_study.hpp"
 
 namespace {
 
@@ -103,6 +106,36 @@ void BM_MeasurableRegion(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(measurable_region_level(fov, 2000));
 }
 BENCHMARK(BM_MeasurableRegion);
+
+// The LED re-survey of rig qualification: the 5 x 5 grid from 60 poses of an
+// X-Y-Z-yaw stage (~2800 readings, 0.05 px), a 1 mm survey as the prior.
+void BM_LedSurvey60Poses(benchmark::State& state) {
+  const Sensor s = paper_prototype_sensor();
+  const auto leds = ceiling_led_grid();
+  const Rigid X = rigid_from_xyz_rpy(Vec3(0.35, -0.22, 85.4), {deg2rad(0.4), 0, 0});
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> xy(-300, 300), z(0, 200), yaw(-kPi, kPi);
+  std::normal_distribution<double> n01;
+  std::vector<LedSurveyPose> poses;
+  for (int i = 0; i < 60; ++i) {
+    LedSurveyPose p{rigid_from_xyz_rpy(Vec3(xy(rng), xy(rng), z(rng)), {yaw(rng), 0, 0}), {}};
+    const Rigid T_body_world = (p.T_base_flange * X).inverse();
+    std::vector<Vec3> body;
+    for (const Vec3& a : leds) body.push_back(T_body_world.apply(a));
+    for (auto& pt : synthetic_points(s, body, 0.05, 100 + std::uint64_t(i)))
+      p.y_mm.push_back(std::move(pt.y_mm));
+    poses.push_back(std::move(p));
+  }
+  LedSurveyPrior prior;
+  for (const Vec3& a : leds) {
+    prior.leds_world_mm.push_back(a + Vec3(n01(rng), n01(rng), n01(rng)));
+    prior.leds_sigma_mm.push_back(Vec3::Ones());
+  }
+  prior.T_world_base = {Rigid::identity(), 0.01, 5.0};
+  prior.T_flange_body = {rigid_from_xyz_rpy(Vec3(0, 0, 85), {0, 0, 0}), 0.01, 5.0};
+  for (auto _ : state) benchmark::DoNotOptimize(resurvey_leds(s, poses, prior));
+}
+BENCHMARK(BM_LedSurvey60Poses)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

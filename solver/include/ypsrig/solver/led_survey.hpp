@@ -13,7 +13,9 @@
 // The LED priors fix the gauge (moving the world frame with every LED and Y
 // changes no reading); the X and Y priors fix what the stage's motion cannot
 // see (an X-Y-Z-yaw stage leaves the shift of X and Y together along the yaw
-// axis to them). Solved by Ceres (Levenberg–Marquardt, automatic
+// axis to them). Y's prior weighs on the gauge too (a world shift or tilt
+// moves Y): give it a sigma well above Y's expected error, so that the LEDs'
+// priors, not Y's nominal, set the world frame. Solved by Ceres (Levenberg–Marquardt, automatic
 // derivatives), Y and X in exponential coordinates about their priors.
 //
 // Covariance: with the KNOWN noise, not rescaled by the residuals: (J^T J)^-1
