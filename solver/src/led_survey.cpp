@@ -234,6 +234,83 @@ std::string invalid_input(const Sensor& s, const std::vector<LedSurveyPose>& pos
   return "";
 }
 
+// The information matrix of the whitened residuals at the solution `r`, in
+// right perturbations of Y and X about it (the header's parameterisation;
+// the X block only when it is solved), and each LED's sum of squared
+// whitened reading residuals.
+struct Information {
+  Eigen::MatrixXd H;
+  std::vector<double> ss;
+  std::optional<std::size_t> behind;  // an LED behind a lens: no information
+};
+
+Information information_at(const std::vector<Projector>& units,
+                           const std::vector<LedSurveyPose>& poses, const LedSurveyPrior& prior,
+                           const LedSurveyResult& r, double inv_sigma_mm, bool solve_mount) {
+  const std::size_t n = r.leds.size();
+  const Eigen::Index iy = 3 * Eigen::Index(n), ix = iy + 6;
+  const Eigen::Index m = solve_mount ? ix + 6 : ix, w = m - iy;  // w: Y and X columns
+  Information info{Eigen::MatrixXd::Zero(m, m), std::vector<double>(n, 0.0), std::nullopt};
+  Eigen::MatrixXd& H = info.H;
+  const std::array<double, 6> zero{};
+  for (std::size_t j = 0; j < n; ++j) {
+    const Eigen::Index ip = 3 * Eigen::Index(j);
+    H.block<3, 3>(ip, ip).diagonal() = prior.leds_sigma_mm[j].cwiseAbs2().cwiseInverse();
+    if (!r.leds[j].resurveyed) continue;
+    const double* params[3] = {r.leds[j].p_world_mm.data(), zero.data(), zero.data()};
+    for (const auto& p : poses) {
+      const std::unique_ptr<ReadingCost> cost(
+          reading_cost(units, p, j, r.T_world_base, r.T_flange_body, inv_sigma_mm));
+      if (!cost) continue;
+      const int k = cost->num_residuals();
+      Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> jp(k, 3);
+      Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> jy(k, 6), jx(k, 6);
+      Eigen::VectorXd res(k);
+      double* jac[3] = {jp.data(), jy.data(), jx.data()};
+      if (!cost->Evaluate(params, res.data(), jac)) {
+        info.behind = j;
+        return info;
+      }
+      info.ss[j] += res.squaredNorm();
+      Eigen::MatrixXd row(k, 3 + w);  // [P_j, Y, (X)]
+      row << jp, jy, jx.leftCols(m - ix);
+      const Eigen::MatrixXd Hb = row.transpose() * row;
+      H.block<3, 3>(ip, ip) += Hb.topLeftCorner<3, 3>();
+      H.block(ip, iy, 3, w) += Hb.topRightCorner(3, w);
+      H.block(iy, ip, w, 3) += Hb.bottomLeftCorner(w, 3);
+      H.block(iy, iy, w, w) += Hb.bottomRightCorner(w, w);
+    }
+  }
+  auto add_prior = [&](Eigen::Index at, const Rigid& anchor, const RigidPrior& pr) {
+    const RigidPriorCost cost(new RigidPriorResidual{anchor, pr});
+    Eigen::Matrix<double, 6, 6, Eigen::RowMajor> Jp;
+    Eigen::Matrix<double, 6, 1> res;
+    const double* params[1] = {zero.data()};
+    double* jac[1] = {Jp.data()};
+    cost.Evaluate(params, res.data(), jac);
+    H.block<6, 6>(at, at) += Jp.transpose() * Jp;
+  };
+  add_prior(iy, r.T_world_base, prior.T_world_base);
+  if (solve_mount) add_prior(ix, r.T_flange_body, prior.T_flange_body);
+  return info;
+}
+
+std::string kept_prior_message(const std::vector<LedSurveyLed>& leds, int min_poses) {
+  std::string names;
+  int kept = 0;
+  for (std::size_t j = 0; j < leds.size(); ++j) {
+    if (leds[j].resurveyed) continue;
+    names += sfmt("%s%zu (%d poses, %d readings)", kept > 0 ? ", " : "", j, leds[j].poses_seen,
+                  leds[j].readings);
+    ++kept;
+  }
+  return sfmt(
+             "%d LEDs kept their prior (seen from fewer than %d poses or by fewer than 3 "
+             "readings): ",
+             kept, min_poses) +
+         names;
+}
+
 }  // namespace
 
 std::string LedSurveyOptions::invalid() const {
@@ -351,65 +428,24 @@ Result<LedSurveyResult> resurvey_leds(const Sensor& s, const std::vector<LedSurv
     return out;
   }
 
-  // Information of the whitened residuals at the solution, in right
-  // perturbations of Y and X about it (the parameterisation of the header).
   const Eigen::Index iy = 3 * Eigen::Index(n), ix = iy + 6;
   const Eigen::Index m = o.solve_mount ? ix + 6 : ix;
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, m);
-  const std::array<double, 6> zero{};
+  const Information info = information_at(units, poses, prior, out, inv_sigma_mm, o.solve_mount);
+  if (info.behind) {
+    sum.termination = LedSurveyTermination::kFailure;
+    sum.message = sfmt("LED %zu falls behind a unit's lens at the solution", *info.behind);
+    return out;
+  }
   double ss_all = 0;
   for (std::size_t j = 0; j < n; ++j) {
-    LedSurveyLed& led = out.leds[j];
-    const Eigen::Index ip = 3 * Eigen::Index(j);
-    if (!led.resurveyed) {
-      H.block<3, 3>(ip, ip).diagonal() = prior.leds_sigma_mm[j].cwiseAbs2().cwiseInverse();
-      continue;
-    }
-    double ss = 0;
-    const double* params[3] = {P[j].data(), zero.data(), zero.data()};
-    for (const auto& p : poses) {
-      const std::unique_ptr<ReadingCost> cost(
-          reading_cost(units, p, j, out.T_world_base, out.T_flange_body, inv_sigma_mm));
-      if (!cost) continue;
-      const int k = cost->num_residuals();
-      Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> jp(k, 3);
-      Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> jy(k, 6), jx(k, 6);
-      Eigen::VectorXd r(k);
-      double* jac[3] = {jp.data(), jy.data(), jx.data()};
-      if (!cost->Evaluate(params, r.data(), jac)) {
-        sum.termination = LedSurveyTermination::kFailure;
-        sum.message = sfmt("LED %zu falls behind a unit's lens at the solution", j);
-        return out;
-      }
-      ss += r.squaredNorm();
-      Eigen::MatrixXd row(k, m - iy + 3);  // [P_j, Y, (X)]
-      row << jp, jy, jx.leftCols(m - ix);
-      const Eigen::MatrixXd Hb = row.transpose() * row;
-      H.block<3, 3>(ip, ip) += Hb.topLeftCorner<3, 3>();
-      H.block(ip, iy, 3, m - iy) += Hb.topRightCorner(3, m - iy);
-      H.block(iy, ip, m - iy, 3) += Hb.bottomLeftCorner(m - iy, 3);
-      H.block(iy, iy, m - iy, m - iy) += Hb.bottomRightCorner(m - iy, m - iy);
-    }
-    led.rms_px = std::sqrt(ss / led.readings) * o.sigma_px;
-    ss_all += ss;
-    H.block<3, 3>(ip, ip).diagonal() += prior.leds_sigma_mm[j].cwiseAbs2().cwiseInverse();
+    if (!out.leds[j].resurveyed) continue;
+    out.leds[j].rms_px = std::sqrt(info.ss[j] / out.leds[j].readings) * o.sigma_px;
+    ss_all += info.ss[j];
   }
-  auto add_prior = [&](Eigen::Index at, const Rigid& anchor, const RigidPrior& pr) {
-    const RigidPriorCost cost(new RigidPriorResidual{anchor, pr});
-    Eigen::Matrix<double, 6, 6, Eigen::RowMajor> Jp;
-    Eigen::Matrix<double, 6, 1> r;
-    const double* params[1] = {zero.data()};
-    double* jac[1] = {Jp.data()};
-    cost.Evaluate(params, r.data(), jac);
-    H.block<6, 6>(at, at) += Jp.transpose() * Jp;
-  };
-  add_prior(iy, out.T_world_base, prior.T_world_base);
-  if (o.solve_mount) add_prior(ix, out.T_flange_body, prior.T_flange_body);
-
   sum.rms_px = sum.readings > 0 ? std::sqrt(ss_all / sum.readings) * o.sigma_px : 0.0;
   sum.chi2_per_dof = 2.0 * cs.final_cost / std::max(sum.readings, 1);
 
-  const Eigen::LLT<Eigen::MatrixXd> llt(H);
+  const Eigen::LLT<Eigen::MatrixXd> llt(info.H);
   out.covariance.setZero();
   if (llt.info() == Eigen::Success)
     out.covariance.topLeftCorner(m, m) = llt.solve(Eigen::MatrixXd::Identity(m, m));
@@ -425,16 +461,7 @@ Result<LedSurveyResult> resurvey_leds(const Sensor& s, const std::vector<LedSurv
   } else if (!out.covariance.allFinite()) {
     sum.message = "the information matrix is singular: the covariance is not finite";
   } else if (sum.leds_kept_prior > 0) {
-    std::string names;
-    for (std::size_t j = 0; j < n; ++j)
-      if (!out.leds[j].resurveyed)
-        names += sfmt("%s%zu (%d poses, %d readings)", names.empty() ? "" : ", ", j,
-                      out.leds[j].poses_seen, out.leds[j].readings);
-    sum.message = sfmt(
-                      "%d LEDs kept their prior (seen from fewer than %d poses or by fewer than 3 "
-                      "readings): ",
-                      sum.leds_kept_prior, o.min_poses_per_led) +
-                  names;
+    sum.message = kept_prior_message(out.leds, o.min_poses_per_led);
   } else if (!(sum.rms_px <= o.max_rms_ratio * o.sigma_px)) {
     sum.message = sfmt(
         "the reading RMS is %.3f px, above %g x sigma_px = %.3f px: the model "

@@ -15,8 +15,9 @@
 // see (an X-Y-Z-yaw stage leaves the shift of X and Y together along the yaw
 // axis to them). Y's prior weighs on the gauge too (a world shift or tilt
 // moves Y): give it a sigma well above Y's expected error, so that the LEDs'
-// priors, not Y's nominal, set the world frame. Solved by Ceres (Levenberg–Marquardt, automatic
-// derivatives), Y and X in exponential coordinates about their priors.
+// priors, not Y's nominal, set the world frame. Solved by Ceres
+// (Levenberg–Marquardt, automatic derivatives, the LEDs eliminated by a
+// Schur complement), Y and X in exponential coordinates about their priors.
 //
 // Covariance: with the KNOWN noise, not rescaled by the residuals: (J^T J)^-1
 // of the whitened residuals (readings and priors) at the solution. The
