@@ -5,7 +5,9 @@
 #    (protocol.faults.ROW, labels protocol and nightly);
 #  - test_nightly_regression.cpp: procedures/nightly-regression.yaml through
 #    `ypsrig run` (protocol.nightly_regression, labels protocol and nightly);
-#    its JUnit, record and journal land in ${CMAKE_BINARY_DIR}/nightly/.
+#    its JUnit, record and journal land in ${CMAKE_BINARY_DIR}/nightly/;
+#  - test_track_latency.cpp: the track step's latency through the real
+#    capture drivers (protocol.track_latency, labels protocol and nightly).
 # Like tests/usb they run under umockdev-wrapper and report SKIPPED (77)
 # without umockdev, never passed.
 set(YPSRIG_PROTOCOL_SKIP_CODE 77)
@@ -23,7 +25,8 @@ set(YPSRIG_NIGHTLY_DIR ${CMAKE_BINARY_DIR}/nightly)
 
 if(YPSRIG_USB_EMULATION AND UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
   add_executable(test_protocol ${PROJECT_SOURCE_DIR}/tests/usb/usb_test_main.cpp
-                               test_fault_matrix.cpp test_nightly_regression.cpp)
+                               test_fault_matrix.cpp test_nightly_regression.cpp
+                               test_track_latency.cpp)
   target_include_directories(test_protocol PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   # ypsrig_usb_testbed is defined by tests/usb (configured after this folder).
   target_link_libraries(test_protocol PRIVATE ypsrig_usb_testbed ypsrig::rig GTest::gtest
@@ -52,6 +55,13 @@ if(YPSRIG_USB_EMULATION AND UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
     LABELS "protocol;nightly" SKIP_RETURN_CODE ${YPSRIG_PROTOCOL_SKIP_CODE} TIMEOUT 90
     RESOURCE_LOCK ypsrig_protocol
     ENVIRONMENT_MODIFICATION "${YPSRIG_UMOCKDEV_SANITIZER_ENV}")
+  add_test(NAME protocol.track_latency
+           COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:test_protocol>
+                   --gtest_filter=TrackLatency.*)
+  set_tests_properties(protocol.track_latency PROPERTIES
+    LABELS "protocol;nightly" SKIP_RETURN_CODE ${YPSRIG_PROTOCOL_SKIP_CODE} TIMEOUT 60
+    RESOURCE_LOCK ypsrig_protocol
+    ENVIRONMENT_MODIFICATION "${YPSRIG_UMOCKDEV_SANITIZER_ENV}")
   add_test(NAME protocol.nightly_regression
            COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:test_protocol>
                    --gtest_filter=NightlyRegression.*)
@@ -63,7 +73,7 @@ else()
   foreach(name ${YPSRIG_FAULT_ROWS})
     list(APPEND YPSRIG_PROTOCOL_TESTS faults.${name})
   endforeach()
-  foreach(name ${YPSRIG_PROTOCOL_TESTS} nightly_regression)
+  foreach(name ${YPSRIG_PROTOCOL_TESTS} nightly_regression track_latency)
     add_test(NAME protocol.${name}
              COMMAND sh -c "echo 'umockdev (umockdev-wrapper, libumockdev-dev) missing or YPSRIG_USB_EMULATION off: SKIPPED'; exit ${YPSRIG_PROTOCOL_SKIP_CODE}")
     set_tests_properties(protocol.${name} PROPERTIES

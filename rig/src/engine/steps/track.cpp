@@ -88,6 +88,12 @@ Result<std::vector<double>> HardwareExecutor::track(StepContext& ctx,
                               t.flash_rate_hz, kMaxTrackFlashes));
   solver::TrackerOptions to;
   to.sigma_y_mm = solver::PoseOptions{}.sigma_y_mm;
+  // A stage's path starts from rest: the filter's defaults allow a sensor
+  // carried by hand (50 mm, 1 m/s), whose first prediction at a 50 Hz rate
+  // already exceeds the 50 mm loss threshold. A stage moves at most a few
+  // 100 mm/s and its window's motion stays within millimetres.
+  to.init_sigma_position_mm = 10;
+  to.init_sigma_velocity_mm_s = 300;
   auto tracker = solver::ScaatTracker::create(model_.sensor, model_.leds_world_mm, to);
   if (!tracker) return refuse(tracker.error().message);
 
