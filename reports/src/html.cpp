@@ -146,7 +146,9 @@ std::string to_html(const Record& r) {
   const auto s = solved_samples(r);
   o << "<h2>Plots</h2><div class=\"plots\">" << plot_error_per_pose(s, point_limit)
     << plot_xy_vectors(s) << plot_depth_bands(r, s) << plot_histogram(s) << plot_fov(r, s)
-    << plot_residuals(r) << "</div>\n";
+    << plot_residuals(r);
+  for (const auto& p : r.phases) o << plot_track_errors(p) << plot_track_path(p);
+  o << "</div>\n";
   // The conformity details after the plots: the first screen keeps verdict,
   // measurements and plots.
   write_budget_table(o, r);

@@ -66,6 +66,11 @@ std::string plot_depth_bands(const Record& r, const std::vector<Sample>& s);
 std::string plot_histogram(const std::vector<Sample>& s);
 std::string plot_fov(const Record& r, const std::vector<Sample>& s);
 std::string plot_residuals(const Record& r);
+// A track step's flashes: position and attitude error over time (with the
+// errors' limits when the step has them), and the true and tracked paths in
+// x-y. "" for a phase without flashes.
+std::string plot_track_errors(const Phase& p);
+std::string plot_track_path(const Phase& p);
 
 struct Band {
   double lo = 0, hi = 0, mean = 0, max = 0;

@@ -381,4 +381,60 @@ std::string plot_residuals(const Record& r) {
   return p.render();
 }
 
+std::string plot_track_errors(const Phase& ph) {
+  if (ph.track.empty()) return "";
+  double t1 = 0, emax = 0, amax = 0, limit = 0;
+  for (const auto& f : ph.track) {
+    t1 = std::max(t1, f.t_s);
+    if (std::isfinite(f.position_error_mm)) emax = std::max(emax, f.position_error_mm);
+    if (std::isfinite(f.attitude_error_deg)) amax = std::max(amax, f.attitude_error_deg);
+  }
+  for (const auto& m : ph.measurements)
+    if (m.name == "dynamic_position_error_mm" && m.limits.max) limit = *m.limits.max;
+  emax = std::max(emax, limit);
+  // Attitude drawn on the position axis, scaled so both fill the plot.
+  const double k = amax > 0 ? emax / amax : 1.0;
+  Plot p(ph.name + ": error over time", "t (s, from the path's start)",
+         "|position error| (mm)", 0, t1, 0, emax);
+  if (limit > 0) {
+    p.add(line(p.X(0), p.Y(limit), p.X(t1), p.Y(limit), "limit"));
+    p.legend("limit", "RMS limit " + num(limit) + " mm");
+  }
+  p.legend("pt", "position");
+  p.legend("vec", "attitude (deg) x " + fmt(k, "%.3g"));
+  std::string pos = "<polyline class=\"series\" points=\"";
+  std::string att = "<polyline class=\"vec\" fill=\"none\" points=\"";
+  for (const auto& f : ph.track) {
+    if (!std::isfinite(f.position_error_mm)) continue;
+    pos += px(p.X(f.t_s)) + "," + px(p.Y(f.position_error_mm)) + " ";
+    if (std::isfinite(f.attitude_error_deg))
+      att += px(p.X(f.t_s)) + "," + px(p.Y(k * f.attitude_error_deg)) + " ";
+  }
+  p.add(att + "\"/>");
+  p.add(pos + "\"/>");
+  return p.render();
+}
+
+std::string plot_track_path(const Phase& ph) {
+  if (ph.track.empty()) return "";
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  for (const auto& f : ph.track) {
+    x0 = std::min(x0, f.true_x), x1 = std::max(x1, f.true_x);
+    y0 = std::min(y0, f.true_y), y1 = std::max(y1, f.true_y);
+  }
+  Plot p(ph.name + ": path (world x-y)", "x (mm)", "y (mm)", x0, x1, y0, y1, true);
+  p.legend("limit", "truth");
+  p.legend("pt", "tracked");
+  std::string truth = "<polyline class=\"limit\" fill=\"none\" points=\"";
+  for (const auto& f : ph.track) truth += px(p.X(f.true_x)) + "," + px(p.Y(f.true_y)) + " ";
+  p.add(truth + "\"/>");
+  // Every flash's estimate as a dot would be thousands; every k-th keeps the file small.
+  const std::size_t step = std::max<std::size_t>(1, ph.track.size() / 400);
+  for (std::size_t i = 0; i < ph.track.size(); i += step) {
+    const auto& f = ph.track[i];
+    if (std::isfinite(f.x) && std::isfinite(f.y)) p.add(circle(p.X(f.x), p.Y(f.y), 1.2, "pt"));
+  }
+  return p.render();
+}
+
 }  // namespace ypsrig::reports::html

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <openssl/evp.h>
 
+#include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
 #include "ypsrig/rig/journal/run_models.hpp"
 #include "ypsrig/rig/procedure/loader.hpp"
@@ -342,6 +343,34 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
       p.poses.push_back(std::move(q));
     }
     r.phases.push_back(std::move(p));
+  }
+  // A track step's per-flash file belongs to its phase; its samples are read
+  // when the file is still the one recorded (sha1_if_unchanged gave a hash).
+  for (auto& a : r.attachments) {
+    if (!a.name.ends_with(".track.csv")) continue;
+    for (auto& p : r.phases) {
+      if (a.name != p.name + "-" + std::to_string(p.attempt) + ".track.csv") continue;
+      a.step = p.name;
+      a.attempt = p.attempt;
+      if (a.sha1.empty()) break;
+      try {
+        const auto t = CsvTable::read_file(
+            a.path, {"t_s", "x", "y", "true_x", "true_y", "position_error_mm",
+                     "attitude_error_deg", "latency_ms"});
+        for (std::size_t i = 0; i < t.rows(); ++i)
+          p.track.push_back({t.number(i, "t_s"), t.number(i, "x", true), t.number(i, "y", true),
+                             t.number(i, "true_x", true), t.number(i, "true_y", true),
+                             t.number(i, "position_error_mm", true),
+                             t.number(i, "attitude_error_deg", true),
+                             t.number(i, "latency_ms", true)});
+      } catch (const ConfigError& e) {
+        r.log_records.push_back({reports::LogLevel::kWarning, "ypsrig.report",
+                                 "the track file does not read back: " + std::string(e.what()),
+                                 r.end_time_millis});
+        p.track.clear();
+      }
+      break;
+    }
   }
   // Steps of the procedure the finished run never reached: skipped.
   if (r.outcome != reports::Outcome::kRunning)

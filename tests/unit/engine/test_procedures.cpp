@@ -224,8 +224,11 @@ TEST_F(Procedures, DynamicPassesAndFailsAUnitWithSkewedTimestamps) {
   };
   EXPECT_NEAR(value(rec, "timestamp_offset_ms"), 0.0, kOffsetToleranceMs);
   // The per-flash file is attached and has one row per flash.
-  EXPECT_TRUE(rec["ypsrig"]["attachments"].contains("lissajous-1.track.csv"))
-      << rec["ypsrig"]["attachments"].dump();
+  bool attached = false;
+  for (const auto& p : rec["phases"])
+    if (p["name"] == "lissajous")
+      attached = p["attachments"].contains("lissajous-1.track.csv");
+  EXPECT_TRUE(attached) << "the per-flash file is the track phase's attachment";
   std::ifstream csv(dir_ / "out" / "lissajous-1.track.csv");
   std::string line;
   int rows = -1;

@@ -89,6 +89,15 @@ struct PoseSample {
 // attempt 2, as OpenHTF repeats phase records). A step of the procedure that
 // never ran (the run ended before it) is a Phase with outcome kSkip,
 // attempt 0 and no times.
+// One flash of a track step (its attached `<step>-<attempt>.track.csv`):
+// world frame, mm, degrees, ms; NaN where the filter had no estimate.
+struct TrackSample {
+  double t_s = 0;
+  double x = 0, y = 0;            // tracked sensor origin
+  double true_x = 0, true_y = 0;  // the stage's truth at the flash
+  double position_error_mm = 0, attitude_error_deg = 0, latency_ms = 0;
+};
+
 struct Phase {
   std::string name;
   std::string kind;   // "measure", "home", "prompt", "group", ...
@@ -106,6 +115,10 @@ struct Phase {
   std::int64_t duration_ns() const { return end_ns > start_ns ? end_ns - start_ns : 0; }
   std::vector<Measurement> measurements;
   std::vector<PoseSample> poses;
+  // A track step's flashes, when its per-flash file is still there and
+  // unchanged (read for the HTML report; not in the JSON record, which names
+  // the file among the attachments).
+  std::vector<TrackSample> track;
 };
 
 // ASTM E2919-style statistics of a phase's solved poses against their
