@@ -2,9 +2,12 @@
 # LEDs flash one per exposure; the SCAAT filter's pose after every flash is
 # compared with the stage's truth at that flash's mid-exposure time
 # (procedures/README.md, "track"). A calibration first (with X and Y
-# estimated jointly, as in nightly-regression.yaml; nothing is written), so
+# estimated jointly, as in nightly-regression.yaml; written to
+# OUT/calibration.yaml), so
 # that the sensor model and the truth Y · K(q) · X are the rig's, not the
-# drawing's.
+# drawing's. OUT/lissajous-1.track.csv holds every flash; its first columns
+# replay offline: ypsrig track --calibration OUT/calibration.yaml
+#   --leds fixtures/rigs/sim-ceiling-leds.csv --observations OUT/lissajous-1.track.csv
 procedure: yps-dynamic
 version: 1
 description: Calibration, then dynamic position and attitude errors and latency on a Lissajous path.
@@ -18,6 +21,7 @@ setup:
       name: calibration
       poses: {grid: {x: [-150, 150], y: [0], z: [0, 90, 180], yaw_deg: [-120, 0, 120]}}
       model: physical
+      output: calibration.yaml   # OUT/calibration.yaml: `ypsrig track` can replay the flashes
       limits:
         calibration_rms_px: {max: 0.5}
 

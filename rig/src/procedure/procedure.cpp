@@ -89,7 +89,7 @@ constexpr std::array<MetricInfo, kMetricCount> kCatalogue = {{
     {Metric::kLatency, "latency_ms", "ms", Statistic::kP95, kInTrack,
      "time from a flash's mid-exposure to its pose being available"},
     {Metric::kTrackRejected, "track_rejected_flashes", "1", Statistic::kMax, kInTrack,
-     "flashes the filter did not use: gated as outliers, coasted, lost or bad input"},
+     "flashes the filter did not use: acquiring, gated as outliers, coasted, lost, bad input"},
     {Metric::kTimestampOffset, "timestamp_offset_ms", "ms", Statistic::kMean, kInTrack,
      "how late the flashes' timestamps are against the stage's clock: the least-squares fit of "
      "the dynamic errors to -offset x the true velocity (linear and angular)"},

@@ -206,6 +206,8 @@ TEST_F(Procedures, ATiltedUnitFailsAcceptanceOnAccuracy) {
 // (measured: -0.12 ms on the sim rig, 1.88 ms with the skew; the fit's
 // spread on this path is ~0.1 ms).
 constexpr double kOffsetToleranceMs = 0.4;
+// The run's poses against `ypsrig track` replaying its flashes after 1 s.
+constexpr double kReplayToleranceMm = 0.1;
 
 TEST_F(Procedures, DynamicPassesAndFailsAUnitWithSkewedTimestamps) {
   auto r = run("dynamic.yaml", kSim);
@@ -234,6 +236,40 @@ TEST_F(Procedures, DynamicPassesAndFailsAUnitWithSkewedTimestamps) {
   int rows = -1;
   while (std::getline(csv, line)) ++rows;
   EXPECT_GT(rows, 500) << "10.5 s at 50 flashes/s";
+  // Its first columns replay offline through `ypsrig track` with the run's
+  // calibration: the same poses once both filters have settled (they start
+  // from different priors; measured 0.013 mm apart after 1 s).
+  const fs::path replay = dir_ / "replay.csv";
+  const auto tr = ypsrig_exec("track --calibration " + (dir_ / "out" / "calibration.yaml").string() +
+                              " --leds " + kSourceDir + "/fixtures/rigs/sim-ceiling-leds.csv" +
+                              " --observations " + (dir_ / "out" / "lissajous-1.track.csv").string() +
+                              " -o " + replay.string());
+  ASSERT_EQ(tr.code, 0) << tr.output;
+  {
+    std::ifstream a(dir_ / "out" / "lissajous-1.track.csv"), b(replay);
+    std::string la, lb;
+    std::getline(a, la);
+    std::getline(b, lb);
+    auto fields = [](const std::string& l) {
+      std::vector<std::string> f;
+      std::stringstream ss(l);
+      for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
+      return f;
+    };
+    // run: t_s,led,u1,u2,u3,x,y,z,...; replay: t_s,x,y,z,...
+    double worst = 0;
+    int compared = 0;
+    while (std::getline(a, la) && std::getline(b, lb)) {
+      const auto fa = fields(la), fb = fields(lb);
+      if (std::stod(fa[0]) < 1.0 || fa[5] == "nan" || fb[1] == "nan") continue;
+      double d2 = 0;
+      for (int k = 0; k < 3; ++k) d2 += std::pow(std::stod(fa[5 + k]) - std::stod(fb[1 + k]), 2);
+      worst = std::max(worst, std::sqrt(d2));
+      ++compared;
+    }
+    EXPECT_GT(compared, 400);
+    EXPECT_LT(worst, kReplayToleranceMm);
+  }
 
   const std::string skewed = sim_variant("skewed.yaml", "master_clock_hz: 2.0e6}",
                                          "master_clock_hz: 2.0e6, timestamp_skew_ms: 2}");

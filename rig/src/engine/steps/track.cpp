@@ -241,7 +241,11 @@ Result<std::vector<double>> HardwareExecutor::track(StepContext& ctx,
     }
     const solver::PoseReport rep = solver::report_pose(up.T_world_body);
     auto num = [&](double v) { return csv_number(est ? v : kNaN); };
-    csv << csv_number(f.t_s) << "," << (led ? std::to_string(*led) : std::string("nan"));
+    // The LED by its name in the rig (the LED file's `led` column), so the
+    // file's first columns are `ypsrig track` observations.
+    const auto& names = dev_.leds.led_names();
+    csv << csv_number(f.t_s) << ","
+        << (!led ? std::string("nan") : *led < names.size() ? names[*led] : std::to_string(*led));
     for (std::size_t u = 0; u < units; ++u)
       csv << "," << csv_number(shot && u < shot->peaks.size() &&
                                        shot->peaks[u].status == solver::PeakStatus::kOk
