@@ -271,6 +271,14 @@ TEST_F(Procedures, DynamicPassesAndFailsAUnitWithSkewedTimestamps) {
     EXPECT_LT(worst, kReplayToleranceMm);
   }
 
+  // The JUnit carries the track step's measurements.
+  const auto junit = ypsrig_exec("report 1 --db " + (dir_ / "out" / "journal.db").string() +
+                                 " --format junit -o " + (dir_ / "junit.xml").string());
+  ASSERT_EQ(junit.code, 0) << junit.output;
+  const std::string xml = slurp((dir_ / "junit.xml").string());
+  for (const char* m : {"dynamic_position_error_mm", "latency_ms", "timestamp_offset_ms"})
+    EXPECT_NE(xml.find(m), std::string::npos) << m;
+
   const std::string skewed = sim_variant("skewed.yaml", "master_clock_hz: 2.0e6}",
                                          "master_clock_hz: 2.0e6, timestamp_skew_ms: 2}");
   fs::remove_all(dir_ / "out");

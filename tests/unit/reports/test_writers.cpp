@@ -5,6 +5,7 @@
 #include <regex>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <nlohmann/json.hpp>
 
@@ -244,6 +245,36 @@ TEST_F(Writers, HtmlExplainsItsPlotsAndListsEveryFailingStep) {
   EXPECT_NE(html.find("Duration, wall time"), std::string::npos);
   EXPECT_NE(html.find("Steps, station time"), std::string::npos);
   EXPECT_NE(html.find("<th>Station time (s)</th>"), std::string::npos);
+}
+
+// A track phase's flashes become two plots: the errors over time (against
+// its RMS limit) and the true and tracked paths; a record without flashes
+// has neither (the six plots above).
+TEST_F(Writers, HtmlPlotsATrackPhasesFlashes) {
+  Record rec = sample_record(Kind::kPassing);
+  Phase tr;
+  tr.name = "lissajous";
+  tr.kind = "track";
+  tr.outcome = Outcome::kPass;
+  Measurement m;
+  m.name = "dynamic_position_error_mm";
+  m.limits.max = 1.5;
+  m.measured_value = 0.9;
+  m.outcome = Outcome::kPass;
+  tr.measurements.push_back(m);
+  for (int i = 0; i < 200; ++i) {
+    const double t = 0.02 * i;
+    tr.track.push_back({t, 100 * std::sin(t) + 0.5, 80 * std::sin(1.5 * t), 100 * std::sin(t),
+                        80 * std::sin(1.5 * t), 0.5 + 0.1 * std::cos(7 * t), 0.03, 9.9});
+  }
+  const std::size_t before = occurrences(to_html(rec), "<svg");
+  rec.phases.push_back(tr);
+  const std::string html = to_html(rec);
+  EXPECT_EQ(occurrences(html, "<svg"), before + 2);
+  EXPECT_NE(html.find(">lissajous: error over time</text>"), std::string::npos);
+  EXPECT_NE(html.find(">lissajous: path (world x-y)</text>"), std::string::npos);
+  EXPECT_NE(html.find(">RMS limit 1.5 mm</text>"), std::string::npos);
+  EXPECT_NE(html.find(">tracked</text>"), std::string::npos);
 }
 
 TEST_F(Writers, EveryFormatRendersTheSameBytesTwice) {
