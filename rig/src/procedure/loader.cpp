@@ -581,7 +581,7 @@ Step parse_step(const YamlNode& n, Context& ctx, const std::string& default_name
     c.measurements = parse_limits(b.at("limits"), kInCheck, "check");
     s.body = std::move(c);
   } else if (kind == "track") {
-    b.expect_keys({"name", "path", "flash_rate_hz", "settle_s", "limits"});
+    b.expect_keys({"name", "path", "flash_rate_hz", "settle_s", "filter", "limits"});
     take_inner_name(b, s.name, n);
     TrackStep t;
     t.path = parse_track_path(b.at("path"));
@@ -589,6 +589,26 @@ Step parse_step(const YamlNode& n, Context& ctx, const std::string& default_name
                                "a flash rate in Hz from 1 to 10000");
     t.settle_s = in_range(b, "settle_s", t.settle_s, 0, kMaxTrackSeconds,
                           "a settle time in s from 0 to 600");
+    if (auto f = b.find("filter")) {
+      f->expect_keys({"motion", "q_accel_mm2_s3", "q_jerk_mm2_s5", "q_angular_rad2_s3",
+                      "gate_probability", "refine_leds"});
+      if (auto m = f->find("motion")) {
+        const std::string v = m->as_string();
+        if (v != "ca" && v != "cv")
+          m->fail("'ca' (constant acceleration) or 'cv' (constant velocity)");
+        t.filter.constant_velocity = v == "cv";
+      }
+      auto density = [&](const char* key, std::optional<double>& into) {
+        if (f->has(key)) into = in_range(*f, key, 0, 1e-12, 1e12, "a noise density from 1e-12 to 1e12");
+      };
+      density("q_accel_mm2_s3", t.filter.q_accel_mm2_s3);
+      density("q_jerk_mm2_s5", t.filter.q_jerk_mm2_s5);
+      density("q_angular_rad2_s3", t.filter.q_angular_rad2_s3);
+      if (f->has("gate_probability"))
+        t.filter.gate_probability = in_range(*f, "gate_probability", 0, 0.5, 1 - 1e-12,
+                                             "a probability in [0.5, 1)");
+      if (auto r = f->find("refine_leds")) t.filter.refine_leds = r->as_bool();
+    }
     t.measurements = parse_limits(b.at("limits"), kInTrack, "track");
     s.body = std::move(t);
   } else if (kind == "prompt") {

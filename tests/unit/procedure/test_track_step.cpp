@@ -45,6 +45,29 @@ TEST(TrackStep, ParsesALissajousPathWithItsDefaults) {
   EXPECT_STREQ(r.procedure.main.at(0).kind(), "track");
 }
 
+TEST(TrackStep, FilterSettingsAreOptionalAndChecked) {
+  auto r = parse(track("{line: {from: {x: 0}, to: {x: 100}}}",
+                       "      filter: {motion: cv, q_accel_mm2_s3: 5000, q_angular_rad2_s3: 0.02,\n"
+                       "               gate_probability: 0.999, refine_leds: true}\n"));
+  ASSERT_TRUE(r.errors.empty()) << r.errors.front().what();
+  const TrackFilter& f = only_track(r).filter;
+  EXPECT_EQ(f.constant_velocity, std::optional<bool>(true));
+  EXPECT_EQ(f.q_accel_mm2_s3, std::optional<double>(5000));
+  EXPECT_FALSE(f.q_jerk_mm2_s5) << "not given: the step's default";
+  EXPECT_EQ(f.q_angular_rad2_s3, std::optional<double>(0.02));
+  EXPECT_EQ(f.gate_probability, std::optional<double>(0.999));
+  EXPECT_TRUE(f.refine_leds);
+  r = parse(track("{line: {from: {x: 0}, to: {x: 100}}}", "      filter: {motion: kalman}\n"));
+  ASSERT_FALSE(r.errors.empty());
+  EXPECT_EQ(r.errors[0].where().line, 7);
+  EXPECT_NE(std::string(r.errors[0].what()).find("'ca' (constant acceleration) or 'cv'"),
+            std::string::npos)
+      << r.errors[0].what();
+  r = parse(track("{line: {from: {x: 0}, to: {x: 100}}}", "      filter: {gate_probability: 1}\n"));
+  ASSERT_FALSE(r.errors.empty());
+  EXPECT_NE(std::string(r.errors[0].what()).find("a probability in [0.5, 1)"), std::string::npos);
+}
+
 TEST(TrackStep, ErrorsNameTheLineAndColumn) {
   // Two path kinds at once.
   auto r = parse(track("{line: {from: {x: 0}, to: {x: 10}}, arc: {center: [0, 0]}}"));

@@ -94,6 +94,15 @@ Result<std::vector<double>> HardwareExecutor::track(StepContext& ctx,
   // 100 mm/s and its window's motion stays within millimetres.
   to.init_sigma_position_mm = 10;
   to.init_sigma_velocity_mm_s = 300;
+  const procedure::TrackFilter& tf = t.filter;
+  if (tf.constant_velocity)
+    to.motion = *tf.constant_velocity ? solver::MotionModel::kConstantVelocity
+                                      : solver::MotionModel::kConstantAcceleration;
+  if (tf.q_accel_mm2_s3) to.q_accel_mm2_s3 = *tf.q_accel_mm2_s3;
+  if (tf.q_jerk_mm2_s5) to.q_jerk_mm2_s5 = *tf.q_jerk_mm2_s5;
+  if (tf.q_angular_rad2_s3) to.q_angular_rad2_s3 = *tf.q_angular_rad2_s3;
+  if (tf.gate_probability) to.gate_probability = *tf.gate_probability;
+  to.refine_leds = tf.refine_leds;
   auto tracker = solver::ScaatTracker::create(model_.sensor, model_.leds_world_mm, to);
   if (!tracker) return refuse(tracker.error().message);
 

@@ -219,8 +219,16 @@ struct TrackPath {
   double ramp_s = 0.5;
   SourceLocation where;
 };
+// The filter's settings a track step may change (solver::TrackerOptions;
+// unset = the step's defaults).
+struct TrackFilter {
+  std::optional<bool> constant_velocity;  // `motion: cv` (default ca, constant acceleration)
+  std::optional<double> q_accel_mm2_s3, q_jerk_mm2_s5, q_angular_rad2_s3, gate_probability;
+  bool refine_leds = false;
+};
 struct TrackStep {
   TrackPath path;
+  TrackFilter filter;
   double flash_rate_hz = 100;
   // Errors are taken from this time after the path's start (the filter
   // acquires and converges first).
