@@ -10,6 +10,7 @@
 #include <memory>
 
 #include "ceres_options.hpp"
+#include "rigid_ceres.hpp"
 #include "readings.hpp"
 #include "sfmt.hpp"
 
@@ -20,19 +21,9 @@ namespace {
 using detail::seen;
 using detail::sfmt;
 
-template <class T>
-using M3 = Eigen::Matrix<T, 3, 3>;
-template <class T>
-using V3 = Eigen::Matrix<T, 3, 1>;
-
-// T0 · [Exp(omega), dt] from p = [omega, dt] (as registration.cpp).
-template <class T>
-void exp_about(const Rigid& T0, const T* p, M3<T>& R, V3<T>& t) {
-  M3<T> dR;
-  ceres::AngleAxisToRotationMatrix(p, dR.data());  // column-major, as Eigen's default
-  R = T0.R.cast<T>() * dR;
-  t = T0.t.cast<T>() + V3<T>(p[3], p[4], p[5]);
-}
+using detail::exp_about;
+using detail::M3;
+using detail::V3;
 
 // A unit's projection in templated form: the physical model's frame is
 // computed once in double (only the point carries derivatives); the other
@@ -153,7 +144,7 @@ struct LedPriorResidual {
   }
 };
 
-LedSurveyTermination from_ceres(ceres::TerminationType t) {
+LedSurveyTermination survey_termination(ceres::TerminationType t) {
   switch (t) {
     case ceres::CONVERGENCE:
     case ceres::USER_SUCCESS:
@@ -407,7 +398,7 @@ Result<LedSurveyResult> resurvey_leds(const Sensor& s, const std::vector<LedSurv
   }
   ceres::Solver::Summary cs;
   ceres::Solve(so, &problem, &cs);
-  sum.termination = from_ceres(cs.termination_type);
+  sum.termination = survey_termination(cs.termination_type);
   sum.iterations = cs.num_successful_steps + cs.num_unsuccessful_steps;
   sum.initial_cost = cs.initial_cost;
   sum.final_cost = cs.final_cost;

@@ -11,6 +11,7 @@
 #include <memory>
 
 #include "ceres_options.hpp"
+#include "rigid_ceres.hpp"
 #include "sfmt.hpp"
 
 namespace ypsrig::solver {
@@ -19,19 +20,9 @@ namespace {
 
 using detail::sfmt;
 
-template <class T>
-using M3 = Eigen::Matrix<T, 3, 3>;
-template <class T>
-using V3 = Eigen::Matrix<T, 3, 1>;
-
-// T0 · [Exp(omega), dt] (right rotation, additive translation) from p = [omega, dt].
-template <class T>
-void exp_about(const Rigid& T0, const T* p, M3<T>& R, V3<T>& t) {
-  M3<T> dR;
-  ceres::AngleAxisToRotationMatrix(p, dR.data());  // column-major, as Eigen's default
-  R = T0.R.cast<T>() * dR;
-  t = T0.t.cast<T>() + V3<T>(p[3], p[4], p[5]);
-}
+using detail::exp_about;
+using detail::M3;
+using detail::V3;
 
 // r = [L · Log(R_E), t_E], E = S^-1 · Y · K · X, with X and Y in exponential
 // coordinates about X0, Y0.

@@ -14,13 +14,13 @@ namespace {
 
 using namespace std::chrono_literals;
 
-struct Rig {
+struct ContourRig {
   SimClock clock{0.0};
   SimWorld world;
   SimStage stage{world};
   SimLedBank leds{world};
   SimCcdArray ccd{world};
-  explicit Rig(SimWorldConfig c = testing::test_world_config()) : world(std::move(c), clock) {
+  explicit ContourRig(SimWorldConfig c = testing::test_world_config()) : world(std::move(c), clock) {
     for (Device* d : std::initializer_list<Device*>{&stage, &leds, &ccd}) {
       EXPECT_TRUE(d->configure());
       EXPECT_TRUE(d->activate());
@@ -65,8 +65,8 @@ StageTrajectory ramped_line(const StagePose& start, double v, double T, double r
 // The encoder follows the knots (positions integrate the knot velocities,
 // as the path's own positions do here) and settles at the end.
 TEST(SimContour, FollowsTheKnotsAndSettlesAtTheEnd) {
-  Rig rig;
-  const StagePose start = Rig::kStart;
+  ContourRig rig;
+  const StagePose start = ContourRig::kStart;
   const auto path = ramped_line(start, 40, 2.0, 0.2);
   const auto started = rig.stage.follow(path);
   ASSERT_TRUE(started) << started.error().describe();
@@ -89,8 +89,8 @@ TEST(SimContour, FollowsTheKnotsAndSettlesAtTheEnd) {
 }
 
 TEST(SimContour, RefusesWhatTheDrivesCannotDoBeforeMoving) {
-  Rig rig;
-  const StagePose start = Rig::kStart;
+  ContourRig rig;
+  const StagePose start = ContourRig::kStart;
   const StagePose before = rig.stage.poll()->actual;
   const double vmax = testing::test_world_config().stage.dynamics[AxisKind::kX].max_velocity;
   // Faster than the axis: refused, naming the knot, the axis and the limit.
@@ -125,8 +125,8 @@ TEST(SimContour, RefusesWhatTheDrivesCannotDoBeforeMoving) {
 // mid-exposure and at the end, one still at each of those.
 TEST(SimContour, LinesInMotionAreDrawnAtMidExposureAndSmeared) {
   constexpr auto kIntegration = Microseconds(8000);
-  Rig moving, probe, still_mid, still_end;
-  const StagePose start = Rig::kStart;
+  ContourRig moving, probe, still_mid, still_end;
+  const StagePose start = ContourRig::kStart;
   const auto path = ramped_line(start, 45, 1.0, 0.2);
   const Nanoseconds cruise = 500ms;  // into the path, at 45 mm/s
   ASSERT_TRUE(moving.stage.follow(path));
@@ -146,7 +146,7 @@ TEST(SimContour, LinesInMotionAreDrawnAtMidExposureAndSmeared) {
   std::vector<solver::PeakResult> seen[3];
   const LineSet* sets[3] = {&*set, nullptr, nullptr};
   LineSet still_sets[2];
-  Rig* stills[2] = {&still_mid, &still_end};
+  ContourRig* stills[2] = {&still_mid, &still_end};
   const StagePose targets[2] = {at_mid, at_end};
   for (int i = 0; i < 2; ++i) {
     ASSERT_TRUE(stills[i]->stage.move_to(targets[i]));

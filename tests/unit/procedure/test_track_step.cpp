@@ -12,10 +12,10 @@
 namespace ypsrig::rig::procedure {
 namespace {
 
-constexpr const char* kHead = "procedure: t\nversion: 1\nmain:\n";
+constexpr const char* kTrackHead = "procedure: t\nversion: 1\nmain:\n";
 
 std::string track(const std::string& path, const std::string& extra = "") {
-  return std::string(kHead) + "  - track:\n      name: tr\n      path: " + path + "\n" + extra +
+  return std::string(kTrackHead) + "  - track:\n      name: tr\n      path: " + path + "\n" + extra +
          "      limits:\n        dynamic_position_error_mm: {max: 1}\n";
 }
 
@@ -85,7 +85,7 @@ TEST(TrackStep, ErrorsNameTheLineAndColumn) {
             std::string::npos)
       << r.errors[0].what();
   // A measurement that a track step does not produce.
-  r = parse(std::string(kHead) +
+  r = parse(std::string(kTrackHead) +
             "  - track:\n      path: {line: {from: {x: 0}, to: {x: 100}}}\n"
             "      limits:\n        point_error_mm: {max: 1}\n");
   ASSERT_FALSE(r.errors.empty());

@@ -23,12 +23,12 @@ constexpr double kSurveySigmaMm = 1.0;  // the "as surveyed" CSV's error per axi
 constexpr int kPoses = 60;
 
 // The sim rig's truth (fixtures/rigs/sim.yaml, world) and its drawing values.
-const Rigid kMount =
+const Rigid kSurveyMount =
     rigid_from_xyz_rpy(Vec3(0.35, -0.22, 85.40), {deg2rad(0.40), deg2rad(-0.03), deg2rad(0.05)});
-const Rigid kBase =
+const Rigid kSurveyBase =
     rigid_from_xyz_rpy(Vec3(2.50, -1.80, 0.60), {deg2rad(0.05), deg2rad(-0.02), deg2rad(0.01)});
-const Rigid kMount0 = rigid_from_xyz_rpy(Vec3(0, 0, 85), {0, 0, 0});
-const Rigid kBase0 = Rigid::identity();
+const Rigid kSurveyMount0 = rigid_from_xyz_rpy(Vec3(0, 0, 85), {0, 0, 0});
+const Rigid kSurveyBase0 = Rigid::identity();
 
 std::vector<Rigid> stage_poses(std::uint64_t seed, int n) {
   std::mt19937_64 rng(seed);
@@ -40,12 +40,12 @@ std::vector<Rigid> stage_poses(std::uint64_t seed, int n) {
 }
 
 // Readings of the true LEDs at Y K_i X by `truth`, noise sigma_px.
-std::vector<LedSurveyPose> readings(const Sensor& truth, const std::vector<Rigid>& K,
+std::vector<LedSurveyPose> survey_readings(const Sensor& truth, const std::vector<Rigid>& K,
                                     const std::vector<Vec3>& leds, double sigma_px,
                                     std::uint64_t seed) {
   std::vector<LedSurveyPose> out;
   for (std::size_t i = 0; i < K.size(); ++i) {
-    const Rigid T_body_world = (kBase * K[i] * kMount).inverse();
+    const Rigid T_body_world = (kSurveyBase * K[i] * kSurveyMount).inverse();
     std::vector<Vec3> body;
     for (const Vec3& p : leds) body.push_back(T_body_world.apply(p));
     LedSurveyPose pose{K[i], {}};
@@ -64,8 +64,8 @@ LedSurveyPrior survey(const std::vector<Vec3>& truth, double sigma_mm, std::uint
     p.leds_world_mm.push_back(t + sigma_mm * Vec3(n01(rng), n01(rng), n01(rng)));
     p.leds_sigma_mm.push_back(Vec3::Constant(sigma_mm > 0 ? sigma_mm : kSurveySigmaMm));
   }
-  p.T_world_base = {kBase0, 0.01, 5.0};
-  p.T_flange_body = {kMount0, 0.01, 5.0};
+  p.T_world_base = {kSurveyBase0, 0.01, 5.0};
+  p.T_flange_body = {kSurveyMount0, 0.01, 5.0};
   return p;
 }
 
@@ -106,7 +106,7 @@ struct Scenario {
   LedSurveyPrior prior;
 
   Scenario(std::uint64_t seed, int n_poses, double noise_px, double survey_sigma_mm) {
-    poses = readings(golden, stage_poses(seed, n_poses), truth, noise_px, seed);
+    poses = survey_readings(golden, stage_poses(seed, n_poses), truth, noise_px, seed);
     prior = survey(truth, survey_sigma_mm, 100 + seed);
   }
 };
@@ -169,8 +169,8 @@ TEST(LedSurvey, ReSurveyIsCloserToTheTruthThanTheSurvey) {
 // bounds it, 1e4 below the noisy fit's shape error. With the default 5 mm prior instead, Y's 3 mm
 // offset tilts the world frame about the LEDs by 2e-5 rad (0.03 mm at the grid's corners, 0.04 mm
 // at the sensor): the priors' optimum, not the truth.
-constexpr double kExactMm = 1e-5;
-constexpr double kExactRad = 1e-8;  // kExactMm at the 2 m LED distance, with margin
+constexpr double kSurveyExactMm = 1e-5;
+constexpr double kSurveyExactRad = 1e-8;  // kSurveyExactMm at the 2 m LED distance, with margin
 
 TEST(LedSurvey, NoiseFreeReadingsAndAnExactSurveyRecoverTheTruth) {
   Scenario sc(4, 40, 0.0, 0.0);
@@ -183,15 +183,15 @@ TEST(LedSurvey, NoiseFreeReadingsAndAnExactSurveyRecoverTheTruth) {
   for (std::size_t j = 0; j < sc.truth.size(); ++j)
     worst = std::max(worst, (r->leds[j].p_world_mm - sc.truth[j]).norm());
   std::printf("noise-free: worst LED error %.2e mm, %d it\n", worst, r->summary.iterations);
-  EXPECT_LT(worst, kExactMm);
+  EXPECT_LT(worst, kSurveyExactMm);
   // X and Y trade along the yaw axis (the priors split it), but every body
   // pose Y K X is the truth.
   for (const auto& p : sc.poses) {
     const Rigid fit = r->T_world_base * p.T_base_flange * r->T_flange_body;
-    const Rigid truth = kBase * p.T_base_flange * kMount;
-    EXPECT_LT((fit.t - truth.t).norm(), kExactMm);
+    const Rigid truth = kSurveyBase * p.T_base_flange * kSurveyMount;
+    EXPECT_LT((fit.t - truth.t).norm(), kSurveyExactMm);
     // Through the quaternion: acos of the trace has a 2e-8 rad floor.
-    EXPECT_LT(Eigen::AngleAxisd(fit.R.transpose() * truth.R).angle(), kExactRad);
+    EXPECT_LT(Eigen::AngleAxisd(fit.R.transpose() * truth.R).angle(), kSurveyExactRad);
   }
 }
 
@@ -202,7 +202,7 @@ TEST(LedSurvey, NoiseFreeReadingsAndAnExactSurveyRecoverTheTruth) {
 // draws decide the ratio: its sampling error is ~1/sqrt(2 · 30) = 13 %; 1.35
 // allows 2.5 of those either way. Measured: 1.04 (RMS error / RMS sigma) and
 // mean NEES 3.08 per LED (3 expected).
-constexpr int kTrials = 30;
+constexpr int kSurveyTrials = 30;
 constexpr double kSpreadFactor = 1.35;
 
 TEST(LedSurvey, CovarianceMatchesTheMonteCarloSpread) {
@@ -211,8 +211,8 @@ TEST(LedSurvey, CovarianceMatchesTheMonteCarloSpread) {
   const auto K = stage_poses(5, 40);
   double err2 = 0, var = 0, nees = 0;
   int n = 0;
-  for (int t = 0; t < kTrials; ++t) {
-    const auto poses = readings(golden, K, truth, kNoisePx, 5000 + std::uint64_t(t));
+  for (int t = 0; t < kSurveyTrials; ++t) {
+    const auto poses = survey_readings(golden, K, truth, kNoisePx, 5000 + std::uint64_t(t));
     const auto prior = survey(truth, kSurveySigmaMm, 7000 + std::uint64_t(t));
     const auto r = resurvey_leds(golden, poses, prior, {});
     ASSERT_TRUE(r) << r.error().describe();
@@ -280,7 +280,7 @@ TEST(LedSurvey, NoReadingsAtAllLeaveEverythingAtThePrior) {
   EXPECT_EQ(r->summary.leds_kept_prior, 25);
   EXPECT_EQ(r->summary.readings, 0);
   EXPECT_EQ(positions(*r), sc.prior.leds_world_mm);
-  EXPECT_TRUE(r->T_world_base.t.isApprox(kBase0.t));
+  EXPECT_TRUE(r->T_world_base.t.isApprox(kSurveyBase0.t));
   // Y and X keep their priors' covariance: sigma^2 on the diagonal.
   EXPECT_NEAR(r->base_covariance(0, 0), 1e-4, 1e-12);
   EXPECT_NEAR(r->mount_covariance(5, 5), 25.0, 1e-9);
@@ -288,14 +288,14 @@ TEST(LedSurvey, NoReadingsAtAllLeaveEverythingAtThePrior) {
 
 TEST(LedSurvey, AFixedMountIsHeldAtItsPrior) {
   Scenario sc(7, 40, kNoisePx, kSurveySigmaMm);
-  sc.prior.T_flange_body.nominal = kMount;
+  sc.prior.T_flange_body.nominal = kSurveyMount;
   LedSurveyOptions o;
   o.solve_mount = false;
   const auto r = resurvey_leds(sc.golden, sc.poses, sc.prior, o);
   ASSERT_TRUE(r) << r.error().describe();
   ASSERT_TRUE(r->summary.usable) << r->summary.message;
-  EXPECT_EQ(r->T_flange_body.t, kMount.t);
-  EXPECT_EQ(r->T_flange_body.R, kMount.R);
+  EXPECT_EQ(r->T_flange_body.t, kSurveyMount.t);
+  EXPECT_EQ(r->T_flange_body.R, kSurveyMount.R);
   EXPECT_TRUE(r->mount_covariance.isZero());
   EXPECT_TRUE(r->base_covariance.allFinite());
   EXPECT_GT(r->base_covariance.diagonal().minCoeff(), 0);
