@@ -384,7 +384,7 @@ solver::Sensor parse_sensor_ref(const YamlNode& n, const std::string& base_dir, 
 }
 
 WorldDescription parse_world(const YamlNode& n, const std::string& base_dir) {
-  n.expect_keys({"seed", "sensor_as_built", "mount", "base"});
+  n.expect_keys({"seed", "sensor_as_built", "mount", "base", "leds"});
   WorldDescription w;
   const long long seed = n.get_int("seed", 1);
   if (seed < 0) n.at("seed").fail("a seed >= 0");
@@ -392,6 +392,18 @@ WorldDescription parse_world(const YamlNode& n, const std::string& base_dir) {
   w.sensor_as_built = parse_sensor_ref(n.at("sensor_as_built"), base_dir, nullptr);
   w.T_flange_body = parse_placement(n.at("mount"));
   w.T_world_base = parse_placement(n.at("base"));
+  if (auto l = n.find("leds")) {
+    w.leds_file = resolve(base_dir, l->as_string("a CSV path led,X,Y,Z (the true positions)"));
+    if (!std::filesystem::exists(w.leds_file))
+      l->fail("an existing CSV file led,X,Y,Z (" + w.leds_file + ")");
+    const CsvTable t = read_led_csv(w.leds_file);
+    std::set<std::string> seen;
+    for (std::size_t r = 0; r < t.rows(); ++r) {
+      const std::string name = t.text(r, "led");
+      if (name.empty() || !seen.insert(name).second) t.fail(r, "led", "a unique, non-empty LED name");
+      w.leds_world_mm.emplace_back(name, Vec3(t.number(r, "X"), t.number(r, "Y"), t.number(r, "Z")));
+    }
+  }
   return w;
 }
 
@@ -496,6 +508,14 @@ RigParseResult parse_rig_all(const YamlNode& root, const std::string& base_dir) 
       if (sensor_ok && r.world->sensor_as_built.size() != r.sensor.size())
         w->at("sensor_as_built")
             .fail("as many units as the nominal sensor (" + std::to_string(r.sensor.size()) + ")");
+      if (leds_ok && !r.world->leds_file.empty())
+        for (const auto& l : r.leds.leds) {
+          bool found = false;
+          for (const auto& [name, p] : r.world->leds_world_mm) found = found || name == l.name;
+          if (!found)
+            w->at("leds").fail("a true position for every LED of the rig (" + l.name +
+                               " is not in " + r.world->leds_file + ")");
+        }
     }
   });
   if (stage_ok)
@@ -546,8 +566,12 @@ drivers::sim::SimWorldConfig sim_world_config(const RigDescription& rig) {
     c.stage.soft_limits = rig.stage.soft_limits;
     for (AxisKind a : rig.stage.axes) c.stage.dynamics[a] = default_dynamics(a);
   }
-  for (const auto& l : rig.leds.leds)
-    c.leds.push_back({l.name, l.position_world_mm, l.brightness, l.fault});
+  for (const auto& l : rig.leds.leds) {
+    solver::Vec3 p = l.position_world_mm;  // the survey is the truth unless world.leds says
+    for (const auto& [name, truth] : rig.world->leds_world_mm)
+      if (name == l.name) p = truth;
+    c.leds.push_back({l.name, p, l.brightness, l.fault});
+  }
   c.sensor_as_built = rig.world->sensor_as_built;
   c.T_flange_body = rig.world->T_flange_body;
   c.T_world_base = rig.world->T_world_base;

@@ -262,6 +262,48 @@ TEST(RigFile, BadLedCsvNamesItsLineAndColumn) {
   }
 }
 
+// world.leds: the simulation's true LED positions, by name; the `leds`
+// section stays the survey the sequencer believes.
+TEST(RigFile, WorldLedsAreTheSimulatedTruthByName) {
+  const std::string dir = ::testing::TempDir();
+  const std::string csv = dir + "/true-leds.csv";
+  {
+    std::FILE* f = std::fopen(csv.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs("led,X,Y,Z\nC,1,501,2002\nA,0.5,-0.5,2001\nB,499,0,1999\n", f);
+    std::fclose(f);
+  }
+  const RigDescription r = parse_text(base_rig() + "  leds: " + csv + "\n");
+  ASSERT_TRUE(r.world);
+  EXPECT_EQ(r.world->leds_file, csv);
+  EXPECT_DOUBLE_EQ(r.leds.leds[0].position_world_mm.z(), 2000) << "the survey is unchanged";
+  const auto c = sim_world_config(r);
+  ASSERT_EQ(c.leds.size(), 3u);
+  EXPECT_EQ(c.leds[0].name, "A");
+  EXPECT_DOUBLE_EQ(c.leds[0].position_world_mm.x(), 0.5);
+  EXPECT_DOUBLE_EQ(c.leds[0].position_world_mm.z(), 2001);
+  EXPECT_DOUBLE_EQ(c.leds[2].position_world_mm.y(), 501);
+  // Without world.leds the survey is the truth.
+  EXPECT_DOUBLE_EQ(sim_world_config(parse_text(base_rig())).leds[0].position_world_mm.z(), 2000);
+
+  // An LED of the rig missing from the truth names the key's line.
+  const std::string partial = dir + "/partial-leds.csv";
+  {
+    std::FILE* f = std::fopen(partial.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs("led,X,Y,Z\nA,0,0,2000\nB,500,0,2000\n", f);
+    std::fclose(f);
+  }
+  try {
+    (void)parse_text(base_rig() + "  leds: " + partial + "\n");
+    FAIL() << "accepted a truth without LED C";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.where().line, 19) << e.what();
+    EXPECT_NE(std::string(e.what()).find("C is not in"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW((void)parse_text(base_rig() + "  leds: no-such-leds.csv\n"), ConfigError);
+}
+
 TEST(RigFactory, UnknownDriverIsAConfigErrorAtTheDriverKey) {
   const std::string text = replace_line(base_rig(), 12, "ccd: {driver: gige}");
   try {

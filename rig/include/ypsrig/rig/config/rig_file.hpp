@@ -68,6 +68,11 @@ struct WorldDescription {
   solver::Sensor sensor_as_built;
   solver::Rigid T_flange_body;  // true mount X
   solver::Rigid T_world_base;   // true base Y
+  // `leds: FILE` (led,X,Y,Z CSV, world mm): the LEDs' true positions, by
+  // name; every LED of the rig must be in it. Empty = the surveyed positions
+  // of `leds` are the truth. (resolved path, "" when absent)
+  std::string leds_file;
+  std::vector<std::pair<std::string, solver::Vec3>> leds_world_mm;
 };
 
 // Standard uncertainties (1 sigma) of the rig's reference, section
