@@ -388,8 +388,21 @@ std::vector<MeasurementSpec> parse_limits(const YamlNode& n, unsigned mask, cons
 
 // ---- steps -------------------------------------------------------------------
 
-constexpr const char* kStepKinds[] = {"home",  "leds",  "measure", "calibrate", "register",
-                                      "check", "track", "prompt",  "wait",      "steps"};
+constexpr const char* kStepKinds[] = {"home",  "leds",  "measure", "calibrate", "register", "check",
+                                      "track", "survey", "prompt", "wait",     "steps"};
+
+// A step's `output`, kept as written: a relative name is resolved against the
+// run's output directory (a shipped procedure does not write next to itself),
+// and may not leave it: a procedure must not replace files elsewhere.
+std::string parse_output(const YamlNode& o, const std::string& expected) {
+  std::string v = o.as_string(expected);
+  const fs::path out(v);
+  bool climbs = false;
+  for (const auto& part : out) climbs = climbs || part == "..";
+  if (v.empty() || out.is_absolute() || climbs || !out.has_filename())
+    o.fail("a file name inside the run's --out directory (relative, without '..')");
+  return v;
+}
 
 // A number in [lo, hi] at `key` (or `fallback` when absent).
 double in_range(const YamlNode& n, const std::string& key, double fallback, double lo, double hi,
@@ -478,8 +491,8 @@ void take_inner_name(const YamlNode& body, std::string& name, const YamlNode& st
 }
 
 Step parse_step(const YamlNode& n, Context& ctx, const std::string& default_name) {
-  n.expect_keys({"home", "leds", "measure", "calibrate", "register", "check", "track", "prompt",
-                 "wait", "steps", "name", "retry", "timeout_s"});
+  n.expect_keys({"home", "leds", "measure", "calibrate", "register", "check", "track", "survey",
+                 "prompt", "wait", "steps", "name", "retry", "timeout_s"});
   Step s;
   s.where = n.location();
   std::string kind;
@@ -491,8 +504,8 @@ Step parse_step(const YamlNode& n, Context& ctx, const std::string& default_name
   }
   if (kind.empty())
     n.fail(
-        "a step: one of home, leds, measure, calibrate, register, check, track, prompt, wait, "
-        "steps");
+        "a step: one of home, leds, measure, calibrate, register, check, track, survey, prompt, "
+        "wait, steps");
   s.name = n.get_string("name", "");
   const YamlNode b = n.at(kind);
 
@@ -548,17 +561,7 @@ Step parse_step(const YamlNode& n, Context& ctx, const std::string& default_name
       else
         m->fail("a model: physical, dlt7 or lcoef4");
     }
-    if (auto o = b.find("output")) {
-      // Kept as written: a relative name is resolved against the run's output
-      // directory (a shipped procedure does not write next to itself), and may
-      // not leave it: a procedure must not replace files elsewhere.
-      c.output = o->as_string("a calibration file name");
-      const fs::path out(c.output);
-      bool climbs = false;
-      for (const auto& part : out) climbs = climbs || part == "..";
-      if (c.output.empty() || out.is_absolute() || climbs || !out.has_filename())
-        o->fail("a file name inside the run's --out directory (relative, without '..')");
-    }
+    if (auto o = b.find("output")) c.output = parse_output(*o, "a calibration file name");
     if (auto l = b.find("limits")) c.measurements = parse_limits(*l, kInCalibrate, "calibrate");
     s.body = std::move(c);
   } else if (kind == "register") {
@@ -591,6 +594,16 @@ Step parse_step(const YamlNode& n, Context& ctx, const std::string& default_name
                           "a settle time in s from 0 to 600");
     t.measurements = parse_limits(b.at("limits"), kInTrack, "track");
     s.body = std::move(t);
+  } else if (kind == "survey") {
+    b.expect_keys({"name", "poses", "order", "output", "solve_mount", "limits"});
+    take_inner_name(b, s.name, n);
+    SurveyStep v;
+    v.poses = parse_plan(b.at("poses"), ctx);
+    v.poses.as_written = parse_as_written(b);
+    if (auto o = b.find("output")) v.output = parse_output(*o, "an LED CSV file name");
+    if (auto m = b.find("solve_mount")) v.solve_mount = m->as_bool();
+    if (auto l = b.find("limits")) v.measurements = parse_limits(*l, kInSurvey, "survey");
+    s.body = std::move(v);
   } else if (kind == "prompt") {
     b.expect_keys({"text", "pattern", "into"});
     PromptStep p;

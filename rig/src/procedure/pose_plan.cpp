@@ -197,7 +197,7 @@ void check_steps(const std::vector<Step>& steps, const StageEnvelope& env, int m
         [&](const auto& b) {
           using T = std::decay_t<decltype(b)>;
           if constexpr (std::is_same_v<T, MeasureStep> || std::is_same_v<T, CalibrateStep> ||
-                        std::is_same_v<T, RegisterStep>)
+                        std::is_same_v<T, RegisterStep> || std::is_same_v<T, SurveyStep>)
             check_plan(b.poses, env, min_leds, errors);
           else if constexpr (std::is_same_v<T, TrackStep>)
             check_path(b.path, env, min_leds, errors);

@@ -93,6 +93,12 @@ constexpr std::array<MetricInfo, kMetricCount> kCatalogue = {{
     {Metric::kTimestampOffset, "timestamp_offset_ms", "ms", Statistic::kMean, kInTrack,
      "how late the flashes' timestamps are against the stage's clock: the least-squares fit of "
      "the dynamic errors to -offset x the true velocity (linear and angular)"},
+    {Metric::kSurveyRms, "survey_rms_px", "px", Statistic::kMax, kInSurvey,
+     "RMS reading residual of the LED re-survey fit"},
+    {Metric::kLedShift, "led_shift_mm", "mm", Statistic::kMax, kInSurvey,
+     "|re-surveyed - surveyed| position of each LED"},
+    {Metric::kLedsResurveyed, "leds_resurveyed", "1", Statistic::kMin, kInSurvey,
+     "LEDs re-surveyed from readings (one sample: the count)"},
 }};
 
 // The catalogue is indexed by Metric.
@@ -137,6 +143,8 @@ const char* Step::kind() const {
           return "check";
         else if constexpr (std::is_same_v<T, TrackStep>)
           return "track";
+        else if constexpr (std::is_same_v<T, SurveyStep>)
+          return "survey";
         else if constexpr (std::is_same_v<T, PromptStep>)
           return "prompt";
         else if constexpr (std::is_same_v<T, WaitStep>)

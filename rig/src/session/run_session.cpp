@@ -108,6 +108,8 @@ void plan_steps(const std::vector<procedure::Step>& steps, const std::string& se
       p.poses = static_cast<std::int64_t>(procedure::expand(r->poses, env, 0).size());
     if (const auto* c = std::get_if<procedure::CalibrateStep>(&s.body))
       p.poses = static_cast<std::int64_t>(procedure::expand(c->poses, env, 0).size());
+    if (const auto* v = std::get_if<procedure::SurveyStep>(&s.body))
+      p.poses = static_cast<std::int64_t>(procedure::expand(v->poses, env, 0).size());
     out.push_back(p);
     if (const auto* g = std::get_if<procedure::GroupStep>(&s.body))
       plan_steps(g->steps, section, group + "." + s.name, env, out);

@@ -100,6 +100,7 @@ enum StepMask : unsigned {
   kInRegister = 1u << 2,
   kInCheck = 1u << 3,
   kInTrack = 1u << 4,
+  kInSurvey = 1u << 5,
 };
 // Every metric, by identity: the engine samples these; their keys, units and
 // the step kinds that produce them are in the one catalogue (metric_info),
@@ -125,8 +126,11 @@ enum class Metric {
   kLatency,
   kTrackRejected,
   kTimestampOffset,
+  kSurveyRms,
+  kLedShift,
+  kLedsResurveyed,
 };
-inline constexpr std::size_t kMetricCount = 20;
+inline constexpr std::size_t kMetricCount = 23;
 struct MetricInfo {
   Metric id;
   const char* key;         // e.g. "point_error_mm"
@@ -191,6 +195,17 @@ struct RegisterStep {
   double min_rotation_deg = 30.0;  // rotation diversity the pose set must have
   std::vector<MeasurementSpec> measurements;
 };
+// `survey`: the ceiling LEDs re-surveyed with the golden sensor (the model's
+// sensor) from its readings at the plan's poses, jointly with Y and, with
+// solve_mount, X (solver/led_survey.hpp); they replace the model's for the
+// rest of the run. `output`: the re-surveyed LEDs as a CSV led,X,Y,Z,u_mm,
+// relative to the run's output directory (the same rules as calibrate's).
+struct SurveyStep {
+  PosePlan poses;
+  bool solve_mount = true;
+  std::string output;  // "" = keep in the run only
+  std::vector<MeasurementSpec> measurements;
+};
 // A measurement at the current stage position, no motion.
 struct CheckStep {
   std::vector<MeasurementSpec> measurements;
@@ -243,7 +258,7 @@ struct GroupStep {
 struct Step {
   std::string name;  // unique in the procedure; defaults to "<section>[i]"
   std::variant<HomeStep, LedsStep, MeasureStep, CalibrateStep, RegisterStep, CheckStep, TrackStep,
-               PromptStep, WaitStep, GroupStep>
+               SurveyStep, PromptStep, WaitStep, GroupStep>
       body;
   std::optional<RetryPolicy> retry;
   std::optional<std::chrono::milliseconds> timeout;
