@@ -93,6 +93,7 @@ Result<std::vector<double>> HardwareExecutor::execute_step(StepContext& ctx) {
   if (const auto* t = std::get_if<procedure::TrackStep>(&body)) return track(ctx, *t);
   if (const auto* r = std::get_if<procedure::RegisterStep>(&body)) return register_xy(ctx, *r);
   if (const auto* c = std::get_if<procedure::CalibrateStep>(&body)) return calibrate(ctx, *c);
+  if (const auto* v = std::get_if<procedure::SurveyStep>(&body)) return survey(ctx, *v);
   return fail(
       Error{ErrorCode::kState,
             fmt::format("'{}' steps are not available in this version of ypsrig", ctx.step.kind()),

@@ -16,7 +16,7 @@
 //  6. compare with the ground truth (point errors, position, attitude);
 //  7. commit the pose (every unit's reading of every LED) to the journal in
 //     one transaction before the next pose starts.
-// Step kinds: home, leds, measure, check, register, calibrate, track
+// Step kinds: home, leds, measure, check, register, calibrate, survey, track
 // (rig/src/engine/steps/track.cpp: the sensor in motion, flash by flash).
 //
 // Pose order (measure, register, calibrate): unless the step says
@@ -45,6 +45,20 @@
 // sensor, X and Y replace the model's for the rest of the run; its poses join the registration set
 // (never used to evaluate accuracy); the result is kept (calibration()) and, with `output`, written
 // as a calibration file (relative names: PathOptions::output_dir).
+//
+// survey: the LEDs re-surveyed with the model's sensor as the golden one
+// (solver::resurvey_leds): at every pose of its plan K = the nominal
+// kinematics at the actual axis positions and every unit's reading of every
+// flashed LED; the prior is the model's LEDs with their survey sigma
+// (led_survey_mm, else uncertainty.led_survey_mm, else kSurveyDefaultSigmaMm),
+// Y at kSurveyBaseSigmaMm / kSurveyBaseSigmaRad (loose: the LEDs' priors set
+// the world frame), X at kSurveyMountSigmaMm / kSurveyMountSigmaRad (held
+// when solve_mount is false). A usable fit replaces the model's LEDs, their
+// survey sigma (the fit's, per LED: the largest axis), Y and X for the rest
+// of the run; its poses join the registration set; with `output` the LEDs
+// are written as a CSV led,X,Y,Z,u_mm (PathOptions::output_dir). Unusable:
+// kNotConverged (not converged, a failure) or kIllConditioned (converged but
+// not usable: LEDs kept at their prior, readings that do not fit).
 //
 // register: X (mount) and Y (base) are estimated from the solved sensor poses
 // of its plan (>= 3 solved, kIllConditioned otherwise; rotation diversity >=
@@ -214,6 +228,11 @@ struct CalibrationOutcome {
   std::string written;  // the calibration file, "" when not written
 };
 
+// The survey step's priors (measurement_path.hpp, "survey").
+inline constexpr double kSurveyDefaultSigmaMm = 1.0;  // an LED without a declared survey sigma
+inline constexpr double kSurveyBaseSigmaMm = 50.0, kSurveyBaseSigmaRad = 0.05;
+inline constexpr double kSurveyMountSigmaMm = 5.0, kSurveyMountSigmaRad = 0.01;
+
 inline constexpr int kJointIterations = 4;
 inline constexpr double kJointMinRotationDeg = 30.0;
 
@@ -318,6 +337,7 @@ class HardwareExecutor final : public StepExecutor {
   Result<std::vector<double>> calibrate(StepContext& ctx, const procedure::CalibrateStep& c);
   Result<std::vector<double>> check(StepContext& ctx, const procedure::CheckStep& c);
   Result<std::vector<double>> track(StepContext& ctx, const procedure::TrackStep& t);
+  Result<std::vector<double>> survey(StepContext& ctx, const procedure::SurveyStep& v);
   Result<void> home(StepContext& ctx, const procedure::HomeStep& h);
   Result<void> leds(StepContext& ctx, const procedure::LedsStep& l);
   // After safe_state()'s stop the axes may still be decelerating, and a drive

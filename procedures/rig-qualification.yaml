@@ -1,0 +1,39 @@
+# Rig qualification: the ceiling LEDs re-surveyed with a golden sensor (a
+# calibrated YPS: give the rig its `calibration` or run with --calibration),
+# jointly with the base Y and the mount X, then a short measurement with the
+# re-surveyed LEDs on poses of its own. The re-survey is written into the
+# run's output directory as leds-resurveyed.csv, a rig file's LED CSV
+# (led,X,Y,Z,u_mm): review it, then make it the rig file's `positions`.
+# Two heights and three yaws, so that every LED is seen from several poses
+# and the stage's motion triangulates them.
+procedure: rig-qualification
+version: 1
+description: Re-survey of the ceiling LEDs with the golden sensor, then a check measurement.
+requires: {sensor: yps, min_leds: 3}
+
+setup:
+  - name: home
+    home: all
+    timeout_s: 300
+
+main:
+  - survey:
+      name: survey
+      poses: {grid: {x: [-200, 0, 200], y: [-200, 0, 200], z: [0, 150], yaw_deg: [-120, 0, 120]}}
+      output: leds-resurveyed.csv
+      limits:
+        survey_rms_px: {max: 0.15}
+        led_shift_mm: {max: 5}
+        leds_resurveyed: {min: 3}
+  - measure:
+      name: check-measure
+      poses: {grid: {x: [-100, 100], y: [-100, 100], z: [75], yaw_deg: [-60, 60]}}
+      limits:
+        position_error_mm: {max: 1.0}
+        attitude_error_deg: {max: 0.1}
+
+teardown:
+  - name: lights-off
+    leds: off
+  - name: park
+    home: all

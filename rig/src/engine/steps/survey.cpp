@@ -1,0 +1,134 @@
+// survey: the ceiling LEDs re-surveyed with the golden sensor from its
+// readings at known stage poses (solver/led_survey.hpp), jointly with Y and
+// (solve_mount) X, for the rest of the run (measurement_path.hpp).
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include <fmt/format.h>
+
+#include "../executor_support.hpp"
+#include "ypsrig/rig/config/csv.hpp"
+#include "ypsrig/solver/led_survey.hpp"
+
+namespace ypsrig::rig::engine {
+
+using namespace detail;
+using procedure::Metric;
+
+namespace {
+
+// The survey's standard uncertainty of LED `j` (mm, per axis).
+double prior_sigma_mm(const RigModel& m, std::size_t j) {
+  if (j < m.led_survey_mm.size() && m.led_survey_mm[j] > 0) return m.led_survey_mm[j];
+  if (m.uncertainty.led_survey_mm > 0) return m.uncertainty.led_survey_mm;
+  return kSurveyDefaultSigmaMm;
+}
+
+}  // namespace
+
+Result<std::vector<double>> HardwareExecutor::survey(StepContext& ctx,
+                                                     const procedure::SurveyStep& v) {
+  const auto plan = procedure::expand(v.poses, envelope(), 0);
+  const std::size_t n = model_.leds_world_mm.size();
+  const std::size_t units = model_.sensor.size();
+  std::vector<solver::LedSurveyPose> poses;
+  auto at_pose = [&](Acquired& a, PoseVisit&) -> Result<void> {
+    a.record.status = "survey";
+    solver::LedSurveyPose p;
+    p.T_base_flange = model_.kinematics.T_base_flange(a.actual);
+    p.y_mm.resize(n);
+    for (std::size_t k = 0; k < a.obs.size(); ++k) {
+      auto y = a.obs[k].y_mm;
+      y.resize(units);
+      p.y_mm.at(a.leds[k]) = std::move(y);
+    }
+    poses.push_back(std::move(p));
+    return {};
+  };
+  if (auto r = visit_poses(ctx, plan, v.poses.as_written, 1, false, at_pose); !r)
+    return fail(r.error());
+
+  solver::LedSurveyPrior prior;
+  prior.leds_world_mm = model_.leds_world_mm;
+  for (std::size_t j = 0; j < n; ++j)
+    prior.leds_sigma_mm.push_back(solver::Vec3::Constant(prior_sigma_mm(model_, j)));
+  prior.T_world_base = {model_.T_world_base, kSurveyBaseSigmaRad, kSurveyBaseSigmaMm};
+  prior.T_flange_body = {model_.T_flange_body, kSurveyMountSigmaRad, kSurveyMountSigmaMm};
+  solver::LedSurveyOptions options;
+  options.solve_mount = v.solve_mount;
+  auto fit = solver::resurvey_leds(model_.sensor, poses, prior, options);
+  if (!fit) return fail(with_step(fit.error(), ctx.step.name));
+  const auto& sum = fit->summary;
+  if (!sum.usable)
+    return fail(Error{sum.termination == solver::LedSurveyTermination::kConverged
+                          ? ErrorCode::kIllConditioned
+                          : ErrorCode::kNotConverged,
+                      fmt::format("the LED re-survey is not usable ({}): {}",
+                                  solver::to_string(sum.termination), sum.message),
+                      false, "", ctx.step.name});
+
+  Samples s;
+  s.add(Metric::kSurveyRms, sum.rms_px);
+  s.add(Metric::kLedsResurveyed, sum.leds_resurveyed);
+  double max_shift = 0;
+  std::vector<double> sigma(n);
+  for (std::size_t j = 0; j < n; ++j) {
+    const auto& led = fit->leds[j];
+    const double shift = (led.p_world_mm - model_.leds_world_mm[j]).norm();
+    s.add(Metric::kLedShift, shift);
+    max_shift = std::max(max_shift, shift);
+    // The largest axis' standard uncertainty: the rig file's u_mm is one per LED.
+    sigma[j] = std::sqrt(std::max(0.0, led.covariance.diagonal().maxCoeff()));
+  }
+
+  if (!v.output.empty()) {
+    namespace fs = std::filesystem;
+    const fs::path path =
+        opt_.output_dir.empty() ? fs::path(v.output) : fs::path(opt_.output_dir) / v.output;
+    const auto& names = dev_.leds.led_names();
+    try {
+      AtomicOutput out(path.string());
+      auto& os = out.stream();
+      os << "led,X,Y,Z,u_mm\n";
+      for (std::size_t j = 0; j < n; ++j) {
+        const auto& p = fit->leds[j].p_world_mm;
+        os << (j < names.size() ? names[j] : fmt::format("led{}", j)) << ',' << csv_number(p.x())
+           << ',' << csv_number(p.y()) << ',' << csv_number(p.z()) << ',' << csv_number(sigma[j])
+           << '\n';
+      }
+      out.commit();
+    } catch (const std::exception& e) {
+      return fail(Error{ErrorCode::kIo, std::string("cannot write the LED file: ") + e.what(),
+                        false, "", ctx.step.name});
+    }
+    if (auto j = ctx.log(LogLevel::kInfo, "re-surveyed LEDs written to " + path.string()); !j)
+      return fail(j.error());
+  }
+
+  for (std::size_t j = 0; j < n; ++j) model_.leds_world_mm[j] = fit->leds[j].p_world_mm;
+  model_.led_survey_mm = sigma;
+  model_.T_world_base = fit->T_world_base;
+  model_.T_flange_body = fit->T_flange_body;
+  // [X; Y] from the full covariance's [..., Y, X] (the LEDs' correlations with
+  // them are dropped: the pose uncertainty takes the LEDs per LED).
+  Eigen::Matrix<double, 12, 12> xy;
+  const auto o = static_cast<Eigen::Index>(3 * n);
+  const auto& C = fit->covariance;
+  xy.block<6, 6>(0, 0) = C.block<6, 6>(o + 6, o + 6);
+  xy.block<6, 6>(6, 6) = C.block<6, 6>(o, o);
+  xy.block<6, 6>(0, 6) = C.block<6, 6>(o + 6, o);
+  xy.block<6, 6>(6, 0) = C.block<6, 6>(o, o + 6);
+  model_.registration_covariance = xy;
+  for (const auto& p : plan) registered_.push_back(p.target);
+  if (auto j = ctx.log(LogLevel::kInfo,
+                       fmt::format("re-surveyed {} of {} LEDs from {} poses ({} readings): rms "
+                                   "{:.4f} px, max shift {:.3f} mm, chi2/dof {:.2f}",
+                                   sum.leds_resurveyed, n, sum.poses, sum.readings, sum.rms_px,
+                                   max_shift, sum.chi2_per_dof));
+      !j)
+    return fail(j.error());
+  return s.values(v.measurements);
+}
+
+}  // namespace ypsrig::rig::engine
