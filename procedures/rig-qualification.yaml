@@ -4,8 +4,11 @@
 # re-surveyed LEDs on poses of its own. The re-survey is written into the
 # run's output directory as leds-resurveyed.csv, a rig file's LED CSV
 # (led,X,Y,Z,u_mm): review it, then make it the rig file's `positions`.
-# Two heights and three yaws, so that every LED is seen from several poses
-# and the stage's motion triangulates them.
+# The soft-limit corners at two heights and six yaws, so that every LED in
+# reach is seen from several poses and the stage's motion triangulates them;
+# on the paper's rig the four corner LEDs are out of view from everywhere in
+# the volume and keep their survey (a WARNING names them; leds_resurveyed
+# counts the others).
 procedure: rig-qualification
 version: 1
 description: Re-survey of the ceiling LEDs with the golden sensor, then a check measurement.
@@ -19,12 +22,13 @@ setup:
 main:
   - survey:
       name: survey
-      poses: {grid: {x: [-200, 0, 200], y: [-200, 0, 200], z: [0, 150], yaw_deg: [-120, 0, 120]}}
+      poses: {grid: {x: [-300, 0, 300], y: [-300, 0, 300], z: [0, 150],
+                      yaw_deg: [-180, -120, -60, 0, 60, 120]}}
       output: leds-resurveyed.csv
       limits:
         survey_rms_px: {max: 0.15}
         led_shift_mm: {max: 5}
-        leds_resurveyed: {min: 3}
+        leds_resurveyed: {min: 21}
   - measure:
       name: check-measure
       poses: {grid: {x: [-100, 100], y: [-100, 100], z: [75], yaw_deg: [-60, 60]}}

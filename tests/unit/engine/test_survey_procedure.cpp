@@ -28,6 +28,7 @@ using ypsrig::testing::slurp;
 struct Led {
   std::string name;
   double x, y, z;
+  double u_mm = 0;  // the CSV's u_mm (0 when absent)
 };
 
 std::vector<Led> read_leds(const fs::path& csv) {
@@ -47,6 +48,7 @@ std::vector<Led> read_leds(const fs::path& csv) {
     l.y = std::stod(f);
     std::getline(ss, f, ',');
     l.z = std::stod(f);
+    if (std::getline(ss, f, ',')) l.u_mm = std::stod(f);
     out.push_back(l);
   }
   return out;
@@ -128,12 +130,37 @@ TEST(SurveyProcedure, ReSurveyedLedsAreCloserToTheTruthThanTheSurvey) {
   const auto resurveyed = read_leds(written);
   ASSERT_EQ(resurveyed.size(), 25u);
 
-  const double before = rms_to(surveyed, truth), after = rms_to(resurveyed, truth);
-  std::printf("LED RMS error to the truth: survey %.3f mm, re-survey %.3f mm (%.1fx)\n", before,
-              after, before / after);
+  // The LEDs in view were re-surveyed (their u_mm is the fit's, below the
+  // survey's 1 mm); the paper rig's four corner LEDs are out of view from
+  // the whole volume and keep the survey.
+  std::vector<Led> fitted, fitted_survey;
+  for (std::size_t j = 0; j < resurveyed.size(); ++j)
+    if (resurveyed[j].u_mm < kSurveyErrorMm) {
+      fitted.push_back(resurveyed[j]);
+      fitted_survey.push_back(surveyed[j]);
+    }
+  EXPECT_EQ(fitted.size(), 21u) << "every LED but the 4 corners";
+  ASSERT_FALSE(fitted.empty());
+  const double before = rms_to(fitted_survey, truth), after = rms_to(fitted, truth);
+  const double all_before = rms_to(surveyed, truth), all_after = rms_to(resurveyed, truth);
+  std::printf("LED RMS error to the truth, %zu re-surveyed LEDs: survey %.3f mm, re-survey %.3f mm "
+              "(%.1fx); all %zu: %.3f -> %.3f mm\n",
+              fitted.size(), before, after, before / after, resurveyed.size(), all_before,
+              all_after);
   EXPECT_GT(before, kSurveyErrorMm) << "the survey's error is ~sqrt(3) mm per LED";
   EXPECT_LE(after * kMinImprovement, before)
       << "survey " << before << " mm, re-survey " << after << " mm";
+  EXPECT_LT(all_after, all_before) << "the kept corners change nothing";
+  for (std::size_t j = 0; j < resurveyed.size(); ++j)
+    if (resurveyed[j].u_mm >= kSurveyErrorMm) {
+      EXPECT_NEAR(resurveyed[j].x, surveyed[j].x, 1e-6) << resurveyed[j].name << " kept";
+      EXPECT_NEAR(resurveyed[j].z, surveyed[j].z, 1e-6) << resurveyed[j].name << " kept";
+    }
+  // The run's log (in the record) names the kept LEDs and the fit.
+  const std::string rec = slurp(dir / "out" / "run-1.json");
+  EXPECT_NE(rec.find("keep their survey: L01 (0 poses), L05 (0 poses), L21 (0 poses), L25"),
+            std::string::npos);
+  EXPECT_NE(rec.find("re-surveyed 21 of 25 LEDs"), std::string::npos);
   fs::remove_all(dir);
 }
 

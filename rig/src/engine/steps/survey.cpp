@@ -60,13 +60,37 @@ Result<std::vector<double>> HardwareExecutor::survey(StepContext& ctx,
   auto fit = solver::resurvey_leds(model_.sensor, poses, prior, options);
   if (!fit) return fail(with_step(fit.error(), ctx.step.name));
   const auto& sum = fit->summary;
-  if (!sum.usable)
+  // LEDs out of the plan's view keep their survey (the step's policy, not the
+  // solver's: a rig's outer LEDs may be out of reach); everything else that
+  // makes the fit unusable ends the step.
+  const bool partial = !sum.usable && sum.termination == solver::LedSurveyTermination::kConverged &&
+                       sum.leds_kept_prior > 0 && sum.leds_resurveyed > 0 &&
+                       sum.rms_px <= options.max_rms_ratio * options.sigma_px &&
+                       fit->covariance.allFinite();
+  if (!sum.usable && !partial)
     return fail(Error{sum.termination == solver::LedSurveyTermination::kConverged
                           ? ErrorCode::kIllConditioned
                           : ErrorCode::kNotConverged,
                       fmt::format("the LED re-survey is not usable ({}): {}",
                                   solver::to_string(sum.termination), sum.message),
                       false, "", ctx.step.name});
+
+  const auto& names = dev_.leds.led_names();
+  auto name_of = [&](std::size_t j) {
+    return j < names.size() ? names[j] : fmt::format("led{}", j);
+  };
+  if (partial) {
+    std::string kept;
+    for (std::size_t j = 0; j < n; ++j)
+      if (!fit->leds[j].resurveyed)
+        kept += (kept.empty() ? "" : ", ") + name_of(j) +
+                fmt::format(" ({} poses)", fit->leds[j].poses_seen);
+    if (auto j = ctx.log(LogLevel::kWarning,
+                         fmt::format("{} LEDs seen from fewer than {} poses keep their survey: {}",
+                                     sum.leds_kept_prior, options.min_poses_per_led, kept));
+        !j)
+      return fail(j.error());
+  }
 
   Samples s;
   s.add(Metric::kSurveyRms, sum.rms_px);
@@ -86,14 +110,13 @@ Result<std::vector<double>> HardwareExecutor::survey(StepContext& ctx,
     namespace fs = std::filesystem;
     const fs::path path =
         opt_.output_dir.empty() ? fs::path(v.output) : fs::path(opt_.output_dir) / v.output;
-    const auto& names = dev_.leds.led_names();
     try {
       AtomicOutput out(path.string());
       auto& os = out.stream();
       os << "led,X,Y,Z,u_mm\n";
       for (std::size_t j = 0; j < n; ++j) {
         const auto& p = fit->leds[j].p_world_mm;
-        os << (j < names.size() ? names[j] : fmt::format("led{}", j)) << ',' << csv_number(p.x())
+        os << name_of(j) << ',' << csv_number(p.x())
            << ',' << csv_number(p.y()) << ',' << csv_number(p.z()) << ',' << csv_number(sigma[j])
            << '\n';
       }

@@ -55,10 +55,14 @@
 // the world frame), X at kSurveyMountSigmaMm / kSurveyMountSigmaRad (held
 // when solve_mount is false). A usable fit replaces the model's LEDs, their
 // survey sigma (the fit's, per LED: the largest axis), Y and X for the rest
-// of the run; its poses join the registration set; with `output` the LEDs
-// are written as a CSV led,X,Y,Z,u_mm (PathOptions::output_dir). Unusable:
-// kNotConverged (not converged, a failure) or kIllConditioned (converged but
-// not usable: LEDs kept at their prior, readings that do not fit).
+// of the run (registration_covariance: the fit's X/Y block, its correlation
+// with the LEDs dropped, so conservative); its poses join the registration
+// set; with `output` the LEDs are written as a CSV led,X,Y,Z,u_mm
+// (PathOptions::output_dir). LEDs seen from fewer than min_poses_per_led
+// poses keep their survey (a WARNING names them; leds_resurveyed counts the
+// others). Otherwise unusable: kNotConverged (not converged, a failure) or
+// kIllConditioned (converged but no LED re-surveyed, readings that do not fit,
+// a non-finite covariance).
 //
 // register: X (mount) and Y (base) are estimated from the solved sensor poses
 // of its plan (>= 3 solved, kIllConditioned otherwise; rotation diversity >=
