@@ -164,4 +164,29 @@ TEST(SurveyProcedure, ReSurveyedLedsAreCloserToTheTruthThanTheSurvey) {
   fs::remove_all(dir);
 }
 
+// One pose triangulates nothing (every LED needs 2 poses): the fit re-surveys
+// no LED and the step ends ERROR with the solver's message; nothing is written.
+TEST(SurveyProcedure, ASurveyThatReSurveysNoLedIsAnError) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("ypsrig-survey-err-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string sim = kSourceDir + "/fixtures/rigs/sim.yaml";
+  const auto cal = ypsrig::testing::run_ypsrig(
+      "run " + kSourceDir + "/procedures/calibration.yaml --rig " + sim +
+      " --serial YPS-000001 --batch --out " + (dir / "cal").string());
+  ASSERT_EQ(cal.code, 0) << cal.output;
+  std::ofstream(dir / "one-pose.yaml")
+      << "procedure: one-pose\nversion: 1\nmain:\n  - home: all\n"
+         "  - survey: {name: sv, poses: {list: [[0, 0, 60, 0]]}, output: leds.csv}\n";
+  const auto r = ypsrig::testing::run_ypsrig(
+      "run " + (dir / "one-pose.yaml").string() + " --rig " + sim + " --calibration " +
+      (dir / "cal" / "calibration.yaml").string() + " --batch --out " + (dir / "out").string());
+  EXPECT_NE(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("ill-conditioned"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the LED re-survey is not usable"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out" / "leds.csv"));
+  fs::remove_all(dir);
+}
+
 }  // namespace
