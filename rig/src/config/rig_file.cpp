@@ -400,8 +400,10 @@ WorldDescription parse_world(const YamlNode& n, const std::string& base_dir) {
     std::set<std::string> seen;
     for (std::size_t r = 0; r < t.rows(); ++r) {
       const std::string name = t.text(r, "led");
-      if (name.empty() || !seen.insert(name).second) t.fail(r, "led", "a unique, non-empty LED name");
-      w.leds_world_mm.emplace_back(name, Vec3(t.number(r, "X"), t.number(r, "Y"), t.number(r, "Z")));
+      if (name.empty() || !seen.insert(name).second)
+        t.fail(r, "led", "a unique, non-empty LED name");
+      w.leds_world_mm.emplace_back(name,
+                                   Vec3(t.number(r, "X"), t.number(r, "Y"), t.number(r, "Z")));
     }
   }
   return w;

@@ -388,8 +388,9 @@ std::vector<MeasurementSpec> parse_limits(const YamlNode& n, unsigned mask, cons
 
 // ---- steps -------------------------------------------------------------------
 
-constexpr const char* kStepKinds[] = {"home",  "leds",  "measure", "calibrate", "register", "check",
-                                      "track", "survey", "prompt", "wait",     "steps"};
+constexpr const char* kStepKinds[] = {"home",     "leds",  "measure", "calibrate",
+                                      "register", "check", "track",   "survey",
+                                      "prompt",   "wait",  "steps"};
 
 // A step's `output`, kept as written: a relative name is resolved against the
 // run's output directory (a shipped procedure does not write next to itself),

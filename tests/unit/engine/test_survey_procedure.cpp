@@ -121,8 +121,7 @@ TEST(SurveyProcedure, ReSurveyedLedsAreCloserToTheTruthThanTheSurvey) {
 
   const auto r = ypsrig::testing::run_ypsrig(
       "run " + kSourceDir + "/procedures/rig-qualification.yaml --rig " +
-      (dir / "rig.yaml").string() + " --serial YPS-000001 --batch --out " +
-      (dir / "out").string());
+      (dir / "rig.yaml").string() + " --serial YPS-000001 --batch --out " + (dir / "out").string());
   ASSERT_EQ(r.code, 0) << r.output;
   const fs::path written = dir / "out" / "leds-resurveyed.csv";
   ASSERT_TRUE(fs::exists(written)) << r.output;
@@ -143,10 +142,10 @@ TEST(SurveyProcedure, ReSurveyedLedsAreCloserToTheTruthThanTheSurvey) {
   ASSERT_FALSE(fitted.empty());
   const double before = rms_to(fitted_survey, truth), after = rms_to(fitted, truth);
   const double all_before = rms_to(surveyed, truth), all_after = rms_to(resurveyed, truth);
-  std::printf("LED RMS error to the truth, %zu re-surveyed LEDs: survey %.3f mm, re-survey %.3f mm "
-              "(%.1fx); all %zu: %.3f -> %.3f mm\n",
-              fitted.size(), before, after, before / after, resurveyed.size(), all_before,
-              all_after);
+  std::printf(
+      "LED RMS error to the truth, %zu re-surveyed LEDs: survey %.3f mm, re-survey %.3f mm "
+      "(%.1fx); all %zu: %.3f -> %.3f mm\n",
+      fitted.size(), before, after, before / after, resurveyed.size(), all_before, all_after);
   EXPECT_GT(before, kSurveyErrorMm) << "the survey's error is ~sqrt(3) mm per LED";
   EXPECT_LE(after * kMinImprovement, before)
       << "survey " << before << " mm, re-survey " << after << " mm";

@@ -13,8 +13,8 @@ namespace {
 
 constexpr const char* kHead = "procedure: t\nversion: 1\nmain:\n";
 
-std::string survey(const std::string& extra, const std::string& limits =
-                                                 "        survey_rms_px: {max: 0.15}\n") {
+std::string survey(const std::string& extra,
+                   const std::string& limits = "        survey_rms_px: {max: 0.15}\n") {
   return std::string(kHead) + "  - survey:\n      name: sv\n" +                        // 4, 5
          "      poses: {grid: {x: [-100, 100], z: [0, 100], yaw_deg: [-90, 90]}}\n" +  // 6
          extra + "      limits:\n" + limits;

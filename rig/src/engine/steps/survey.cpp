@@ -116,9 +116,8 @@ Result<std::vector<double>> HardwareExecutor::survey(StepContext& ctx,
       os << "led,X,Y,Z,u_mm\n";
       for (std::size_t j = 0; j < n; ++j) {
         const auto& p = fit->leds[j].p_world_mm;
-        os << name_of(j) << ',' << csv_number(p.x())
-           << ',' << csv_number(p.y()) << ',' << csv_number(p.z()) << ',' << csv_number(sigma[j])
-           << '\n';
+        os << name_of(j) << ',' << csv_number(p.x()) << ',' << csv_number(p.y()) << ','
+           << csv_number(p.z()) << ',' << csv_number(sigma[j]) << '\n';
       }
       out.commit();
     } catch (const std::exception& e) {
