@@ -68,12 +68,14 @@ Result<std::vector<double>> HardwareExecutor::survey(StepContext& ctx,
                        sum.rms_px <= options.max_rms_ratio * options.sigma_px &&
                        fit->covariance.allFinite();
   if (!sum.usable && !partial)
-    return fail(Error{sum.termination == solver::LedSurveyTermination::kConverged
-                          ? ErrorCode::kIllConditioned
-                          : ErrorCode::kNotConverged,
-                      fmt::format("the LED re-survey is not usable ({}): {}",
-                                  solver::to_string(sum.termination), sum.message),
-                      false, "", ctx.step.name});
+    return fail(Error{
+        sum.termination == solver::LedSurveyTermination::kConverged ? ErrorCode::kIllConditioned
+                                                                    : ErrorCode::kNotConverged,
+        fmt::format("the LED re-survey is not usable ({}; reading rms {:.3f} px, at most "
+                    "{:.3f} px; {} LEDs re-surveyed): {}",
+                    solver::to_string(sum.termination), sum.rms_px,
+                    options.max_rms_ratio * options.sigma_px, sum.leds_resurveyed, sum.message),
+        false, "", ctx.step.name});
 
   const auto& names = dev_.leds.led_names();
   auto name_of = [&](std::size_t j) {
