@@ -11,21 +11,21 @@
 namespace ypsrig::rig::procedure {
 namespace {
 
-constexpr const char* kHead = "procedure: t\nversion: 1\nmain:\n";
+constexpr const char* kSurveyHead = "procedure: t\nversion: 1\nmain:\n";
 
 std::string survey(const std::string& extra,
                    const std::string& limits = "        survey_rms_px: {max: 0.15}\n") {
-  return std::string(kHead) + "  - survey:\n      name: sv\n" +                        // 4, 5
+  return std::string(kSurveyHead) + "  - survey:\n      name: sv\n" +                        // 4, 5
          "      poses: {grid: {x: [-100, 100], z: [0, 100], yaw_deg: [-90, 90]}}\n" +  // 6
          extra + "      limits:\n" + limits;
 }
 
-ParseResult parse(const std::string& text) {
+ParseResult parse_survey(const std::string& text) {
   return parse_procedure(YamlNode::load_string(text, "p.yaml"));
 }
 
 TEST(SurveyStep, ParsesWithItsDefaults) {
-  const auto r = parse(survey("",
+  const auto r = parse_survey(survey("",
                               "        survey_rms_px: {max: 0.15}\n"
                               "        led_shift_mm: {max: 5}\n"
                               "        leds_resurveyed: {min: 25}\n"));
@@ -47,7 +47,7 @@ TEST(SurveyStep, ParsesWithItsDefaults) {
 }
 
 TEST(SurveyStep, TakesOutputAndSolveMount) {
-  const auto r = parse(survey("      output: qual/leds.csv\n      solve_mount: false\n"));
+  const auto r = parse_survey(survey("      output: qual/leds.csv\n      solve_mount: false\n"));
   ASSERT_TRUE(r.errors.empty()) << r.errors.front().what();
   const auto& v = std::get<SurveyStep>(r.procedure.main.at(0).body);
   EXPECT_EQ(v.output, "qual/leds.csv") << "kept as written: resolved against --out";
@@ -56,36 +56,36 @@ TEST(SurveyStep, TakesOutputAndSolveMount) {
 
 TEST(SurveyStep, ErrorsNameTheLineAndColumn) {
   // An output that leaves the run's directory.
-  auto r = parse(survey("      output: ../leds.csv\n"));
+  auto r = parse_survey(survey("      output: ../leds.csv\n"));
   ASSERT_FALSE(r.errors.empty());
   EXPECT_EQ(r.errors[0].where().line, 7);
   EXPECT_EQ(r.errors[0].where().column, 15);
   EXPECT_NE(std::string(r.errors[0].what()).find("without '..'"), std::string::npos)
       << r.errors[0].what();
-  r = parse(survey("      output: /tmp/leds.csv\n"));
+  r = parse_survey(survey("      output: /tmp/leds.csv\n"));
   ASSERT_FALSE(r.errors.empty());
   EXPECT_EQ(r.errors[0].where().line, 7);
   // solve_mount must be a bool.
-  r = parse(survey("      solve_mount: maybe\n"));
+  r = parse_survey(survey("      solve_mount: maybe\n"));
   ASSERT_FALSE(r.errors.empty());
   EXPECT_EQ(r.errors[0].where().line, 7);
   EXPECT_EQ(r.errors[0].where().column, 20);
   // A measurement a survey step does not produce, and a survey metric elsewhere.
-  r = parse(survey("", "        point_error_mm: {max: 1}\n"));
+  r = parse_survey(survey("", "        point_error_mm: {max: 1}\n"));
   ASSERT_FALSE(r.errors.empty());
   EXPECT_EQ(r.errors[0].where().line, 8);
   EXPECT_NE(std::string(r.errors[0].what()).find("a 'survey' step produces"), std::string::npos)
       << r.errors[0].what();
-  r = parse(std::string(kHead) +
+  r = parse_survey(std::string(kSurveyHead) +
             "  - measure: {poses: {list: [[0, 0, 60, 0]]}, limits: {led_shift_mm: {max: 1}}}\n");
   ASSERT_FALSE(r.errors.empty());
   EXPECT_NE(std::string(r.errors[0].what()).find("a 'measure' step produces"), std::string::npos)
       << r.errors[0].what();
   // An unknown key in the body, and a missing plan.
-  r = parse(survey("      model: physical\n"));
+  r = parse_survey(survey("      model: physical\n"));
   ASSERT_FALSE(r.errors.empty());
   EXPECT_EQ(r.errors[0].where().line, 7);
-  r = parse(std::string(kHead) + "  - survey: {name: sv}\n");
+  r = parse_survey(std::string(kSurveyHead) + "  - survey: {name: sv}\n");
   ASSERT_FALSE(r.errors.empty());
   EXPECT_EQ(r.errors[0].where().line, 4);
 }
