@@ -39,6 +39,7 @@
 #include "ypsrig/drivers/usb/usb_ccd_array.hpp"
 #include "ypsrig/rig/config/register_map_file.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
+#include "ypsrig/rig/engine/measurement_path.hpp"
 
 namespace ypsrig::protocol {
 
@@ -130,6 +131,23 @@ struct Simulators {
   Result<void> start() { return server.start(); }
   int port() const { return server.port(); }
 };
+
+// The rig file's model with the simulated truth in place of its sensor,
+// LEDs, mount and base, and no motion model (poses keep their drawn order):
+// the accuracy limits can be tight, and a wrong reading cannot hide in
+// calibration error.
+inline rig::engine::RigModel truth_model(const rig::RigDescription& rig,
+                                         const sim::SimWorldConfig& truth) {
+  rig::engine::RigModel model = rig::engine::RigModel::from(rig);
+  model.sensor = truth.sensor_as_built;
+  model.leds_world_mm.clear();
+  model.led_survey_mm.clear();
+  for (const auto& l : truth.leds) model.leds_world_mm.push_back(l.position_world_mm);
+  model.T_flange_body = truth.T_flange_body;
+  model.T_world_base = truth.T_world_base;
+  model.motion = {};
+  return model;
+}
 
 // Link settings of the drivers: short timeouts so a fault shows quickly, long
 // enough for a loaded 2-core machine.

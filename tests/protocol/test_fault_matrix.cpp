@@ -148,18 +148,8 @@ class FaultMatrix : public ::testing::Test {
   // limits are tight and a wrong reading cannot hide in calibration error.
   RunOutcome run(const std::function<void()>& inject) {
     RunOutcome out;
-    const auto& truth = sims_->world.config();
-    // The rig file's model with the simulated truth in place of its sensor,
-    // LEDs, mount and base; no motion model, so the poses keep their drawn
-    // order and a fault lands on the same pose every time.
-    engine::RigModel model = engine::RigModel::from(*rig_);
-    model.sensor = truth.sensor_as_built;
-    model.leds_world_mm.clear();
-    model.led_survey_mm.clear();
-    for (const auto& l : truth.leds) model.leds_world_mm.push_back(l.position_world_mm);
-    model.T_flange_body = truth.T_flange_body;
-    model.T_world_base = truth.T_world_base;
-    model.motion = {};
+    // No motion model: a fault lands on the same pose every time.
+    engine::RigModel model = truth_model(*rig_, sims_->world.config());
     engine::PathOptions path;
     path.settle_timeout = 5s;
     path.home_timeout = 10s;

@@ -89,15 +89,7 @@ TEST(TrackLatency, FromMidExposureToPoseThroughTheRealDrivers) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   {
-    const auto& truth = sims.world.config();
-    engine::RigModel model = engine::RigModel::from(rig_desc);
-    model.sensor = truth.sensor_as_built;
-    model.leds_world_mm.clear();
-    model.led_survey_mm.clear();
-    for (const auto& l : truth.leds) model.leds_world_mm.push_back(l.position_world_mm);
-    model.T_flange_body = truth.T_flange_body;
-    model.T_world_base = truth.T_world_base;
-    model.motion = {};
+    engine::RigModel model = truth_model(rig_desc, sims.world.config());
     model.readout = sims.world.readout_time();
     engine::PathOptions path;
     path.settle_timeout = 5s;
