@@ -20,7 +20,7 @@ namespace {
 
 constexpr double kNoisePx = 0.05;       // reading noise (the TCD1304's 0.05 px)
 constexpr double kSurveySigmaMm = 1.0;  // the "as surveyed" CSV's error per axis
-constexpr int kPoses = 60;
+constexpr int kSurveyPoses = 60;
 
 // The sim rig's truth (fixtures/rigs/sim.yaml, world) and its drawing values.
 const Rigid kSurveyMount =
@@ -127,7 +127,7 @@ constexpr double kMaxShapeErrorMm = 0.1;
 
 TEST(LedSurvey, ReSurveyIsCloserToTheTruthThanTheSurvey) {
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {
-    const Scenario sc(seed, kPoses, kNoisePx, kSurveySigmaMm);
+    const Scenario sc(seed, kSurveyPoses, kNoisePx, kSurveySigmaMm);
     const auto t0 = std::chrono::steady_clock::now();
     const auto r = resurvey_leds(sc.golden, sc.poses, sc.prior, {});
     const double ms =
@@ -138,7 +138,7 @@ TEST(LedSurvey, ReSurveyIsCloserToTheTruthThanTheSurvey) {
     EXPECT_EQ(s.termination, LedSurveyTermination::kConverged);
     EXPECT_EQ(s.leds_resurveyed, 25);
     EXPECT_EQ(s.leds_kept_prior, 0);
-    EXPECT_EQ(s.poses, kPoses);
+    EXPECT_EQ(s.poses, kSurveyPoses);
     const double before = rms_error(sc.prior.leds_world_mm, sc.truth);
     const double after = rms_error(positions(*r), sc.truth);
     const double shape = shape_error(positions(*r), sc.truth);
