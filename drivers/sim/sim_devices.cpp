@@ -224,7 +224,7 @@ Result<LineSet> SimCcdArray::capture(Nanoseconds timeout) {
     // Integration starts now (after the call), the lines are read out after it.
     clock.sleep_for(Nanoseconds(integration_));
     const Nanoseconds end_of_integration = clock.now();
-    RenderedLines r = world_.render_lines(integration_);
+    RenderedLines r = world_.render_lines(integration_, end_of_integration);
     clock.sleep_for(world_.readout_time());
     const std::uint64_t seq = sequence_++;
     if (world_.consume_dropped_frame()) continue;  // lost in transport; the board counted it

@@ -87,8 +87,12 @@ Vec3 mirror(const Vec3& p, const Vec3& point, const Vec3& normal) {
 }  // namespace
 
 RenderedLines SimWorld::render_lines(Microseconds integration) {
+  return render_lines(integration, clock_.now());
+}
+
+RenderedLines SimWorld::render_lines(Microseconds integration, Nanoseconds end) {
   std::lock_guard lock(mu_);
-  const double t = seconds(clock_.now());
+  const double t = seconds(std::min(end, clock_.now()));
   impl_->update(t);
   const SimOptics& o = config_.optics;
   const solver::Sensor& sensor = config_.sensor_as_built;

@@ -45,7 +45,13 @@ LineRenderer test_pattern_renderer(std::uint16_t elements_per_line, std::uint8_t
 
 LineRenderer sim_world_renderer(SimWorld& world) {
   return [&world](const BoardExposure& e, std::span<std::uint16_t> samples) {
-    const RenderedLines r = world.render_lines(Microseconds(e.integration_us));
+    // On the board's clock (the world's, as every user of this renderer
+    // gives it), the scene of the exposure itself: the handler thread may
+    // render it late, and a moving stage would have moved on.
+    const Microseconds integration(e.integration_us);
+    const RenderedLines r =
+        e.on_clock ? world.render_lines(integration, Microseconds(e.start_us) + integration)
+                   : world.render_lines(integration);
     std::size_t at = 0;
     for (const auto& line : r.lines) {
       const std::size_t n = std::min(line.size(), samples.size() - at);
@@ -283,7 +289,7 @@ UsbBulkReply UsbBoardEmulator::bulk_in(std::uint8_t endpoint, std::size_t max_le
         std::chrono::duration_cast<std::chrono::microseconds>(clock_->now()).count());
     clock_->sleep_for(std::chrono::microseconds(timing_.integration_us));
   }
-  const BoardExposure e{next_sequence_, device_time_us_, timing_.integration_us};
+  const BoardExposure e{next_sequence_, device_time_us_, timing_.integration_us, clock_ != nullptr};
   bool saturated = renderer_(e, samples_);
   if (clock_ != nullptr) {
     // The readout follows the exposure; the frame leaves when it is complete.

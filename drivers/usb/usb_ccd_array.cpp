@@ -109,6 +109,8 @@ Result<void> UsbCcdArray::arm(std::uint16_t frames) {
 }
 
 Result<void> UsbCcdArray::on_configure() {
+  clock_offset_.reset();  // a (re)connected board: its clock may have restarted
+  last_ts_us_ = 0;
   usb::UsbLinkOptions lo = options_.link;
   lo.device_name = name();
   auto link = usb::UsbLink::open(lo);
@@ -216,17 +218,18 @@ Result<LineSet> UsbCcdArray::accept(std::span<const std::uint8_t> frame,
   }
   have_sequence_ = true;
   last_sequence_ = seq;
-  if (!have_first_ts_) {
-    have_first_ts_ = true;
-    first_ts_us_ = h->timestamp_us;
-  }
+  // The clock offset's lower bound from this frame (header: Timestamps).
+  if (h->timestamp_us < last_ts_us_) clock_offset_.reset();  // the device clock went back
+  last_ts_us_ = h->timestamp_us;
+  const Nanoseconds device_start = Microseconds(h->timestamp_us);
+  const Nanoseconds bound = trigger_time_ - device_start;
+  if (!clock_offset_ || bound > *clock_offset_) clock_offset_ = bound;
   if ((h->flags & usb::kFrameSaturated) != 0) set.flags |= kLineSetSaturated;
   if ((h->flags & (usb::kFrameOverrun | usb::kFrameDropped)) != 0) set.flags |= kLineSetOverrun;
   stats_.frames_dropped_by_board += h->dropped_count;
   set.sequence = seq;
   set.integration = Microseconds(h->integration_us);
-  const Nanoseconds offset = Microseconds(h->timestamp_us - first_ts_us_);
-  set.timestamp = std::min(trigger_time_ + offset + set.integration, clock_.now());
+  set.timestamp = std::min(device_start + *clock_offset_ + set.integration, clock_.now());
   const std::size_t n = frame_geometry_.elements_per_line;
   set.lines.resize(frame_geometry_.units);
   for (std::size_t u = 0; u < set.lines.size(); ++u) {
@@ -250,7 +253,6 @@ Result<LineSet> UsbCcdArray::capture(Nanoseconds timeout) {
     if (need_trigger) {
       // Stamp before TRIGGER: the exposure starts after this.
       trigger_time_ = clock_.now();
-      have_first_ts_ = false;
       if (auto ok = arm(1); !ok) return fail(ok.error());
       if (auto ok = vendor_out(Request::kTrigger, 0, {}); !ok) return fail(ok.error());
       need_trigger = false;
@@ -286,7 +288,6 @@ Result<void> UsbCcdArray::start_stream() {
   if (streaming_)
     return fail(Error{ErrorCode::kState, "already streaming", false, name(), "stream"});
   trigger_time_ = clock_.now();
-  have_first_ts_ = false;
   if (auto ok = arm(0); !ok) return ok;
   if (auto ok = link_->start_stream(usb::kFrameEndpoint, buffer_.size(), options_.stream_transfers);
       !ok) {

@@ -206,6 +206,10 @@ class SimWorld final {
   // over the exposure (LineEmitter::v_body_mm_per_s, the mean velocity from
   // the start to the end pose); at rest the pose at the end is used as is.
   RenderedLines render_lines(Microseconds integration);
+  // The same for an exposure that ended at `end` (the clock's time; not
+  // after now): a board that renders after its exposure ended (a thread
+  // woken late) still draws the scene of the exposure.
+  RenderedLines render_lines(Microseconds integration, Nanoseconds end);
   // Readout time of one line set (4 * raw_elements / master clock).
   Nanoseconds readout_time() const;
 

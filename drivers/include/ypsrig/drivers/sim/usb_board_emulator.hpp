@@ -58,6 +58,7 @@ struct BoardExposure {
   std::uint32_t sequence = 0;
   std::uint64_t start_us = 0;  // device clock
   std::uint32_t integration_us = 0;
+  bool on_clock = false;  // start_us is the board's Clock (else a count of frame periods)
 };
 // Fills `samples` (units * elements, unit 0 first) with ADC codes of the
 // exposure that has just ended; returns true if the sensor saturated (the

@@ -24,16 +24,23 @@
 //     ARM once more; any other failure but a disconnect STOPs the board;
 //   - disconnect: kDisconnected (not retryable), and every later call
 //     reports it until cleanup() + configure().
-// Timestamps: LineSet::timestamp is on the injected Clock: the time of the
-// TRIGGER plus the frame's device-time offset from the first frame of that
-// trigger plus the integration time (end of integration), never later than
-// the time the frame was received.
+// Timestamps: LineSet::timestamp is on the injected Clock: the frame's
+// device time (start of exposure) plus the host-minus-device clock offset
+// plus the integration time (end of integration), never later than the time
+// the frame was received. The offset is the tightest lower bound seen since
+// configure(): an exposure starts after the TRIGGER (or the stream start)
+// that asked for it, so offset >= host time before that command - the
+// frame's device time, for every frame; the largest such bound is kept. A
+// late-handled trigger (a loaded host or board) thus never makes a frame's
+// stamp early, and the first quick one fixes the offset to within its
+// latency. A device clock that goes back (a board reset) restarts it.
 // Thread-compatible (one thread at a time), like UsbLink.
 #pragma once
 
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -128,8 +135,9 @@ class UsbCcdArray final : public LinearCcdArray {
   bool have_sequence_ = false;
   std::uint64_t last_sequence_ = 0;  // 64-bit unwrapped board counter
   Nanoseconds trigger_time_{0};
-  bool have_first_ts_ = false;
-  std::uint64_t first_ts_us_ = 0;
+  // Host-minus-device clock offset (see Timestamps), unset until a frame.
+  std::optional<Nanoseconds> clock_offset_;
+  std::uint64_t last_ts_us_ = 0;
   bool streaming_ = false;
   UsbCaptureStats stats_;
 };
