@@ -76,25 +76,26 @@ Result<void> SimStage::home() {
   return world_.stage_home();
 }
 
-Result<void> SimStage::move_to(const StagePose& target) {
-  if (auto r = require(LifecycleState::kActive, "move_to"); !r) return r;
-  if (auto v = validate_target(name(), target, axes(), soft_limits()); !v) return v;
+Result<void> SimStage::ready_to_move(const char* call, const Result<void>& valid) {
+  if (auto r = require(LifecycleState::kActive, call); !r) return r;
+  if (!valid) return valid;
   if (auto a = answer(); !a) return a;
-  const StageStatus st = world_.stage_status();
-  if (!st.homed())
+  if (!world_.stage_status().homed())
     return fail(Error{ErrorCode::kState, "the stage is not homed (home() first)", false, name(),
-                      "move_to"});
+                      call});
+  return {};
+}
+
+Result<void> SimStage::move_to(const StagePose& target) {
+  if (auto r = ready_to_move("move_to", validate_target(name(), target, axes(), soft_limits())); !r)
+    return r;
   return world_.stage_move(target);
 }
 
 Result<void> SimStage::follow(const StageTrajectory& path) {
-  if (auto r = require(LifecycleState::kActive, "follow"); !r) return r;
-  if (auto v = validate_trajectory(name(), path, axes(), soft_limits()); !v) return v;
-  if (auto a = answer(); !a) return a;
-  const StageStatus st = world_.stage_status();
-  if (!st.homed())
-    return fail(Error{ErrorCode::kState, "the stage is not homed (home() first)", false, name(),
-                      "follow"});
+  if (auto r = ready_to_move("follow", validate_trajectory(name(), path, axes(), soft_limits()));
+      !r)
+    return r;
   return world_.stage_follow(path);
 }
 

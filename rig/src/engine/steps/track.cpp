@@ -125,8 +125,8 @@ Result<std::vector<double>> HardwareExecutor::track(StepContext& ctx,
       opt_.output_dir.empty() ? fs::path(csv_name) : fs::path(opt_.output_dir) / csv_name;
   std::ofstream csv(csv_path);
   if (!csv)
-    return fail(Error{ErrorCode::kIo, "cannot write " + csv_path.string(), false, "",
-                      ctx.step.name});
+    return fail(
+        Error{ErrorCode::kIo, "cannot write " + csv_path.string(), false, "", ctx.step.name});
   csv << "t_s,led";
   for (std::size_t u = 0; u < units; ++u) csv << ",u" << (u + 1);
   csv << ",x,y,z,qw,qx,qy,qz,yaw_deg,pitch_deg,roll_deg,sx_mm,sy_mm,sz_mm,status,"
@@ -150,6 +150,7 @@ Result<std::vector<double>> HardwareExecutor::track(StepContext& ctx,
   double offset_num = 0, offset_den = 0;
   std::int64_t flashes = 0, rejected = 0;
   int logged_losses = 0;
+  const std::vector<std::string>& names = dev_.leds.led_names();
   const double period_ns = period_s * 1e9;
   for (;;) {
     if (auto e = ctx.interruption()) return fail(std::move(*e));
@@ -164,8 +165,8 @@ Result<std::vector<double>> HardwareExecutor::track(StepContext& ctx,
     const double tp = std::min(slot_s, path.duration_s());
     const auto kn = std::min(path.knots.size() - 1,
                              static_cast<std::size_t>(tp / procedure::kTrackKnotSeconds));
-    const auto visible = solver::visible_leds(
-        model_.sensor, model_.T_world_body(path.knots[kn].q), model_.leds_world_mm);
+    const auto visible = solver::visible_leds(model_.sensor, model_.T_world_body(path.knots[kn].q),
+                                              model_.leds_world_mm);
     std::optional<std::size_t> led;
     for (std::size_t k = 0; k < model_.leds_world_mm.size() && !visible.empty(); ++k) {
       const std::size_t cand = (turn + k) % model_.leds_world_mm.size();
@@ -194,9 +195,9 @@ Result<std::vector<double>> HardwareExecutor::track(StepContext& ctx,
     // Why the filter gave up (or failed to start), logged for the first few.
     if ((up.status == solver::TrackStatus::kLost || !up.message.empty()) && logged_losses < 10) {
       ++logged_losses;
-      if (auto j = ctx.log(LogLevel::kWarning, fmt::format("track: flash at {:.4f} s: {} ({})",
-                                                           f.t_s, solver::to_string(up.status),
-                                                           up.message));
+      if (auto j =
+              ctx.log(LogLevel::kWarning, fmt::format("track: flash at {:.4f} s: {} ({})", f.t_s,
+                                                      solver::to_string(up.status), up.message));
           !j)
         return fail(j.error());
     }
@@ -233,7 +234,8 @@ Result<std::vector<double>> HardwareExecutor::track(StepContext& ctx,
         const Eigen::AngleAxisd dr(cur.truth.R * prev->truth.R.transpose());
         const solver::Vec3 w = dr.angle() * dr.axis() / dt;
         const double wp = 0.5 * (cur.w_pos + prev->w_pos), wr = 0.5 * (cur.w_rot + prev->w_rot);
-        const solver::Vec3 ep = 0.5 * (cur.e_pos + prev->e_pos), er = 0.5 * (cur.e_rot + prev->e_rot);
+        const solver::Vec3 ep = 0.5 * (cur.e_pos + prev->e_pos),
+                           er = 0.5 * (cur.e_rot + prev->e_rot);
         offset_num += -(wp * ep.dot(v) + wr * er.dot(w));
         offset_den += wp * v.squaredNorm() + wr * w.squaredNorm();
       }
@@ -252,23 +254,24 @@ Result<std::vector<double>> HardwareExecutor::track(StepContext& ctx,
     auto num = [&](double v) { return csv_number(est ? v : kNaN); };
     // The LED by its name in the rig (the LED file's `led` column), so the
     // file's first columns are `ypsrig track` observations.
-    const auto& names = dev_.leds.led_names();
     csv << csv_number(f.t_s) << ","
-        << (!led ? std::string("nan") : *led < names.size() ? names[*led] : std::to_string(*led));
+        << (!led                  ? std::string("nan")
+            : *led < names.size() ? names[*led]
+                                  : std::to_string(*led));
     for (std::size_t u = 0; u < units; ++u)
-      csv << "," << csv_number(shot && u < shot->peaks.size() &&
-                                       shot->peaks[u].status == solver::PeakStatus::kOk
-                                   ? shot->peaks[u].u_px
-                                   : kNaN);
+      csv << ","
+          << csv_number(shot && u < shot->peaks.size() &&
+                                shot->peaks[u].status == solver::PeakStatus::kOk
+                            ? shot->peaks[u].u_px
+                            : kNaN);
     csv << "," << num(rep.xyz_mm.x()) << "," << num(rep.xyz_mm.y()) << "," << num(rep.xyz_mm.z())
         << "," << num(rep.q.w()) << "," << num(rep.q.x()) << "," << num(rep.q.y()) << ","
         << num(rep.q.z()) << "," << num(rep.yaw_deg) << "," << num(rep.pitch_deg) << ","
         << num(rep.roll_deg) << "," << num(up.sigma_position_mm.x()) << ","
         << num(up.sigma_position_mm.y()) << "," << num(up.sigma_position_mm.z()) << ","
         << solver::to_string(up.status) << "," << csv_number(T_true.t.x()) << ","
-        << csv_number(T_true.t.y()) << "," << csv_number(T_true.t.z()) << ","
-        << csv_number(pos_err) << "," << csv_number(att_err) << ","
-        << csv_number(led ? latency_ms : kNaN) << "\n";
+        << csv_number(T_true.t.y()) << "," << csv_number(T_true.t.z()) << "," << csv_number(pos_err)
+        << "," << csv_number(att_err) << "," << csv_number(led ? latency_ms : kNaN) << "\n";
   }
   s.add(Metric::kTrackRejected, double(rejected));
   if (offset_den > 0) s.add(Metric::kTimestampOffset, offset_num / offset_den * 1e3);
@@ -277,23 +280,24 @@ Result<std::vector<double>> HardwareExecutor::track(StepContext& ctx,
   if (!end) return fail(with_step(end.error(), ctx.step.name));
   csv.close();
   if (!csv)
-    return fail(Error{ErrorCode::kIo, "cannot write " + csv_path.string(), false, "",
-                      ctx.step.name});
+    return fail(
+        Error{ErrorCode::kIo, "cannot write " + csv_path.string(), false, "", ctx.step.name});
 
   const solver::TrackerSummary& sum = tracker->summary();
   const auto pos = s.by_metric.find(Metric::kDynamicPositionError);
   const auto lat = s.by_metric.find(Metric::kLatency);
   if (auto j = ctx.log(
           LogLevel::kInfo,
-          fmt::format("track: {} flashes in {:.2f} s ({} updates, {} gated flashes, {} gated "
-                      "readings, {} coasted, {} lost, {} bad input); after {:g} s: position "
-                      "error RMS {:.3f} mm, latency p95 {:.2f} ms, timestamp offset {:.3f} ms; flashes in {}",
-                      flashes, path.duration_s(), sum.updates, sum.gated_flashes,
-                      sum.gated_readings, sum.coasted_flashes, sum.lost, sum.bad_input, t.settle_s,
-                      pos == s.by_metric.end() ? kNaN : pos->second.value(procedure::Statistic::kRms),
-                      lat == s.by_metric.end() ? kNaN : lat->second.value(procedure::Statistic::kP95),
-                      offset_den > 0 ? offset_num / offset_den * 1e3 : kNaN,
-                      csv_path.string()));
+          fmt::format(
+              "track: {} flashes in {:.2f} s ({} updates, {} gated flashes, {} gated "
+              "readings, {} coasted, {} lost, {} bad input); after {:g} s: position "
+              "error RMS {:.3f} mm, latency p95 {:.2f} ms, timestamp offset {:.3f} ms; flashes in "
+              "{}",
+              flashes, path.duration_s(), sum.updates, sum.gated_flashes, sum.gated_readings,
+              sum.coasted_flashes, sum.lost, sum.bad_input, t.settle_s,
+              pos == s.by_metric.end() ? kNaN : pos->second.value(procedure::Statistic::kRms),
+              lat == s.by_metric.end() ? kNaN : lat->second.value(procedure::Statistic::kP95),
+              offset_den > 0 ? offset_num / offset_den * 1e3 : kNaN, csv_path.string()));
       !j)
     return fail(j.error());
   if (ctx.journal) {

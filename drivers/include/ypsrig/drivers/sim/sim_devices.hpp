@@ -46,6 +46,9 @@ class SimStage final : public Stage {
   Result<void> on_cleanup() override;
   Result<void> require(LifecycleState s, const char* call) const;
   Result<void> answer();  // kTimeout (after waiting) when the world says the stage is silent
+  // The checks of move_to and follow, in order: active, the target's own
+  // check (`valid`), the stage answers, homed.
+  Result<void> ready_to_move(const char* call, const Result<void>& valid);
 
   SimWorld& world_;
 };
