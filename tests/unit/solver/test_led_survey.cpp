@@ -201,14 +201,18 @@ TEST(LedSurvey, NoiseFreeReadingsAndAnExactSurveyRecoverTheTruth) {
 // (gauge) error is shared by the LEDs of a trial, so only ~30 independent
 // draws decide the ratio: its sampling error is ~1/sqrt(2 · 30) = 13 %; 1.35
 // allows 2.5 of those either way. Measured: 1.04 (RMS error / RMS sigma) and
-// mean NEES 3.08 per LED (3 expected).
+// mean NEES 3.07 per LED (3 expected).
 constexpr int kSurveyTrials = 30;
+// 12 poses see every LED from several poses, and the ratio does not depend on
+// how many: 40 gave 1.036 and 3.08, 12 gives 1.036 and 3.07, at 0.9 s instead
+// of 3.3 s (104 s under ASan, the suite's longest test).
+constexpr int kSurveyTrialPoses = 12;
 constexpr double kSpreadFactor = 1.35;
 
 TEST(LedSurvey, CovarianceMatchesTheMonteCarloSpread) {
   const Sensor golden = testing::as_built_sensor();
   const auto truth = ceiling_led_grid();
-  const auto K = stage_poses(5, 40);
+  const auto K = stage_poses(5, kSurveyTrialPoses);
   double err2 = 0, var = 0, nees = 0;
   int n = 0;
   for (int t = 0; t < kSurveyTrials; ++t) {
