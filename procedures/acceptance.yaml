@@ -11,6 +11,10 @@ procedure: yps-acceptance
 version: 1
 description: Registration, point and pose accuracy by depth band, repeatability.
 requires: {sensor: yps, min_leds: 3}
+# The rig's qualification (procedures/rig-qualification.yaml) gives the LED
+# positions and the stage term of the budget: a rig without one is measured
+# with a WARNING in the record; an expired one is refused.
+qualification: {missing: warn, expired: refuse}
 
 setup:
   - prompt: {text: "Scan the sensor's serial number", pattern: "^YPS-[0-9]{6}$", into: serial}

@@ -10,9 +10,13 @@
 # the volume and keep their survey (a WARNING names them; leds_resurveyed
 # counts the others).
 procedure: rig-qualification
-version: 1
-description: Re-survey of the ceiling LEDs with the golden sensor, then a check measurement.
+version: 2
+description: Re-survey of the ceiling LEDs and the stage's repeatability with the golden sensor, then a check measurement; writes the rig's qualification.
 requires: {sensor: yps, min_leds: 3}
+# A passed run writes OUT/qualification.yaml: the re-surveyed LEDs, the stage
+# repeatability, the evidence, valid for 90 days. Give it to later runs with
+# the rig file's `qualification:` or `ypsrig run --qualification`.
+qualification: {writes: qualification.yaml, valid_days: 90}
 
 setup:
   - name: home
@@ -29,6 +33,17 @@ main:
         survey_rms_px: {max: 0.15}
         led_shift_mm: {max: 5}
         leds_resurveyed: {min: 21}
+  # Four poses, each reached five times: the errors' scatter beyond the image
+  # noise is the stage's repeatability (the upper 95 % bound of what the
+  # golden sensor resolves goes into every later budget).
+  - measure:
+      name: stage-repeatability
+      poses: {list: [[-150, -150, 30, -90], [150, -150, 120, 0], [150, 150, 30, 90],
+                     [-150, 150, 120, 180]]}
+      repeat: 5
+      limits:
+        stage_repeatability_mm: {max: 0.1}
+        stage_repeatability_deg: {max: 0.01}
   - measure:
       name: check-measure
       poses: {grid: {x: [-100, 100], y: [-100, 100], z: [75], yaw_deg: [-60, 60]}}

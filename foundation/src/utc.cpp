@@ -50,9 +50,13 @@ std::optional<std::int64_t> parse_iso_utc(const std::string& s) {
   return static_cast<std::int64_t>(timegm(&tm)) * 1000 + ms;
 }
 
-std::string utc_now() {
+std::int64_t utc_now_millis() {
   const auto now = std::chrono::system_clock::now().time_since_epoch();
-  return iso_utc(std::chrono::duration_cast<std::chrono::milliseconds>(now).count());
+  return std::chrono::duration_cast<std::chrono::milliseconds>(now).count();
+}
+
+std::string utc_now() {
+  return iso_utc(utc_now_millis());
 }
 
 }  // namespace ypsrig

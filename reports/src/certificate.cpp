@@ -172,6 +172,12 @@ std::string to_certificate_pdf(const Record& r) {
   }
   if (meta(r, "calibration_date") != "-")
     p.line("calibration date: " + meta(r, "calibration_date"));
+  if (meta(r, "qualification_status") == "none")
+    p.line("qualification: none (the rig was not qualified)");
+  else if (meta(r, "qualification_status") != "-")
+    p.line("qualification of " + meta(r, "qualification_date") + ", valid until " +
+           meta(r, "qualification_valid_until") + ": " + meta(r, "qualification_status") +
+           " when the run began");
 
   p.newline(1.0);
   p.font(10, true);

@@ -130,6 +130,10 @@ void add_run_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--calibration", a->req.calibration,
                   "calibration file: measure with this sensor model instead of the rig's nominal")
       ->check(CLI::ExistingFile);
+  cmd->add_option("--qualification", a->req.qualification,
+                  "rig qualification file (a rig-qualification run's): measure with its LEDs and "
+                  "stage term instead of the rig file's `qualification:`")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--resume", a->req.resume,
                   "continue run RUN of the journal, or the last one ('last'), after a crash or a "
                   "stop (same procedure and rig): its poses are taken from the journal, the "

@@ -8,7 +8,9 @@
 
 #include "cli.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
+#include "ypsrig/foundation/utc.hpp"
 #include "ypsrig/rig/config/file_kind.hpp"
+#include "ypsrig/rig/config/qualification_file.hpp"
 #include "ypsrig/rig/config/register_map_file.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
 #include "ypsrig/rig/config/sensor_file.hpp"
@@ -68,12 +70,19 @@ std::vector<rig::ConfigError> validate_file(const std::string& path, std::ostrea
         out << path << ": ok (register map '" << m.name << "')\n";
         return {};
       }
+      case rig::FileKind::kQualification: {
+        const auto q = rig::parse_qualification_file(doc);
+        const bool old = rig::expired(q, ypsrig::utc_now_millis());
+        out << path << ": ok (qualification of rig '" << q.rig.name << "', " << q.leds.size()
+            << " LEDs, valid until " << q.valid_until_utc << (old ? ": EXPIRED" : "") << ")\n";
+        return {};
+      }
       case rig::FileKind::kUnknown:
         break;
     }
     return {rig::ConfigError(doc.location(), "", "",
-                             "a procedure, rig, sensor, calibration or register-map file "
-                             "(top-level key 'procedure', 'rig', 'sensor', 'format' or 'map')")};
+                             "a procedure, rig, sensor, calibration, register-map or qualification "
+                             "file (top-level key 'procedure', 'rig', 'sensor', 'format' or 'map')")};
   } catch (const rig::ConfigError& e) {
     return {e};
   }
@@ -83,7 +92,8 @@ std::vector<rig::ConfigError> validate_file(const std::string& path, std::ostrea
 
 void add_validate_command(CLI::App& app, int& exit_code) {
   auto* cmd = app.add_subcommand(
-      "validate", "Check procedure, rig, sensor, calibration and register-map files (no hardware)");
+      "validate", "Check procedure, rig, sensor, calibration, register-map and qualification files (no "
+      "hardware)");
   auto files = std::make_shared<std::vector<std::string>>();
   cmd->add_option("FILE", *files, "files to check")->required()->check(CLI::ExistingFile);
   cmd->callback([files, &exit_code] {

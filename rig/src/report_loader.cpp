@@ -173,9 +173,18 @@ Result<reports::Record> load_record(journal::Journal& j, journal::RunId run,
                 {"sensor_path", id.sensor_path},
                 {"sensor_sha256", id.sensor_sha256},
                 {"calibration_date", id.calibration_date},
+                {"qualification_path", id.qualification_path},
+                {"qualification_sha256", id.qualification_sha256},
+                {"qualification_date", id.qualification_utc},
+                {"qualification_valid_until", id.qualification_valid_until},
+                {"qualification_status", id.qualification_status},
                 {"command_line", id.command_line},
                 {"started_utc", id.started_utc},
                 {"finished_utc", summary->finished_utc}};
+  // A run journaled before qualifications existed has none of these.
+  for (auto it = r.metadata.begin(); it != r.metadata.end();)
+    it = it->first.rfind("qualification_", 0) == 0 && it->second.empty() ? r.metadata.erase(it)
+                                                                          : std::next(it);
   for (const auto& l : *logs)
     r.log_records.push_back({l.level, logger_of(l.step), l.message,
                              ypsrig::parse_iso_utc(l.utc).value_or(r.start_time_millis)});

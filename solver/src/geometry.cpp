@@ -34,6 +34,12 @@ Quat canonical_quaternion(const Mat3& R) {
   return q;
 }
 
+Mat3 cross_matrix(const Vec3& v) {
+  Mat3 m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
 Vec3 rotation_vector(const Mat3& R) {
   Eigen::AngleAxisd aa(R);
   return aa.axis() * aa.angle();

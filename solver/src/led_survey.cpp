@@ -464,4 +464,35 @@ Result<LedSurveyResult> resurvey_leds(const Sensor& s, const std::vector<LedSurv
   return out;
 }
 
+std::vector<double> led_shape_sigma_mm(const LedSurveyResult& r) {
+  const auto largest = [](const Mat3& c) { return std::sqrt(std::max(0.0, c.diagonal().maxCoeff())); };
+  std::vector<double> sigma;
+  std::vector<std::size_t> fitted;
+  for (std::size_t j = 0; j < r.leds.size(); ++j) {
+    sigma.push_back(largest(r.leds[j].covariance));
+    if (r.leds[j].resurveyed) fitted.push_back(j);
+  }
+  const auto n = static_cast<Eigen::Index>(fitted.size());
+  if (n < 3 || r.covariance.rows() < 3 * static_cast<Eigen::Index>(r.leds.size())) return sigma;
+  Vec3 centroid = Vec3::Zero();
+  for (std::size_t j : fitted) centroid += r.leds[j].p_world_mm / double(n);
+  Eigen::MatrixXd C(3 * n, 3 * n), G(3 * n, 6);
+  for (Eigen::Index a = 0; a < n; ++a) {
+    const auto ja = static_cast<Eigen::Index>(fitted[static_cast<std::size_t>(a)]);
+    for (Eigen::Index b = 0; b < n; ++b) {
+      const auto jb = static_cast<Eigen::Index>(fitted[static_cast<std::size_t>(b)]);
+      C.block<3, 3>(3 * a, 3 * b) = r.covariance.block<3, 3>(3 * ja, 3 * jb);
+    }
+    const Vec3 d = r.leds[static_cast<std::size_t>(ja)].p_world_mm - centroid;
+    G.block<3, 3>(3 * a, 0) = Mat3::Identity();  // translation
+    G.block<3, 3>(3 * a, 3) = -cross_matrix(d);  // rotation: omega x d
+  }
+  const Eigen::MatrixXd P = Eigen::MatrixXd::Identity(3 * n, 3 * n) -
+                            G * (G.transpose() * G).ldlt().solve(G.transpose());
+  const Eigen::MatrixXd S = P * C * P.transpose();
+  for (Eigen::Index a = 0; a < n; ++a)
+    sigma[fitted[static_cast<std::size_t>(a)]] = largest(S.block<3, 3>(3 * a, 3 * a));
+  return sigma;
+}
+
 }  // namespace ypsrig::solver

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <map>
 
+#include <boost/math/distributions/chi_squared.hpp>
+
 namespace ypsrig::solver {
 
 namespace {
@@ -88,6 +90,30 @@ PoseErrorStatistics pose_error_statistics(const std::vector<MeasuredPose>& poses
                                  rad2deg(std::sqrt(sa / double(ps.size())))});
   }
   return out;
+}
+
+StageRepeatability stage_repeatability(const std::vector<RepeatScatter>& poses,
+                                       double confidence) {
+  StageRepeatability r;
+  double m2 = 0, trace = 0;
+  int samples = 0;
+  for (const auto& p : poses) {
+    if (p.n < 2) continue;
+    r.dof += 3 * (p.n - 1);
+    m2 += p.m2;
+    trace += p.noise_trace_sum;
+    samples += p.n;
+  }
+  if (r.dof == 0) return r;
+  const double scatter2 = m2 / double(r.dof);
+  const double noise2 = trace / double(samples) / 3.0;
+  r.scatter = std::sqrt(scatter2);
+  r.noise = std::sqrt(noise2);
+  r.estimate = std::sqrt(std::max(0.0, scatter2 - noise2));
+  // scatter2 dof / sigma2 ~ chi2(dof): sigma2 <= scatter2 dof / chi2_{1-confidence}(dof).
+  const double low = boost::math::quantile(boost::math::chi_squared(r.dof), 1.0 - confidence);
+  r.upper = std::sqrt(std::max(0.0, scatter2 * double(r.dof) / low - noise2));
+  return r;
 }
 
 }  // namespace ypsrig::solver

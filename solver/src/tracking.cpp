@@ -22,16 +22,10 @@ using GainMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::Col
 using JacMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor,
                              kMaxTrackedUnits, kMaxStateDim>;
 
-Mat3 skew(const Vec3& v) {
-  Mat3 m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
-}
-
 // Right Jacobian of SO(3): Exp(phi + d) ≈ Exp(phi) Exp(J_r(phi) d).
 Mat3 right_jacobian(const Vec3& phi) {
   const double a = phi.norm();
-  const Mat3 K = skew(phi);
+  const Mat3 K = cross_matrix(phi);
   if (a < 1e-8) return Mat3::Identity() - 0.5 * K;
   return Mat3::Identity() - (1 - std::cos(a)) / (a * a) * K +
          (a - std::sin(a)) / (a * a * a) * K * K;

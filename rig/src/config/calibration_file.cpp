@@ -14,47 +14,18 @@
 
 #include "ypsrig/rig/config/file_kind.hpp"
 #include "ypsrig/rig/config/sensor_file.hpp"
+#include "yaml_text.hpp"
 
 namespace ypsrig::rig {
 
 using solver::UnitModelKind;
 
+using yaml_text::num;
+using yaml_text::quoted;
+
 namespace {
 
 constexpr const char* kFormat = "ypsrig-calibration-1";
-
-// Shortest round-trip text; ".inf" / "-.inf" (YAML) for infinities.
-std::string num(double v) {
-  if (std::isinf(v)) return v > 0 ? ".inf" : "-.inf";
-  if (std::isnan(v)) return ".nan";
-  char buf[64];
-  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, ptr);
-}
-
-// A YAML double-quoted scalar.
-std::string quoted(const std::string& s) {
-  std::string out = "\"";
-  for (char ch : s) {
-    switch (ch) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        out += ch;
-    }
-  }
-  return out + "\"";
-}
 
 // A number that may be unbounded (sigma, calibration std): .inf allowed.
 double extended_double(const YamlNode& n, const std::string& expected) {

@@ -14,6 +14,8 @@ const char* to_string(FileKind k) {
       return "calibration";
     case FileKind::kRegisterMap:
       return "register map";
+    case FileKind::kQualification:
+      return "qualification";
     case FileKind::kUnknown:
       break;
   }
@@ -22,6 +24,11 @@ const char* to_string(FileKind k) {
 
 FileKind detect_file_kind(const YamlNode& doc) {
   if (!doc.is_map()) return FileKind::kUnknown;
+  // First: a qualification file names its rig and procedure (`rig:`, `procedure:`)
+  // under its own format.
+  if (const auto f = doc.find("format");
+      f && f->is_scalar() && f->scalar_text().rfind("ypsrig-qualification", 0) == 0)
+    return FileKind::kQualification;
   if (doc.has("procedure")) return FileKind::kProcedure;
   // Before sensor: a rig file names its sensor under `sensor:`, and so does
   // a calibration file.

@@ -476,8 +476,8 @@ RigParseResult parse_rig_all(const YamlNode& root, const std::string& base_dir) 
   };
   if (!guard([&] { expect_file_kind(root, FileKind::kRig); })) return res;
   guard([&] {
-    root.expect_keys({"rig", "stage", "leds", "ccd", "sensor", "calibration", "mount", "base",
-                      "world", "uncertainty"});
+    root.expect_keys({"rig", "stage", "leds", "ccd", "sensor", "calibration", "qualification",
+                      "mount", "base", "world", "uncertainty"});
   });
   if (!root.is_map()) return res;
   r.file = root.file();
@@ -496,6 +496,19 @@ RigParseResult parse_rig_all(const YamlNode& root, const std::string& base_dir) 
       if (sensor_ok && r.calibration->sensor.size() != r.sensor.size())
         c->fail("a calibration of as many units as the sensor (" + std::to_string(r.sensor.size()) +
                 "; the file has " + std::to_string(r.calibration->sensor.size()) + ")");
+    }
+  });
+  guard([&] {
+    if (auto q = root.find("qualification")) {
+      r.qualification_file = resolve(base_dir, q->as_string("a qualification file path"));
+      if (!std::filesystem::is_regular_file(r.qualification_file))
+        q->fail("an existing qualification file (" + r.qualification_file + ")");
+      r.qualification = load_qualification_file(r.qualification_file);
+      if (leds_ok)
+        if (const auto why = qualification_mismatch(*r.qualification, r.name, led_names(r.leds));
+            !why.empty())
+          q->fail("a qualification of this rig and its LED bank (" + r.qualification_file +
+                  ": " + why + ")");
     }
   });
   guard([&] {
@@ -530,6 +543,12 @@ RigParseResult parse_rig_all(const YamlNode& root, const std::string& base_dir) 
         root.fail("a 'world' section (seed, sensor_as_built, mount, base): a device is simulated");
     });
   return res;
+}
+
+std::vector<std::string> led_names(const LedsDescription& leds) {
+  std::vector<std::string> names;
+  for (const auto& l : leds.leds) names.push_back(l.name);
+  return names;
 }
 
 RigDescription parse_rig(const YamlNode& root, const std::string& base_dir) {

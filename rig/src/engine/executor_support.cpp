@@ -1,5 +1,7 @@
 #include "executor_support.hpp"
 
+#include "ypsrig/solver/pose_statistics.hpp"
+
 #include <algorithm>
 
 namespace ypsrig::rig::engine {
@@ -90,6 +92,17 @@ void HardwareExecutor::Samples::finish_repeatability() {
     if (sp.n >= 2) add(procedure::Metric::kPointRepeatability, sp.rms());
   for (const auto& [k, sp] : positions)
     if (sp.n >= 2) add(procedure::Metric::kPositionRepeatability, sp.rms());
+  std::vector<solver::RepeatScatter> pos, att;
+  for (const auto& [k, e] : errors) {
+    pos.push_back({e.position.n, e.position.m2, e.position_noise});
+    att.push_back({e.attitude.n, e.attitude.m2, e.attitude_noise});
+  }
+  const auto p = solver::stage_repeatability(pos);
+  if (p.dof > 0) {
+    add(procedure::Metric::kStageRepeatability, p.upper);
+    add(procedure::Metric::kStageRepeatabilityAttitude,
+        solver::rad2deg(solver::stage_repeatability(att).upper));
+  }
 }
 
 std::vector<double> HardwareExecutor::Samples::values(

@@ -100,6 +100,13 @@ struct HardwareExecutor::Samples {
   };
   std::map<std::pair<std::size_t, int>, Spread> led_points;
   std::map<std::size_t, Spread> positions;
+  // The errors' scatter over the repeats and the image noise the solver's
+  // covariance gives them (mm^2, rad^2): the stage's repeatability.
+  struct ErrorScatter {
+    Spread position, attitude;
+    double position_noise = 0, attitude_noise = 0;  // sums of covariance traces
+  };
+  std::map<std::size_t, ErrorScatter> errors;
 
   void add(procedure::Metric m, double v) { by_metric[m].add(v); }
   void add(procedure::Metric m, double v, const solver::LengthUncertainty& u) {

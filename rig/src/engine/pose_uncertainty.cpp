@@ -26,7 +26,7 @@ constexpr double kMinReadingsForScale = 12;
 
 }  // namespace
 
-double survey_sigma(const RigModel& m, std::size_t led) {
+double led_survey_sigma_mm(const RigModel& m, std::size_t led) {
   return led < m.led_survey_mm.size() ? m.led_survey_mm[led] : m.uncertainty.led_survey_mm;
 }
 
@@ -78,25 +78,28 @@ std::vector<solver::PoseErrorContribution> reference_contributions(const RigMode
   return c;
 }
 
+// Image noise (Type A): the solve's covariance at the assumed sigma, rescaled
+// to the scatter the residuals show, s^2 = n rms^2 / (n - 6) (a quieter line,
+// a noisier one, or a model that fits worse); the assumed sigma when there
+// are too few readings for an estimate.
+solver::Mat6 image_noise_covariance(const RigModel& m, const solver::PoseResult& pose,
+                                    double sigma_y_mm) {
+  const double sigma_px = sigma_y_mm / m.sensor.ccd.pitch_mm;
+  const double n = pose.n_readings;
+  const double s2 = n > kMinReadingsForScale ? n * pose.rms_px * pose.rms_px / (n - 6) : 0.0;
+  const double factor = std::isfinite(s2) && s2 > 0 ? s2 / (sigma_px * sigma_px) : 1.0;
+  return pose.covariance * factor;
+}
+
 solver::PoseErrorUncertainty pose_uncertainty(
     const RigModel& m, const std::vector<solver::PoseErrorContribution>& reference,
     const solver::PoseResult& pose, const std::vector<solver::LedObservation>& obs,
     const std::vector<std::size_t>& leds, double sigma_y_mm) {
   std::vector<solver::PoseErrorContribution> c;
-  // Image noise (Type A): the solve's covariance at the assumed sigma,
-  // rescaled to the scatter the residuals show, s^2 = n rms^2 / (n - 6) (a
-  // quieter line, a noisier one, or a model that fits worse); the assumed
-  // sigma when there are too few readings for an estimate.
-  {
-    const double sigma_px = sigma_y_mm / m.sensor.ccd.pitch_mm;
-    const double n = pose.n_readings;
-    const double s2 = n > kMinReadingsForScale ? n * pose.rms_px * pose.rms_px / (n - 6) : 0.0;
-    const double factor = std::isfinite(s2) && s2 > 0 ? s2 / (sigma_px * sigma_px) : 1.0;
-    c.push_back({"image_noise", pose.covariance * factor, false});
-  }
+  c.push_back({"image_noise", image_noise_covariance(m, pose, sigma_y_mm), false});
   c.insert(c.end(), reference.begin(), reference.end());
   std::vector<double> sigma_led;
-  for (std::size_t k : leds) sigma_led.push_back(survey_sigma(m, k));
+  for (std::size_t k : leds) sigma_led.push_back(led_survey_sigma_mm(m, k));
   c.push_back(
       {"led_survey",
        solver::led_survey_pose_covariance(m.sensor, pose.T_world_body, obs, sigma_led, sigma_y_mm),
@@ -140,7 +143,7 @@ solver::LengthUncertainty point_uncertainty(
   G.rightCols<3>() = -T_ref.R.transpose();
   for (const auto& r : reference)
     c.push_back({r.source, G * r.covariance * G.transpose(), r.systematic});
-  const double s = survey_sigma(m, led);
+  const double s = led_survey_sigma_mm(m, led);
   c.push_back({"led_survey", solver::Mat3::Identity() * s * s, true});
   if (!m.calibration_covariance.empty())
     c.push_back(

@@ -59,6 +59,14 @@ Result<ResumePlan> plan_resume(journal::Journal& journal, const std::string& whi
   if (old->identity.sensor_sha256 != id.sensor_sha256)
     return fail(refused(what + ": the sensor file differs from the run's (sha256); resume needs "
                                "the same files"));
+  // The LEDs and budget terms the run measured with.
+  if (old->identity.qualification_sha256 != id.qualification_sha256)
+    return fail(refused(
+        what + ": the rig qualification differs from the run's (" +
+        (old->identity.qualification_sha256.empty() ? "none"
+                                                    : "sha256 " + old->identity.qualification_sha256) +
+        ", now " + (id.qualification_sha256.empty() ? "none" : "sha256 " + id.qualification_sha256) +
+        "); resume needs the same qualification"));
   // Another unit's poses must never count for this one.
   if (old->identity.serial != id.serial)
     return fail(refused(fmt::format(

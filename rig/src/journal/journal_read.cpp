@@ -30,7 +30,9 @@ namespace {
 constexpr const char* kRunColumns =
     "SELECT id, procedure_name, procedure_version, serial, station, operator, software_version, "
     "procedure_path, procedure_sha256, rig_path, rig_sha256, sensor_path, sensor_sha256, "
-    "calibration_date, command_line, started_utc, finished_utc, outcome, message, uuid FROM runs";
+    "calibration_date, command_line, started_utc, finished_utc, outcome, message, uuid, "
+    "qualification_path, qualification_sha256, qualification_utc, qualification_valid_until, "
+    "qualification_status FROM runs";
 
 RunSummary read_run(const Stmt& s) {
   RunSummary r;
@@ -55,6 +57,11 @@ RunSummary read_run(const Stmt& s) {
   r.outcome = reports::parse_outcome(s.text(17)).value_or(Outcome::kError);
   r.message = s.text(18);
   r.uuid = s.text(19);
+  i.qualification_path = s.text(20);
+  i.qualification_sha256 = s.text(21);
+  i.qualification_utc = s.text(22);
+  i.qualification_valid_until = s.text(23);
+  i.qualification_status = s.text(24);
   return r;
 }
 }  // namespace

@@ -22,7 +22,10 @@ CREATE TABLE IF NOT EXISTS runs (
   sensor_path TEXT NOT NULL, sensor_sha256 TEXT NOT NULL,
   calibration_date TEXT NOT NULL, command_line TEXT NOT NULL,
   started_utc TEXT NOT NULL, finished_utc TEXT,
-  outcome TEXT NOT NULL DEFAULT 'RUNNING', message TEXT NOT NULL DEFAULT '', uuid TEXT);
+  outcome TEXT NOT NULL DEFAULT 'RUNNING', message TEXT NOT NULL DEFAULT '', uuid TEXT,
+  qualification_path TEXT NOT NULL DEFAULT '', qualification_sha256 TEXT NOT NULL DEFAULT '',
+  qualification_utc TEXT NOT NULL DEFAULT '', qualification_valid_until TEXT NOT NULL DEFAULT '',
+  qualification_status TEXT NOT NULL DEFAULT '');
 CREATE TABLE IF NOT EXISTS steps (
   run_id INTEGER NOT NULL REFERENCES runs(id), step TEXT NOT NULL, attempt INTEGER NOT NULL,
   kind TEXT NOT NULL, outcome TEXT NOT NULL, message TEXT NOT NULL,
@@ -116,6 +119,16 @@ constexpr AddedColumn kAddedColumns[] = {
     {"steps", "finished_utc",
      "ALTER TABLE steps ADD COLUMN finished_utc TEXT NOT NULL DEFAULT '';"},
     {"runs", "uuid", "ALTER TABLE runs ADD COLUMN uuid TEXT;"},
+    {"runs", "qualification_path",
+     "ALTER TABLE runs ADD COLUMN qualification_path TEXT NOT NULL DEFAULT '';"},
+    {"runs", "qualification_sha256",
+     "ALTER TABLE runs ADD COLUMN qualification_sha256 TEXT NOT NULL DEFAULT '';"},
+    {"runs", "qualification_utc",
+     "ALTER TABLE runs ADD COLUMN qualification_utc TEXT NOT NULL DEFAULT '';"},
+    {"runs", "qualification_valid_until",
+     "ALTER TABLE runs ADD COLUMN qualification_valid_until TEXT NOT NULL DEFAULT '';"},
+    {"runs", "qualification_status",
+     "ALTER TABLE runs ADD COLUMN qualification_status TEXT NOT NULL DEFAULT '';"},
 };
 
 std::string after_columns_sql() {

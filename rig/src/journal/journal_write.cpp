@@ -12,8 +12,9 @@ Result<RunId> Journal::begin_run(const RunIdentity& id) {
   static const std::string sql = fmt::format(
       "INSERT INTO runs (procedure_name, procedure_version, serial, station, operator, "
       "software_version, procedure_path, procedure_sha256, rig_path, rig_sha256, sensor_path, "
-      "sensor_sha256, calibration_date, command_line, started_utc, uuid) "
-      "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,{})",
+      "sensor_sha256, calibration_date, command_line, started_utc, qualification_path, "
+      "qualification_sha256, qualification_utc, qualification_valid_until, qualification_status, "
+      "uuid) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,{})",
       kUuidSql);
   auto& s = impl_->stmt(sql.c_str());
   s.bind(id.procedure_name).bind(id.procedure_version).bind(id.serial).bind(id.station);
@@ -21,6 +22,8 @@ Result<RunId> Journal::begin_run(const RunIdentity& id) {
   s.bind(id.procedure_sha256).bind(id.rig_path).bind(id.rig_sha256).bind(id.sensor_path);
   s.bind(id.sensor_sha256).bind(id.calibration_date).bind(id.command_line);
   s.bind(id.started_utc.empty() ? utc_now() : id.started_utc);
+  s.bind(id.qualification_path).bind(id.qualification_sha256).bind(id.qualification_utc);
+  s.bind(id.qualification_valid_until).bind(id.qualification_status);
   if (auto r = impl_->done(s); !r) return fail(r.error());
   return static_cast<RunId>(sqlite3_last_insert_rowid(impl_->db));
 }

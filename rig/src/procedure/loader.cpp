@@ -629,8 +629,8 @@ ParseResult parse_procedure(const YamlNode& n) {
     return res;
   }
   ctx.guard([&] {
-    n.expect_keys({"procedure", "version", "description", "requires", "max_poses", "setup", "main",
-                   "teardown"});
+    n.expect_keys({"procedure", "version", "description", "requires", "qualification", "max_poses",
+                   "setup", "main", "teardown"});
   });
   if (!n.is_map()) return res;
   ctx.guard([&] {
@@ -657,6 +657,9 @@ ParseResult parse_procedure(const YamlNode& n) {
         p.requires_.min_leds = static_cast<int>(k);
       }
     }
+  });
+  ctx.guard([&] {
+    if (auto q = n.find("qualification")) p.qualification = detail::parse_qualification_policy(*q);
   });
   for (auto [key, section] : {std::pair{"setup", &p.setup}, std::pair{"main", &p.main},
                               std::pair{"teardown", &p.teardown}}) {

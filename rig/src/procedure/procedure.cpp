@@ -99,6 +99,13 @@ constexpr std::array<MetricInfo, kMetricCount> kCatalogue = {{
      "|re-surveyed - surveyed| position of each LED"},
     {Metric::kLedsResurveyed, "leds_resurveyed", "1", Statistic::kMin, kInSurvey,
      "LEDs re-surveyed from readings (one sample: the count)"},
+    {Metric::kStageRepeatability, "stage_repeatability_mm", "mm", Statistic::kMax, kInMeasure,
+     "the stage's repeatability (1 sigma per axis) that the sensor can vouch for: the upper 95 % "
+     "bound of the position errors' scatter over the repeats, less the image noise the solver's "
+     "covariance explains (repeat >= 2; one sample per step)"},
+    {Metric::kStageRepeatabilityAttitude, "stage_repeatability_deg", "deg", Statistic::kMax,
+     kInMeasure,
+     "the same for the attitude errors (rotation vectors in the body frame, per axis)"},
 }};
 
 // The catalogue is indexed by Metric.

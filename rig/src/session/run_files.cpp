@@ -118,7 +118,8 @@ Result<void> journal_what_the_run_uses(journal::Journal& j, journal::RunId run,
   for (const auto& [name, path] : {std::pair<std::string, std::string>{"procedure", procedure_path},
                                    {"rig", rig_path},
                                    {"sensor", desc.sensor_file},
-                                   {"calibration", calibration_path}}) {
+                                   {"calibration", calibration_path},
+                                   {"qualification", desc.qualification_file}}) {
     if (path.empty()) continue;
     std::error_code ec;
     const auto size = fs::file_size(path, ec);

@@ -9,11 +9,18 @@
 #include <vector>
 
 #include "ypsrig/foundation/result.hpp"
+#include "ypsrig/rig/config/config_error.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
 #include "ypsrig/rig/config/rig_file.hpp"
 #include "ypsrig/rig/journal/journal.hpp"
+#include "ypsrig/rig/procedure/procedure.hpp"
+#include "ypsrig/rig/engine/measurement_path.hpp"
+#include "ypsrig/rig/engine/sequencer.hpp"
 
 namespace ypsrig::rig::session_files {
+
+// Where a command-line option's error is.
+inline const SourceLocation kCommandLine{"command line", 0, 0};
 
 // SHA-256 of a file, "" for no file (or one that cannot be read: the run's
 // own checks have read it already).
@@ -74,5 +81,34 @@ Result<void> journal_what_the_run_uses(journal::Journal& j, journal::RunId run,
                                        const std::string& rig_path, const RigDescription& desc,
                                        const std::optional<CalibrationFile>& calibration,
                                        const std::string& calibration_path);
+
+// The rig qualification a run measures with (run_qualification.cpp): the
+// request's `--qualification` (checked against the rig's name and LEDs),
+// else the rig file's, weighed by the procedure's policy. A usable one
+// replaces the rig's LED positions and their u_mm in `desc` and adds its
+// stage term to desc.uncertainty; `desc.qualification_file` is left naming
+// the file used ("" = none). Fills the identity's qualification fields and
+// returns what the run's log should say. Throws ConfigError: a procedure
+// that refuses a missing or expired qualification, --qualification for a
+// procedure that writes one, or a qualification of another rig.
+struct QualificationNote {
+  journal::LogLevel level;
+  std::string message;
+};
+std::vector<QualificationNote> use_qualification(const procedure::Procedure& proc,
+                                                 const std::string& requested,
+                                                 RigDescription& desc, journal::RunIdentity& id);
+
+// The qualification a passed run of a procedure that `writes` one
+// establishes, at `now_millis`, with the golden sensor's calibration
+// `calibration_path` ("" = its nominal model): the model's LEDs as the run left them (a
+// survey step's re-survey), the last `stage_repeatability_*` measurements of
+// the steps that count, every measured value as evidence.
+QualificationFile qualification_of_run(const procedure::Procedure& proc, const RigDescription& desc,
+                                       const journal::RunIdentity& id, const std::string& uuid,
+                                       journal::RunId run, const std::string& journal_path,
+                                       const std::string& calibration_path,
+                                       const engine::RigModel& model,
+                                       const engine::RunReport& report, std::int64_t now_millis);
 
 }  // namespace ypsrig::rig::session_files

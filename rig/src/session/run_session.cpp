@@ -6,6 +6,7 @@
 
 #include "run_files.hpp"
 #include "ypsrig/drivers/clock.hpp"
+#include "ypsrig/foundation/utc.hpp"
 #include "ypsrig/reports/writers.hpp"
 #include "ypsrig/rig/config/config_error.hpp"
 #include "ypsrig/rig/config/csv.hpp"
@@ -22,8 +23,6 @@ namespace {
 namespace fs = std::filesystem;
 using engine::Outcome;
 using namespace session_files;
-
-const SourceLocation kCommandLine{"command line", 0, 0};
 
 // The command-line option that carries the answer filling `key`, and how.
 std::string answer_option(const std::string& key) {
@@ -143,6 +142,7 @@ struct RunSession::State {
   RigDescription desc;
   std::optional<CalibrationFile> calibration;
   std::string calibration_path;
+  std::vector<QualificationNote> qualification_notes;  // logged once the run is recorded
   RigDevices devices;
   std::unique_ptr<engine::HardwareExecutor> exec;
   std::map<std::string, std::string> answers;
@@ -165,6 +165,9 @@ struct RunSession::State {
   Result<void> record();
   engine::SequencerOptions sequencer_options();
   RunFinished finished(const RunResult& r) const;
+  // A procedure that writes a qualification: written when the run passed
+  // (ERROR when it cannot be), logged either way.
+  void write_qualification(engine::RunReport& report);
 };
 
 std::string RunSession::State::load() {
@@ -203,6 +206,9 @@ std::string RunSession::State::load() {
           {a.calibration, 0, 0}, "units", std::to_string(calibration->sensor.size()),
           "as many units as the rig's sensor (" + std::to_string(desc.sensor.size()) + ")");
   }
+  // After build_rig: a simulated rig's truth stays the rig file's; the model
+  // takes the qualification's LEDs.
+  qualification_notes = use_qualification(procedure, a.qualification, desc, id);
   engine::PathOptions path;
   path.output_dir = a.out;
   path.source = db;
@@ -257,7 +263,8 @@ Result<void> RunSession::State::record() {
   id.command_line = !a.command_line.empty()
                         ? a.command_line
                         : "ypsrig run " + a.procedure + " --rig " + a.rig +
-                              (a.calibration.empty() ? "" : " --calibration " + a.calibration);
+                              (a.calibration.empty() ? "" : " --calibration " + a.calibration) +
+                              (a.qualification.empty() ? "" : " --qualification " + a.qualification);
   // Every pose is journaled with the rig's state token when the rig has one
   // (simulated rigs), so that a resume continues exactly.
   exec->set_rig_state(devices.state.get());
@@ -290,7 +297,47 @@ Result<void> RunSession::State::record() {
     (void)journal->finish_run(run, Outcome::kError, r.error().describe());
     return fail(r.error().code, r.error().describe());
   }
+  for (const auto& n : qualification_notes)
+    if (auto r = journal->add_log(run, {"", 0, n.level, "", 0, n.message}); !r) {
+      (void)journal->finish_run(run, Outcome::kError, r.error().describe());
+      return fail(r.error().code, r.error().describe());
+    }
   return {};
+}
+
+void RunSession::State::write_qualification(engine::RunReport& report) {
+  const auto& policy = procedure.qualification;
+  if (policy.writes.empty()) return;
+  const auto log = [&](journal::LogLevel level, const std::string& m) {
+    (void)journal->add_log(run, {"", 0, level, "", 0, m});
+  };
+  if (report.outcome != Outcome::kPass) {
+    log(journal::LogLevel::kWarning, "no rig qualification written: the run did not pass");
+    return;
+  }
+  const fs::path file = fs::path(request.out) / policy.writes;
+  try {
+    const auto summary = journal->run(run);
+    const auto q = qualification_of_run(procedure, desc, id, summary ? summary->uuid : "", run, db,
+                                        calibration_path, exec->model(), report,
+                                        utc_now_millis());
+    AtomicOutput out(file.string());
+    out.stream() << qualification_file_text(q);
+    out.commit();
+    std::error_code ec;
+    const auto size = fs::file_size(file, ec);
+    if (auto r = journal->add_attachment(run, {"qualification-written", absolute_or_empty(file),
+                                               "application/yaml", sha_or_empty(file.string()),
+                                               ec ? -1 : static_cast<std::int64_t>(size)});
+        !r)
+      throw std::runtime_error(r.error().describe());
+    log(journal::LogLevel::kInfo, "rig qualification written to " + file.string() + ", valid until " +
+                             q.valid_until_utc);
+  } catch (const std::exception& e) {
+    report.outcome = Outcome::kError;
+    report.message = "cannot write the rig qualification " + file.string() + ": " + e.what();
+    log(journal::LogLevel::kError, report.message);
+  }
 }
 
 Result<std::unique_ptr<RunSession>> RunSession::open(const RunRequest& request,
@@ -457,6 +504,7 @@ RunResult RunSession::run() {
       engine::Sequencer seq(s.procedure, *s.exec, *s.devices.clock, *s.control, &*s.journal, s.run);
       out.report = seq.run(s.sequencer_options());
       active.safe_state_reached();  // the sequencer's last act on every exit
+      s.write_qualification(out.report);
       if (auto f = s.journal->finish_run(s.run, out.report.outcome, out.report.message); !f)
         out.journal_problem = f.error().describe();
     }

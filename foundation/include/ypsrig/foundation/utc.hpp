@@ -19,7 +19,8 @@ std::string iso_utc(std::int64_t millis);
 // caller that needs a strict date compares iso_utc(result) with its input.
 std::optional<std::int64_t> parse_iso_utc(const std::string& s);
 
-// The current wall-clock time, iso_utc(now).
+// The current wall-clock time: ms since the epoch; iso_utc of it.
+std::int64_t utc_now_millis();
 std::string utc_now();
 
 }  // namespace ypsrig

@@ -82,7 +82,15 @@ Result<std::vector<double>> HardwareExecutor::measure(StepContext& ctx,
       s.add(Metric::kPositionError, *v.position_error_mm, u.position_mm);
       s.add(Metric::kAttitudeError, *v.attitude_error_deg, in_degrees(u.attitude_rad));
       s.add(Metric::kImageRms, pose.rms_px);
-      if (m.repeat >= 2) s.positions[v.plan_index].add(pose.T_world_body.t);
+      if (m.repeat >= 2) {
+        s.positions[v.plan_index].add(pose.T_world_body.t);
+        auto& e = s.errors[v.plan_index];
+        e.position.add(pose.T_world_body.t - T_true.t);
+        e.attitude.add(solver::rotation_vector(T_true.R.transpose() * pose.T_world_body.R));
+        const solver::Mat6 noise = image_noise_covariance(model_, pose, po.sigma_y_mm);
+        e.attitude_noise += noise.topLeftCorner<3, 3>().trace();
+        e.position_noise += noise.bottomRightCorner<3, 3>().trace();
+      }
     }
     return {};
   };

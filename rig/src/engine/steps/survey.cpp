@@ -98,15 +98,14 @@ Result<std::vector<double>> HardwareExecutor::survey(StepContext& ctx,
   s.add(Metric::kSurveyRms, sum.rms_px);
   s.add(Metric::kLedsResurveyed, sum.leds_resurveyed);
   double max_shift = 0;
-  std::vector<double> sigma(n);
   for (std::size_t j = 0; j < n; ++j) {
-    const auto& led = fit->leds[j];
-    const double shift = (led.p_world_mm - model_.leds_world_mm[j]).norm();
+    const double shift = (fit->leds[j].p_world_mm - model_.leds_world_mm[j]).norm();
     s.add(Metric::kLedShift, shift);
     max_shift = std::max(max_shift, shift);
-    // The largest axis' standard uncertainty: the rig file's u_mm is one per LED.
-    sigma[j] = std::sqrt(std::max(0.0, led.covariance.diagonal().maxCoeff()));
   }
+  // One u_mm per LED (the rig file's), its largest axis, relative to the other
+  // LEDs: what a run that registers Y is left with (led_shape_sigma_mm).
+  const std::vector<double> sigma = solver::led_shape_sigma_mm(*fit);
 
   if (!v.output.empty()) {
     namespace fs = std::filesystem;

@@ -40,6 +40,8 @@ Quat canonical_quaternion(const Mat3& R);
 // Rotation vector (axis * angle, rad) of R.
 Vec3 rotation_vector(const Mat3& R);
 Mat3 rotation_from_vector(const Vec3& omega_rad);
+// The cross-product matrix: cross_matrix(v) * w = v x w.
+Mat3 cross_matrix(const Vec3& v);
 // Angle of R_a^T R_b, rad, in [0, pi].
 double rotation_angle_between(const Mat3& R_a, const Mat3& R_b);
 Rigid rigid_from_xyz_rpy(const Vec3& xyz_mm, const EulerZyx& rpy);

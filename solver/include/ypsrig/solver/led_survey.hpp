@@ -150,4 +150,15 @@ Result<LedSurveyResult> resurvey_leds(const Sensor& golden, const std::vector<Le
                                       const LedSurveyPrior& prior,
                                       const LedSurveyOptions& options = {});
 
+// Each LED's standard uncertainty (mm, its largest axis) RELATIVE TO THE
+// OTHER re-surveyed LEDs: the covariance of the re-surveyed LEDs with the
+// constellation's rigid-body motions projected out (an S-transformation to
+// the inner-constraint datum: P C P with P = I - G (G^T G)^-1 G^T, G the six
+// rigid motions at the LEDs' positions about their centroid). A later run
+// that registers Y absorbs the common error the fit shares among all LEDs
+// (the gauge the priors set), so this, not the marginal covariance, is what
+// the LEDs add to its poses. LEDs not re-surveyed keep their prior's
+// (largest axis). With fewer than 3 re-surveyed LEDs: the marginal ones.
+std::vector<double> led_shape_sigma_mm(const LedSurveyResult& r);
+
 }  // namespace ypsrig::solver

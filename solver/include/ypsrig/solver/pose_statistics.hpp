@@ -54,4 +54,30 @@ ErrorSummary summarize(std::vector<double> values);
 PoseErrorStatistics pose_error_statistics(const std::vector<MeasuredPose>& poses,
                                           double band_mm = 50.0);
 
+// The stage's repeatability as a sensor sees it (rig qualification): the
+// errors of repeated poses scatter by the stage's repeatability and the
+// image noise together, and the solver's covariance accounts for the image
+// noise. Per planned pose, over its repeats: the sum of squared deviations of
+// the 3-vector errors from their mean (`m2`, unit^2) and the sum over the
+// repeats of the image-noise covariance's trace (`noise_trace_sum`, unit^2).
+struct RepeatScatter {
+  int n = 0;
+  double m2 = 0;
+  double noise_trace_sum = 0;
+};
+
+// Per-axis standard deviations (the unit of the inputs) pooled over the
+// poses, with degrees of freedom dof = 3 sum(n - 1): `scatter` the observed
+// one, `noise` the image noise's (mean trace / 3), `estimate` the stage's
+// sqrt(max(0, scatter^2 - noise^2)), `upper` its one-sided upper confidence
+// bound at `confidence` (the chi-square bound of scatter^2, less noise^2):
+// what a golden sensor can vouch for. All 0 with dof 0.
+struct StageRepeatability {
+  int dof = 0;
+  double scatter = 0, noise = 0, estimate = 0, upper = 0;
+};
+// Precondition: 0 < confidence < 1.
+StageRepeatability stage_repeatability(const std::vector<RepeatScatter>& poses,
+                                       double confidence = 0.95);
+
 }  // namespace ypsrig::solver

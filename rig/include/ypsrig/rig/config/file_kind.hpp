@@ -5,6 +5,7 @@
 //   procedure     `procedure:`            register map  `map:`
 //   rig           `rig:`                  calibration   `format:` or `model:`
 //   sensor        `sensor:` with `layout:` or `units:` (and no format/model)
+//   qualification `format: ypsrig-qualification-...`
 //
 // Thread-safe (no state).
 #pragma once
@@ -13,9 +14,18 @@
 
 namespace ypsrig::rig {
 
-enum class FileKind { kUnknown, kProcedure, kRig, kSensor, kCalibration, kRegisterMap };
+enum class FileKind {
+  kUnknown,
+  kProcedure,
+  kRig,
+  kSensor,
+  kCalibration,
+  kRegisterMap,
+  kQualification
+};
 
-// "procedure", "rig", "sensor", "calibration", "register map" ("unknown").
+// "procedure", "rig", "sensor", "calibration", "register map", "qualification"
+// ("unknown").
 const char* to_string(FileKind k);
 
 FileKind detect_file_kind(const YamlNode& doc);

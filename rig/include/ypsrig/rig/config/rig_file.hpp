@@ -21,6 +21,7 @@
 #include "ypsrig/drivers/axis.hpp"
 #include "ypsrig/drivers/sim/sim_world.hpp"
 #include "ypsrig/rig/config/calibration_file.hpp"
+#include "ypsrig/rig/config/qualification_file.hpp"
 #include "ypsrig/rig/config/yaml_reader.hpp"
 #include "ypsrig/solver/geometry.hpp"
 #include "ypsrig/solver/sensor.hpp"
@@ -106,6 +107,11 @@ struct RigDescription {
   // units as `sensor`) with the rig file; `ypsrig run --calibration` overrides it.
   std::string calibration_file;
   std::optional<CalibrationFile> calibration;
+  // `qualification: FILE`: the rig qualification its runs use (resolved path;
+  // "" = none); loaded and checked against the rig's name and LED bank with
+  // the rig file; `ypsrig run --qualification` overrides it.
+  std::string qualification_file;
+  std::optional<QualificationFile> qualification;
   std::optional<solver::Rigid> mount;  // nominal X = T_flange_body, if known
   std::optional<solver::Rigid> base;   // nominal Y = T_world_base, if known
   std::optional<WorldDescription> world;
@@ -118,6 +124,9 @@ struct RigDescription {
 };
 
 RigDescription load_rig_file(const std::string& path);
+
+// The LED bank's names, in bank order.
+std::vector<std::string> led_names(const LedsDescription& leds);
 // From text (tests); relative paths resolve against `base_dir`. Throws the
 // first ConfigError.
 RigDescription parse_rig(const YamlNode& root, const std::string& base_dir);

@@ -162,6 +162,13 @@ struct RigModel {
 // reference_contributions: what the reference T_ref = Y · K(q) · X adds —
 // the stage (declared per-axis and angular terms through the kinematics),
 // the registration (the X/Y fit's covariance), the rig file's extra terms.
+// The pose's image-noise covariance ([omega, dt]; rad, mm): the solve's at
+// the assumed sigma_y_mm, rescaled to the residuals' scatter.
+solver::Mat6 image_noise_covariance(const RigModel& model, const solver::PoseResult& pose,
+                                    double sigma_y_mm);
+// LED `led`'s survey standard uncertainty as the budget takes it (mm, per
+// axis): led_survey_mm, else uncertainty.led_survey_mm.
+double led_survey_sigma_mm(const RigModel& model, std::size_t led);
 std::vector<solver::PoseErrorContribution> reference_contributions(const RigModel& model,
                                                                    const drivers::StagePose& q);
 // Position and attitude error: the reference's terms, image noise (the

@@ -28,7 +28,8 @@
 // rig states or resumes); 2 (development files with only one of the two);
 // 3 (no uncertainty or decision of measurements, no pose uncertainty; steps
 // without their wall-clock times: "" when read; no run UUID and no outbox:
-// an upgrade gives every run a random UUID);
+// an upgrade gives every run a random UUID); 4 (no rig qualification of runs:
+// "" when read);
 // open() upgrades an older file in place (new tables, new columns with
 // defaults; nothing is lost) and refuses a newer one (kInvalidArgument).
 //
@@ -56,7 +57,7 @@ namespace ypsrig::rig::journal {
 
 using RunId = std::int64_t;
 
-inline constexpr int kSchemaVersion = 4;
+inline constexpr int kSchemaVersion = 5;
 
 enum class Durability { kProcessCrash, kPowerLoss };
 
@@ -70,6 +71,12 @@ struct RunIdentity {
   std::string calibration_date;  // of the calibration in use, "" = none
   std::string command_line;      // how the run was started (for resume)
   std::string started_utc;       // filled by begin_run() when empty
+  // The rig qualification the run measured with (all "" = none): its file,
+  // SHA-256, date and end of validity (ISO UTC), and how it stood when the
+  // run began: "valid", or "expired" (used under the procedure's
+  // `expired: warn`); "none" when the rig had none.
+  std::string qualification_path, qualification_sha256;
+  std::string qualification_utc, qualification_valid_until, qualification_status;
 };
 
 // The shared vocabulary (reports/vocabulary.hpp). The journal stores an

@@ -129,8 +129,10 @@ enum class Metric {
   kSurveyRms,
   kLedShift,
   kLedsResurveyed,
+  kStageRepeatability,
+  kStageRepeatabilityAttitude,
 };
-inline constexpr std::size_t kMetricCount = 23;
+inline constexpr std::size_t kMetricCount = 25;
 struct MetricInfo {
   Metric id;
   const char* key;         // e.g. "point_error_mm"
@@ -282,6 +284,20 @@ struct Requirements {
   int min_leds = 3;
 };
 
+// `qualification:` how the procedure stands to rig qualifications
+// (rig/config/qualification_file.hpp; procedures/README.md, "Rig
+// qualification"). A procedure that `writes` one establishes it: it measures
+// with the rig file's LED survey, never with an earlier qualification, and
+// writes the file into the run's output folder only when the run passes.
+// Any other procedure measures with the rig's qualification when it has one;
+// `missing` says what a rig without one means, `expired` one past its date.
+struct QualificationPolicy {
+  std::string writes;  // file name in the output folder; "" = writes none
+  int valid_days = 0;  // with writes: 1..3650
+  enum class Missing { kAccept, kWarn, kRefuse } missing = Missing::kAccept;
+  enum class Expired { kRefuse, kWarn } expired = Expired::kRefuse;
+};
+
 // Default bound of one pose plan (every kind, before `repeat`), overridden by
 // the procedure's top-level `max_poses` (1..kMaxPosesCeiling). A plan over the
 // bound is refused before its poses are built (procedures/README.md).
@@ -294,6 +310,7 @@ struct Procedure {
   std::string description;
   std::string file;  // path as loaded
   Requirements requires_;
+  QualificationPolicy qualification;
   std::size_t max_poses = kDefaultMaxPoses;  // per pose plan
   std::vector<Step> setup, main, teardown;
 };

@@ -56,6 +56,7 @@ namespace ypsrig::rig {
 struct RunRequest {
   std::string procedure, rig;
   std::string calibration;          // "" = the rig file's `calibration:`, else the nominal sensor
+  std::string qualification;        // "" = the rig file's `qualification:`, else none
   std::string out = "runs";         // folder of the record (and of the journal by default); created
   std::string db;                   // journal file; "" = OUT/journal.db
   std::string station = "unknown";  // unless a prompt `into: station` is answered

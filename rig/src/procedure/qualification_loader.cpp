@@ -1,0 +1,51 @@
+// The procedure's `qualification:` policy (procedures/README.md, "Rig
+// qualification").
+#include "loader_parts.hpp"
+
+namespace ypsrig::rig::procedure::detail {
+
+// A qualification is re-established at least every ten years.
+constexpr long long kMaxValidDays = 3650;
+
+QualificationPolicy parse_qualification_policy(const YamlNode& n) {
+  n.expect_keys({"writes", "valid_days", "missing", "expired"});
+  QualificationPolicy q;
+  if (auto w = n.find("writes")) {
+    q.writes = w->as_string("a file name in the run's output folder");
+    if (q.writes.empty() || q.writes.find('/') != std::string::npos || q.writes == "." ||
+        q.writes == "..")
+      w->fail("a file name in the run's output folder (no '/')");
+    const auto d = n.find("valid_days");
+    if (!d) n.at("valid_days");  // throws: a written qualification says how long it holds
+    const long long days = d->as_int("a number of days from 1 to 3650");
+    if (days < 1 || days > kMaxValidDays) d->fail("a number of days from 1 to 3650");
+    q.valid_days = static_cast<int>(days);
+  } else if (auto d = n.find("valid_days")) {
+    d->fail("no valid_days without writes (only a written qualification has a validity)");
+  }
+  if (auto m = n.find("missing")) {
+    const std::string s = m->as_string();
+    if (s == "accept")
+      q.missing = QualificationPolicy::Missing::kAccept;
+    else if (s == "warn")
+      q.missing = QualificationPolicy::Missing::kWarn;
+    else if (s == "refuse")
+      q.missing = QualificationPolicy::Missing::kRefuse;
+    else
+      m->fail("one of accept, warn, refuse");
+  }
+  if (auto e = n.find("expired")) {
+    const std::string s = e->as_string();
+    if (s == "refuse")
+      q.expired = QualificationPolicy::Expired::kRefuse;
+    else if (s == "warn")
+      q.expired = QualificationPolicy::Expired::kWarn;
+    else
+      e->fail("one of refuse, warn");
+  }
+  if (!q.writes.empty() && (n.has("missing") || n.has("expired")))
+    n.fail("writes alone: a procedure that writes a qualification uses none (no missing/expired)");
+  return q;
+}
+
+}  // namespace ypsrig::rig::procedure::detail
