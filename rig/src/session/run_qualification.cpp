@@ -12,8 +12,8 @@ using Policy = procedure::QualificationPolicy;
 using journal::LogLevel;
 
 std::vector<QualificationNote> use_qualification(const procedure::Procedure& proc,
-                                                 const std::string& requested,
-                                                 RigDescription& desc, journal::RunIdentity& id) {
+                                                 const std::string& requested, RigDescription& desc,
+                                                 journal::RunIdentity& id) {
   const Policy& policy = proc.qualification;
   std::vector<QualificationNote> notes;
   std::optional<QualificationFile> q = desc.qualification;
@@ -26,8 +26,9 @@ std::vector<QualificationNote> use_qualification(const procedure::Procedure& pro
     q = load_qualification_file(requested);
     path = requested;
     if (const auto why = qualification_mismatch(*q, desc.name, led_names(desc.leds)); !why.empty())
-      throw ConfigError(kCommandLine, "--qualification", requested,
-                        "a qualification of rig '" + desc.name + "' and its LED bank (" + why + ")");
+      throw ConfigError(
+          kCommandLine, "--qualification", requested,
+          "a qualification of rig '" + desc.name + "' and its LED bank (" + why + ")");
   }
   desc.qualification_file.clear();
   id.qualification_status = "none";
@@ -78,10 +79,9 @@ std::vector<QualificationNote> use_qualification(const procedure::Procedure& pro
                    q->stage_position_mm ? fmt::format("{:.4g}", *q->stage_position_mm) : "-",
                    q->stage_attitude_deg ? fmt::format("{:.4g}", *q->stage_attitude_deg) : "-")});
   if (old)
-    notes.push_back({LogLevel::kWarning,
-                     "the rig qualification " + path + " expired on " + q->valid_until_utc +
-                         "; used because procedure '" + proc.name +
-                         "' says qualification: {expired: warn}"});
+    notes.push_back({LogLevel::kWarning, "the rig qualification " + path + " expired on " +
+                                             q->valid_until_utc + "; used because procedure '" +
+                                             proc.name + "' says qualification: {expired: warn}"});
   return notes;
 }
 
@@ -103,8 +103,8 @@ QualificationFile qualification_of_run(const procedure::Procedure& proc, const R
   q.journal = absolute_or_empty(journal_path);
   q.software_version = id.software_version;
   for (std::size_t j = 0; j < desc.leds.leds.size() && j < model.leds_world_mm.size(); ++j)
-    q.leds.push_back({desc.leds.leds[j].name, model.leds_world_mm[j],
-                      engine::led_survey_sigma_mm(model, j)});
+    q.leds.push_back(
+        {desc.leds.leds[j].name, model.leds_world_mm[j], engine::led_survey_sigma_mm(model, j)});
   for (const auto& st : report.steps) {
     if (!st.counts) continue;
     for (const auto& m : st.measurements) {

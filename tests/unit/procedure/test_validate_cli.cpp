@@ -61,7 +61,7 @@ TEST_F(ValidateCli, UnknownKindOfFile) {
   const auto other = write("other.yaml", "something: else\n");
   const auto r = ypsrig("validate " + other);
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.output.find("a procedure, rig, sensor, calibration or register-map file"),
+  EXPECT_NE(r.output.find("a procedure, rig, sensor, calibration, register-map or qualification file"),
             std::string::npos)
       << r.output;
 }

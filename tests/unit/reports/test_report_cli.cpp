@@ -101,7 +101,12 @@ TEST_F(ReportCli, GroupsAndLogRecordsComeFromTheJournal) {
   EXPECT_TRUE(prompt) << "the serial prompt and its answer are logged";
   EXPECT_TRUE(failed) << "the failing step is logged";
   const auto j = nlohmann::json::parse(r.output);
-  EXPECT_EQ(j["log_records"][0]["level"], 20) << "OpenHTF's numeric levels";
+  // OpenHTF's numeric levels: the first record is acceptance.yaml's WARNING
+  // (30) of a rig without a qualification, then INFO (20) ones.
+  EXPECT_EQ(j["log_records"][0]["level"], 30) << j["log_records"][0].dump();
+  EXPECT_NE(j["log_records"][0]["message"].get<std::string>().find("no qualification"),
+            std::string::npos);
+  EXPECT_EQ(j["log_records"][1]["level"], 20);
 }
 
 TEST_F(ReportCli, RecordFileRendersTheSameAsTheJournal) {

@@ -201,7 +201,8 @@ TEST(LedSurvey, NoiseFreeReadingsAndAnExactSurveyRecoverTheTruth) {
 // (gauge) error is shared by the LEDs of a trial, so only ~30 independent
 // draws decide the ratio: its sampling error is ~1/sqrt(2 · 30) = 13 %; 1.35
 // allows 2.5 of those either way. Measured: 1.04 (RMS error / RMS sigma) and
-// mean NEES 3.07 per LED (3 expected).
+// mean NEES 3.07 per LED (3 expected). Relative to the other LEDs (after the
+// best rigid alignment) the error is measured against led_shape_sigma_mm.
 constexpr int kSurveyTrials = 30;
 // 12 poses see every LED from several poses, and the ratio does not depend on
 // how many: 40 gave 1.036 and 3.08, 12 gives 1.036 and 3.07, at 0.9 s instead
@@ -213,7 +214,7 @@ TEST(LedSurvey, CovarianceMatchesTheMonteCarloSpread) {
   const Sensor golden = testing::as_built_sensor();
   const auto truth = ceiling_led_grid();
   const auto K = stage_poses(5, kSurveyTrialPoses);
-  double err2 = 0, var = 0, nees = 0;
+  double err2 = 0, var = 0, nees = 0, shape2 = 0, shape_var = 0;
   int n = 0;
   for (int t = 0; t < kSurveyTrials; ++t) {
     const auto poses = survey_readings(golden, K, truth, kNoisePx, 5000 + std::uint64_t(t));
@@ -229,16 +230,31 @@ TEST(LedSurvey, CovarianceMatchesTheMonteCarloSpread) {
       nees += e.dot(C.ldlt().solve(e));
       ++n;
     }
+    // Relative to the other LEDs: the error after the best rigid alignment
+    // against led_shape_sigma_mm (its largest axis, 3 axes).
+    const auto T = fit_rigid(positions(*r), truth);
+    ASSERT_TRUE(T);
+    const auto shape_sigma = led_shape_sigma_mm(*r);
+    for (std::size_t j = 0; j < truth.size(); ++j) {
+      shape2 += (T->apply(r->leds[j].p_world_mm) - truth[j]).squaredNorm();
+      shape_var += 3 * shape_sigma[j] * shape_sigma[j];
+    }
   }
+  const double shape_ratio = std::sqrt(shape2 / shape_var);
   const double ratio = std::sqrt(err2 / var);
   std::printf(
       "Monte Carlo: RMS error / RMS sigma %.3f, mean NEES %.2f (3 expected), "
-      "RMS sigma %.3f mm\n",
-      ratio, nees / n, std::sqrt(var / n));
+      "RMS sigma %.3f mm; relative to the other LEDs: RMS error / RMS shape sigma %.3f, "
+      "RMS shape sigma %.4f mm\n",
+      ratio, nees / n, std::sqrt(var / n), shape_ratio, std::sqrt(shape_var / n / 3));
   EXPECT_LT(ratio, kSpreadFactor);
   EXPECT_GT(ratio, 1.0 / kSpreadFactor);
   EXPECT_LT(nees / n, 3.0 * kSpreadFactor * kSpreadFactor);
   EXPECT_GT(nees / n, 3.0 / (kSpreadFactor * kSpreadFactor));
+  // The shape sigma is the largest axis', so it may overstate the mean of the
+  // three by up to sqrt(3), never understate it: measured 0.651.
+  EXPECT_LT(shape_ratio, kSpreadFactor);
+  EXPECT_GT(shape_ratio, 1.0 / (std::sqrt(3.0) * kSpreadFactor));
 }
 
 TEST(LedSurvey, AnLedSeenFromOnePoseKeepsItsPriorAndIsFlagged) {
