@@ -1,6 +1,7 @@
 // SimWorld's CCD: the line sets, rendered per unit on the render pool.
 #include "sim_world_impl.hpp"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -183,11 +184,10 @@ RenderedLines SimWorld::render_lines(Microseconds integration, Nanoseconds end) 
     solver::render_raw_line_from_expected(e, ccd, rc, el,
                                           stream_seed(config_.seed, kCcdUnitStream + u, n),
                                           out.lines[u]);
-    for (double v : e)
-      if (v >= el.full_well_e) {
-        saturated[u] = 1;
-        break;
-      }
+    // (SIMD max: the same answer as a scan, the means are never NaN.)
+    if (!e.empty() && Eigen::Map<const Eigen::ArrayXd>(e.data(), static_cast<Eigen::Index>(e.size()))
+                              .maxCoeff() >= el.full_well_e)
+      saturated[u] = 1;
   };
   if (!impl_->pool) {
     const std::size_t cores = std::max(1u, std::thread::hardware_concurrency());

@@ -20,38 +20,80 @@ constexpr double kMinIntegrationS = 10e-6;  // TCD1304 minimum (HARDWARE.md)
 using detail::kInvSqrt2Pi;
 using detail::phi_cdf;
 
-// Antiderivative in x of Phi(x / sigma): sigma (t Phi(t) + phi(t)), t = x / sigma.
-// (detail::phi_cdf_antiderivative multiplies in another order: the static
-// path keeps its own, bit for bit.)
-double psi(double x, double sigma) {
-  const double t = x / sigma;
-  const double pdf = std::exp(-0.5 * t * t) * 0.5 * std::numbers::inv_sqrtpi * std::numbers::sqrt2;
-  return sigma * (t * phi_cdf(t) + pdf);
-}
-// GaussianSteps runs while exp(-t²/2) stays above 1e-130 (far from the
-// 1e-308 underflow, from which a product could not climb back).
-constexpr double kSteppedExponentMax = 300.0;
-
-// exp(-t²/2) at t0, t0 + d, t0 + 2d, ... by two products per point:
-// exp(-(t+d)²/2) = exp(-t²/2) · exp(-t·d - d²/2), and that ratio shrinks by
-// exp(-d²) per step; three exp calls per sequence instead of one per point
-// (rounding grows by ~1e-16 per step: ~1e-15 over a line image's reach).
-class GaussianSteps {
+// Phi(t) and its antiderivative psi(t) = t Phi(t) + phi(t) (the static
+// profile's cumulatives) without a libm call per point: a table at t0 = k/8
+// on [-kEnd, kEnd] holds psi's Taylor coefficients a_n = psi^(n)(t0)/n!
+// (a_1 = Phi(t0) from erfc; psi^(n) = (-1)^n He_{n-2}(t) phi(t) for n >= 2,
+// He the Hermite polynomials), summed to n = 8 at |t - t0| <= 1/16: the
+// truncation is < 1e-15 for psi and < 3e-14 for Phi, far below the ~1e-6
+// the quadrature is exact to. Beyond the table Phi is 0 or 1 (Phi(-12) =
+// 2e-33) and psi 0 or t.
+class PhiTable {
  public:
-  GaussianSteps(double t0, double d)
-      : value_(std::exp(-0.5 * t0 * t0)),
-        ratio_(std::exp(-t0 * d - 0.5 * d * d)),
-        shrink_(std::exp(-d * d)) {}
-  double next() {
-    const double v = value_;
-    value_ *= ratio_;
-    ratio_ *= shrink_;
-    return v;
+  static constexpr double kEnd = 12.0;
+  static constexpr int kPerUnit = 8;
+  static constexpr int kTerms = 8;  // a_1 .. a_8 (psi and cdf sum them written out)
+
+  PhiTable() {
+    for (int k = 0; k < kNodes; ++k) {
+      Node& n = nodes_[static_cast<std::size_t>(k)];
+      const double t = -kEnd + static_cast<double>(k) / kPerUnit;
+      const double pdf = kInvSqrt2Pi * std::exp(-0.5 * t * t);
+      n.t0 = t;
+      n.a[0] = phi_cdf(t);
+      n.psi0 = t * n.a[0] + pdf;
+      double he_prev = 0, he = 1, fact = 1;  // He_{m-1}, He_m (m = 0), n!
+      for (int m = 2; m <= kTerms; ++m) {
+        fact *= m;
+        const double sign = m % 2 == 0 ? 1.0 : -1.0;
+        n.a[static_cast<std::size_t>(m - 1)] = sign * he * pdf / fact;  // He_{m-2}
+        const double next = t * he - (m - 2) * he_prev;                 // He_{m-1}
+        he_prev = he;
+        he = next;
+      }
+    }
+  }
+  double psi(double t) const {
+    if (!(t > -kEnd)) return 0.0;
+    if (t >= kEnd) return t;
+    const Node& n = node(t);
+    const double d = t - n.t0;
+    const auto& a = n.a;  // Horner written out: -O2 keeps a loop rolled
+    return n.psi0 +
+           d * (a[0] +
+                d * (a[1] +
+                     d * (a[2] +
+                          d * (a[3] + d * (a[4] + d * (a[5] + d * (a[6] + d * a[7])))))));
+  }
+  double cdf(double t) const {
+    if (!(t > -kEnd)) return 0.0;
+    if (t >= kEnd) return 1.0;
+    const Node& n = node(t);
+    const double d = t - n.t0;
+    const auto& a = n.a;
+    return a[0] +
+           d * (2 * a[1] +
+                d * (3 * a[2] +
+                     d * (4 * a[3] +
+                          d * (5 * a[4] + d * (6 * a[5] + d * (7 * a[6] + d * 8 * a[7]))))));
   }
 
  private:
-  double value_, ratio_, shrink_;
+  static constexpr int kNodes = static_cast<int>(2 * kEnd) * kPerUnit + 1;
+  struct Node {
+    double t0, psi0;
+    std::array<double, kTerms> a;
+  };
+  const Node& node(double t) const {  // the nearest node; -kEnd < t < kEnd
+    return nodes_[static_cast<std::size_t>((t + kEnd) * kPerUnit + 0.5)];
+  }
+  std::array<Node, static_cast<std::size_t>(kNodes)> nodes_{};
 };
+
+const PhiTable& phi_table() {
+  static const PhiTable kTable;
+  return kTable;
+}
 
 double image_distance_mm(const UnitModel& unit, const LensOptics& optics) {
   if (optics.image_distance_mm) return *optics.image_distance_mm;
@@ -234,6 +276,7 @@ void add_line_profile_e(const LineImage& img, std::span<double> out) {
   if (lo > hi) return;
   const EllipseNodes q = ellipse_nodes(re, sigma, b);
   const bool tiny_blur = b < 1e-4;
+  const PhiTable& tab = phi_table();
   for (int k = 1; k <= q.count; ++k) {
     const double ang = q.angle(k);
     const double w = std::sin(ang) * std::sin(ang) / q.wsum * img.electrons;
@@ -243,27 +286,15 @@ void add_line_profile_e(const LineImage& img, std::span<double> out) {
     const int jlo = std::max(lo, static_cast<int>(std::floor(centre - kernel_reach)));
     const int jhi = std::min(hi, static_cast<int>(std::ceil(centre + kernel_reach)));
     // Pixel j spans [j - 0.5, j + 0.5]; F(x) is the kernel's cumulative, at
-    // x_k = jlo - 0.5 - centre + k for k = 0, 1, ... in turn. With a blur
-    // box, F = (psi(x + b/2) - psi(x - b/2)) / b; the psi's Gaussian factor
-    // steps along both sequences by products (GaussianSteps) where its
-    // exponent stays far from underflow, else each point calls exp.
-    const double x0 = jlo - 0.5 - centre, dt = 1.0 / sigma;
-    const double tp0 = (x0 + 0.5 * b) / sigma, tm0 = (x0 - 0.5 * b) / sigma;
-    const double t_far =
-        std::max({std::abs(tp0), std::abs(tm0), std::abs(tp0 + (jhi - jlo + 1) * dt),
-                  std::abs(tm0 + (jhi - jlo + 1) * dt)});
-    const bool stepped = !tiny_blur && 0.5 * t_far * t_far < kSteppedExponentMax;
-    GaussianSteps gp(stepped ? tp0 : 0.0, dt), gm(stepped ? tm0 : 0.0, dt);
+    // x = jlo - 0.5 - centre + k for k = 0, 1, ... in turn: Phi(x / sigma),
+    // or with a blur box (psi((x + b/2) / sigma) - psi((x - b/2) / sigma)) sigma / b.
+    const double x0 = jlo - 0.5 - centre;
     int step = 0;
     auto cumulative = [&]() {
       const double x = x0 + step++;
-      if (tiny_blur) return phi_cdf(x / sigma);
-      if (!stepped) return (psi(x + 0.5 * b, sigma) - psi(x - 0.5 * b, sigma)) / b;
+      if (tiny_blur) return tab.cdf(x / sigma);
       const double tp = (x + 0.5 * b) / sigma, tm = (x - 0.5 * b) / sigma;
-      return sigma *
-             ((tp * phi_cdf(tp) + kInvSqrt2Pi * gp.next()) -
-              (tm * phi_cdf(tm) + kInvSqrt2Pi * gm.next())) /
-             b;
+      return sigma * (tab.psi(tp) - tab.psi(tm)) / b;
     };
     double prev = cumulative();
     for (int j = jlo; j <= jhi; ++j) {
@@ -446,7 +477,13 @@ void expected_electrons(const UnitModel& unit, const CcdGeometry& ccd,
                  "layout\n";
     std::abort();
   }
-  std::fill(light.begin(), light.end(), c.ambient_e_per_px_per_s * c.integration_s);
+  // Eigen maps for the whole-line passes: SIMD at -O2 (where g++ 12 leaves
+  // these loops scalar), the same operations per element as plain loops.
+  using Line = Eigen::Map<Eigen::ArrayXd>;
+  using ConstLine = Eigen::Map<const Eigen::ArrayXd>;
+  const auto len = static_cast<Eigen::Index>(n);
+  Line px(light.data(), len);
+  px.setConstant(c.ambient_e_per_px_per_s * c.integration_s);
   for (const auto& em : emitters) {
     const auto img = line_image(unit, ccd, em, c);
     if (!img) continue;
@@ -460,19 +497,15 @@ void expected_electrons(const UnitModel& unit, const CcdGeometry& ccd,
     }
   }
   const double dark = e.dark_current_e_per_s * c.integration_s;
-  double* __restrict px = light.data();
   if (!fp.prnu.empty() && !fp.dsnu.empty()) {  // one pass (the sim's chips have both)
-    const double* __restrict g = fp.prnu.data();
-    const double* __restrict d = fp.dsnu.data();
-    for (std::size_t j = 0; j < n; ++j) px[j] = px[j] * g[j] + dark * d[j];
+    px = px * ConstLine(fp.prnu.data(), len) + dark * ConstLine(fp.dsnu.data(), len);
     return;
   }
-  if (!fp.prnu.empty())
-    for (std::size_t j = 0; j < n; ++j) px[j] *= fp.prnu[j];
+  if (!fp.prnu.empty()) px *= ConstLine(fp.prnu.data(), len);
   if (fp.dsnu.empty())
-    for (std::size_t j = 0; j < n; ++j) px[j] += dark;
+    px += dark;
   else
-    for (std::size_t j = 0; j < n; ++j) px[j] += dark * fp.dsnu[j];
+    px += dark * ConstLine(fp.dsnu.data(), len);
 }
 
 double pixel_variance_e2(double mean_e, const Tcd1304Electronics& e) {
@@ -535,8 +568,10 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
     const std::size_t eff_lo = std::clamp(lead, b0, b0 + len);
     const std::size_t eff_hi = std::clamp(lead + expected_e.size(), eff_lo, b0 + len);
     for (std::size_t k = b0; k < eff_lo; ++k) m[static_cast<Eigen::Index>(k - b0)] = mean_of(k);
-    for (std::size_t k = eff_lo; k < eff_hi; ++k)
-      m[static_cast<Eigen::Index>(k - b0)] = std::max(0.0, expected_e[k - lead]);
+    m.segment(static_cast<Eigen::Index>(eff_lo - b0), static_cast<Eigen::Index>(eff_hi - eff_lo)) =
+        Eigen::Map<const Eigen::ArrayXd>(expected_e.data() + (eff_lo - lead),
+                                         static_cast<Eigen::Index>(eff_hi - eff_lo))
+            .max(0.0);
     for (std::size_t k = eff_hi; k < b0 + len; ++k) m[static_cast<Eigen::Index>(k - b0)] = mean_of(k);
     for (std::size_t k = len; k < kEvalBlock; ++k)
       m[static_cast<Eigen::Index>(k)] = z[static_cast<Eigen::Index>(k)] = 0;
@@ -544,7 +579,7 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
     for (std::size_t k = 0; k < len; ++k)
       raw[b0 + k] = static_cast<std::uint16_t>(adu[static_cast<Eigen::Index>(k)]);
     // Most blocks: every mean below the clip and no skewness gap.
-    if (ok.above >= ok.below && (m.head(static_cast<Eigen::Index>(len)) < ok.clip).all()) continue;
+    if (ok.above >= ok.below && m.head(static_cast<Eigen::Index>(len)).maxCoeff() < ok.clip) continue;
     for (std::size_t k = 0; k < len; ++k) {
       const auto ki = static_cast<Eigen::Index>(k);
       const double mk = m[ki];
