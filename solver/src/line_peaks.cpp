@@ -336,7 +336,12 @@ Result<std::vector<std::int32_t>> prepare_dark_line(std::span<const std::uint16_
   std::vector<float> sig(n);
   if (auto ok = raw_to_signal(raw, ccd, {}, sig); !ok) return fail(ok.error());
   std::vector<std::int32_t> dark(n);
-  for (std::size_t j = 0; j < n; ++j) dark[j] = static_cast<std::int32_t>(std::lround(sig[j]));
+  // std::lround without its libm call: half away from zero (a float plus or
+  // minus 0.5 is exact in double, and truncation then rounds as lround).
+  for (std::size_t j = 0; j < n; ++j) {
+    const double v = sig[j];
+    dark[j] = static_cast<std::int32_t>(v < 0 ? v - 0.5 : v + 0.5);
+  }
   return dark;
 }
 

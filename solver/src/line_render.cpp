@@ -277,6 +277,7 @@ void add_line_profile_e(const LineImage& img, std::span<double> out) {
   const EllipseNodes q = ellipse_nodes(re, sigma, b);
   const bool tiny_blur = b < 1e-4;
   const PhiTable& tab = phi_table();
+  const double inv_sigma = 1.0 / sigma, sigma_over_b = tiny_blur ? 0.0 : sigma / b;
   for (int k = 1; k <= q.count; ++k) {
     const double ang = q.angle(k);
     const double w = std::sin(ang) * std::sin(ang) / q.wsum * img.electrons;
@@ -292,9 +293,8 @@ void add_line_profile_e(const LineImage& img, std::span<double> out) {
     int step = 0;
     auto cumulative = [&]() {
       const double x = x0 + step++;
-      if (tiny_blur) return tab.cdf(x / sigma);
-      const double tp = (x + 0.5 * b) / sigma, tm = (x - 0.5 * b) / sigma;
-      return sigma * (tab.psi(tp) - tab.psi(tm)) / b;
+      if (tiny_blur) return tab.cdf(x * inv_sigma);
+      return sigma_over_b * (tab.psi((x + 0.5 * b) * inv_sigma) - tab.psi((x - 0.5 * b) * inv_sigma));
     };
     double prev = cumulative();
     for (int j = jlo; j <= jhi; ++j) {
@@ -320,6 +320,9 @@ std::vector<double> pattern(std::uint64_t seed, std::size_t n, double rms) {
 // SplittableRandom: a Weyl sequence through a 64-bit mixer, period 2^64,
 // passes BigCrush) seeded from one draw of the caller's rng, so each line has
 // its own of 2^64 streams; its state is one word (seeding costs nothing).
+// (wyrand, 5 instructions a draw instead of 12, was tried: ~7 % of a line's
+// instructions, but another stream moves seeded statistical tests, e.g.
+// test_line_peaks_smear's 1.05x bound, by their sampling error.)
 // Standard normals by Marsaglia and Tsang's ziggurat with 256 layers of equal
 // area under exp(-x²/2): ~99 % of the samples take one 64-bit draw (8 bits
 // choose the layer, 1 bit the sign, 53 bits the abscissa) and a compare;
@@ -554,6 +557,12 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
   const GaussianRange ok = single_gaussian_range(e);
   const double poisson_gaussian_from = 1.0 / (kMaxNoiseSkewness * kMaxNoiseSkewness);
 
+  // Does any element need the exact path? Most lines: every mean below the
+  // clip (the dark signal included) and no skewness gap.
+  const Eigen::Map<const Eigen::ArrayXd> expected(expected_e.data(), static_cast<Eigen::Index>(expected_e.size()));
+  const bool all_gaussian = ok.above >= ok.below && std::max(0.0, dark) < ok.clip &&
+                            (expected.size() == 0 || expected.maxCoeff() < ok.clip);
+
   // Blocks on the stack (no allocation per line): one standard normal per
   // element first (the generator's loop), every element as one Gaussian
   // N(m, m + r²) in a branch-free loop (Eigen: SIMD sqrt), then the elements
@@ -569,8 +578,8 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
     const std::size_t eff_hi = std::clamp(lead + expected_e.size(), eff_lo, b0 + len);
     for (std::size_t k = b0; k < eff_lo; ++k) m[static_cast<Eigen::Index>(k - b0)] = mean_of(k);
     m.segment(static_cast<Eigen::Index>(eff_lo - b0), static_cast<Eigen::Index>(eff_hi - eff_lo)) =
-        Eigen::Map<const Eigen::ArrayXd>(expected_e.data() + (eff_lo - lead),
-                                         static_cast<Eigen::Index>(eff_hi - eff_lo))
+        expected.segment(static_cast<Eigen::Index>(eff_lo - lead),
+                         static_cast<Eigen::Index>(eff_hi - eff_lo))
             .max(0.0);
     for (std::size_t k = eff_hi; k < b0 + len; ++k) m[static_cast<Eigen::Index>(k - b0)] = mean_of(k);
     for (std::size_t k = len; k < kEvalBlock; ++k)
@@ -578,8 +587,7 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
     adu = (e.dark_level_adu - (m + (m + r2).sqrt() * z) * inv_gain).max(0.0).min(adc_max) + 0.5;
     for (std::size_t k = 0; k < len; ++k)
       raw[b0 + k] = static_cast<std::uint16_t>(adu[static_cast<Eigen::Index>(k)]);
-    // Most blocks: every mean below the clip and no skewness gap.
-    if (ok.above >= ok.below && m.head(static_cast<Eigen::Index>(len)).maxCoeff() < ok.clip) continue;
+    if (all_gaussian) continue;
     for (std::size_t k = 0; k < len; ++k) {
       const auto ki = static_cast<Eigen::Index>(k);
       const double mk = m[ki];

@@ -17,8 +17,10 @@
 //     moves along the CCD during the integration (constant rate; see
 //     LineEmitter::v_body_mm_per_s);
 //   - the pixel aperture (100 % fill factor, 1 px box).
-// It is evaluated in closed form (erf) over a Gauss–Chebyshev quadrature of
-// the semi-ellipse, so expected values are exact to ~1e-6 of the signal. The
+// It is evaluated in closed form (the Gaussian's CDF and its antiderivative,
+// from a table of their Taylor coefficients: within 3e-14 of erf) over a
+// Gauss–Chebyshev quadrature of the semi-ellipse, so expected values are
+// exact to ~1e-6 of the signal. The
 // smear is integrated analytically too (the second antiderivative of the
 // Gaussian's CDF at the corners of the two boxes), not by sub-steps, so a
 // smeared image's centroid is exactly the mean of its start and end centres
