@@ -53,6 +53,34 @@
 //   RSS 13.6 MB at pose 1000, 14.8 MB at 10000 (35 B/pose: flat).
 // A line set: 256 us on one thread, 182 us on two (bench_sim's
 // RenderLineSetThreads): the three units on two threads take two units' time.
+// Then (issue 19, branch render, 2026-12-17 22:31-22:34 UTC, load average
+// 2.2-3.3 from another build on the 2 vCPUs: wall figures inflated, compare
+// the pairs): the static profile's Gaussian CDF and its antiderivative from a
+// table of Taylor coefficients (no erfc/exp per point, 3e-14 of erf), the
+// whole-line passes (fill, fixed pattern, saturation and clip checks) as
+// SIMD maps, no lround in prepare_dark_line; the noise stream unchanged
+// (rendered lines bit-identical on 3000 sim-like lines). Callgrind, one
+// SimMeasureRun/50 (same poses, captures): rendering 581 M -> 373 M
+// instructions (1.56x fewer; per line ~466 k -> ~299 k: expected electrons
+// 242 k -> 98 k, noise 224 k -> 201 k), controller 185 M -> 172 M, whole
+// process 820 M -> 599 M. SimRun10000/normal, the base (main's build of
+// 16d5b57) and this branch run alternately, twice each:
+//   base:   28.0-28.7 s wall, 23.4-24.2 s CPU, 1.93-1.94 ms/pose in the CCD,
+//           controller 0.75-0.81 ms/pose (zero-latency 7.5-8.1 s)
+//   branch: 23.8-24.2 s wall, 19.5-20.8 s CPU, 1.41-1.42 ms/pose in the CCD,
+//           controller 0.84-0.88 ms/pose (zero-latency 8.4-8.8 s; the
+//           controller's instructions fell 7 %: load noise)
+//   RSS 15.4-15.5 MB at pose 1000, 16.5 MB at 10000 (35 B/pose) in both.
+// One line (bench_lines' RenderLineSimRig) 77.0 -> 37.5 us; a line set on
+// one thread 180 -> 108 us, on two 196 -> 113 us wall (the second thread
+// gains nothing under this load). Projected on the idle machine of the
+// 17:00 figures: 1.12 / 1.56 = 0.72 ms/pose rendering + 0.57 ms controller
+// = ~13 s: the 10 s target is still not met. What is left: the noise
+// (splitmix64 + ziggurat, ~34 instructions of ~55 per element; wyrand saved
+// 7 % of a line but another stream moves seeded statistical tests by their
+// sampling error), the profile (~57 k instructions a line, 2 table Taylor
+// sums per pixel edge per quadrature node), the controller (process_line
+// ~1.7 M instructions a pose).
 // Run (both durabilities, ~2 min):
 //   build/bench/bench_sequencer --benchmark_filter=SimRun10000
 // Everything: build/bench/bench_sequencer
