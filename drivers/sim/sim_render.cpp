@@ -185,8 +185,9 @@ RenderedLines SimWorld::render_lines(Microseconds integration, Nanoseconds end) 
                                           stream_seed(config_.seed, kCcdUnitStream + u, n),
                                           out.lines[u]);
     // (SIMD max: the same answer as a scan, the means are never NaN.)
-    if (!e.empty() && Eigen::Map<const Eigen::ArrayXd>(e.data(), static_cast<Eigen::Index>(e.size()))
-                              .maxCoeff() >= el.full_well_e)
+    if (!e.empty() &&
+        Eigen::Map<const Eigen::ArrayXd>(e.data(), static_cast<Eigen::Index>(e.size()))
+                .maxCoeff() >= el.full_well_e)
       saturated[u] = 1;
   };
   if (!impl_->pool) {

@@ -62,8 +62,7 @@ class PhiTable {
     return n.psi0 +
            d * (a[0] +
                 d * (a[1] +
-                     d * (a[2] +
-                          d * (a[3] + d * (a[4] + d * (a[5] + d * (a[6] + d * a[7])))))));
+                     d * (a[2] + d * (a[3] + d * (a[4] + d * (a[5] + d * (a[6] + d * a[7])))))));
   }
   double cdf(double t) const {
     if (!(t > -kEnd)) return 0.0;
@@ -71,11 +70,10 @@ class PhiTable {
     const Node& n = node(t);
     const double d = t - n.t0;
     const auto& a = n.a;
-    return a[0] +
-           d * (2 * a[1] +
-                d * (3 * a[2] +
-                     d * (4 * a[3] +
-                          d * (5 * a[4] + d * (6 * a[5] + d * (7 * a[6] + d * 8 * a[7]))))));
+    return a[0] + d * (2 * a[1] +
+                       d * (3 * a[2] +
+                            d * (4 * a[3] +
+                                 d * (5 * a[4] + d * (6 * a[5] + d * (7 * a[6] + d * 8 * a[7]))))));
   }
 
  private:
@@ -294,7 +292,8 @@ void add_line_profile_e(const LineImage& img, std::span<double> out) {
     auto cumulative = [&]() {
       const double x = x0 + step++;
       if (tiny_blur) return tab.cdf(x * inv_sigma);
-      return sigma_over_b * (tab.psi((x + 0.5 * b) * inv_sigma) - tab.psi((x - 0.5 * b) * inv_sigma));
+      return sigma_over_b *
+             (tab.psi((x + 0.5 * b) * inv_sigma) - tab.psi((x - 0.5 * b) * inv_sigma));
     };
     double prev = cumulative();
     for (int j = jlo; j <= jhi; ++j) {
@@ -559,7 +558,8 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
 
   // Does any element need the exact path? Most lines: every mean below the
   // clip (the dark signal included) and no skewness gap.
-  const Eigen::Map<const Eigen::ArrayXd> expected(expected_e.data(), static_cast<Eigen::Index>(expected_e.size()));
+  const Eigen::Map<const Eigen::ArrayXd> expected(expected_e.data(),
+                                                  static_cast<Eigen::Index>(expected_e.size()));
   const bool all_gaussian = ok.above >= ok.below && std::max(0.0, dark) < ok.clip &&
                             (expected.size() == 0 || expected.maxCoeff() < ok.clip);
 
@@ -578,10 +578,12 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
     const std::size_t eff_hi = std::clamp(lead + expected_e.size(), eff_lo, b0 + len);
     for (std::size_t k = b0; k < eff_lo; ++k) m[static_cast<Eigen::Index>(k - b0)] = mean_of(k);
     m.segment(static_cast<Eigen::Index>(eff_lo - b0), static_cast<Eigen::Index>(eff_hi - eff_lo)) =
-        expected.segment(static_cast<Eigen::Index>(eff_lo - lead),
-                         static_cast<Eigen::Index>(eff_hi - eff_lo))
+        expected
+            .segment(static_cast<Eigen::Index>(eff_lo - lead),
+                     static_cast<Eigen::Index>(eff_hi - eff_lo))
             .max(0.0);
-    for (std::size_t k = eff_hi; k < b0 + len; ++k) m[static_cast<Eigen::Index>(k - b0)] = mean_of(k);
+    for (std::size_t k = eff_hi; k < b0 + len; ++k)
+      m[static_cast<Eigen::Index>(k - b0)] = mean_of(k);
     for (std::size_t k = len; k < kEvalBlock; ++k)
       m[static_cast<Eigen::Index>(k)] = z[static_cast<Eigen::Index>(k)] = 0;
     adu = (e.dark_level_adu - (m + (m + r2).sqrt() * z) * inv_gain).max(0.0).min(adc_max) + 0.5;
