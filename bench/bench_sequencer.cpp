@@ -70,7 +70,8 @@
 //   branch: 23.8-24.2 s wall, 19.5-20.8 s CPU, 1.41-1.42 ms/pose in the CCD,
 //           controller 0.84-0.88 ms/pose (zero-latency 8.4-8.8 s; the
 //           controller's instructions fell 7 %: load noise)
-//   RSS 15.4-15.5 MB at pose 1000, 16.5 MB at 10000 (35 B/pose) in both.
+//   RSS (peak) 15.3-15.5 MB at pose 1000, 16.4-16.6 MB at 10000 (35 B/pose)
+//   in both.
 // One line (bench_lines' RenderLineSimRig) 77.0 -> 37.5 us; a line set on
 // one thread 180 -> 108 us, on two 196 -> 113 us wall (the second thread
 // gains nothing under this load). Projected on the idle machine of the
