@@ -42,7 +42,7 @@ std::string parse_time(const YamlNode& root, const char* key) {
   return s;
 }
 
-double non_negative(const YamlNode& n, const std::string& key, const std::string& what) {
+double sigma_at(const YamlNode& n, const std::string& key, const std::string& what) {
   const double v = n.get_double(key, what);
   if (!(v >= 0) || !std::isfinite(v)) n.at(key).fail(what);
   return v;
@@ -105,10 +105,10 @@ QualificationFile parse_qualification_file(const YamlNode& r) {
   if (auto s = r.find("stage_repeatability")) {
     s->expect_keys({"position_mm", "attitude_deg"});
     if (s->has("position_mm"))
-      q.stage_position_mm = non_negative(*s, "position_mm", "a standard uncertainty in mm >= 0");
+      q.stage_position_mm = sigma_at(*s, "position_mm", "a standard uncertainty in mm >= 0");
     if (s->has("attitude_deg"))
       q.stage_attitude_deg =
-          non_negative(*s, "attitude_deg", "a standard uncertainty in degrees >= 0");
+          sigma_at(*s, "attitude_deg", "a standard uncertainty in degrees >= 0");
   }
   const YamlNode leds = r.at("leds");
   std::set<std::string> names;
@@ -119,7 +119,7 @@ QualificationFile parse_qualification_file(const YamlNode& r) {
     if (!names.insert(led.name).second) l.at("name").fail("a name no other LED has");
     const auto xyz = l.at("xyz").as_doubles(3, "[X, Y, Z] in world mm");
     led.position_world_mm = {xyz[0], xyz[1], xyz[2]};
-    led.u_mm = non_negative(l, "u_mm", "a standard uncertainty in mm >= 0");
+    led.u_mm = sigma_at(l, "u_mm", "a standard uncertainty in mm >= 0");
     q.leds.push_back(std::move(led));
   }
   if (q.leds.size() < 3) leds.fail("a list of at least 3 LEDs");

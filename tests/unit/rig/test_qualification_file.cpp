@@ -30,7 +30,7 @@ QualificationFile sample_qualification() {
   return q;
 }
 
-QualificationFile parse_text(const std::string& text) {
+QualificationFile parse_qualification_text(const std::string& text) {
   return parse_qualification_file(YamlNode::load_string(text, "q.yaml"));
 }
 
@@ -58,7 +58,7 @@ TEST(QualificationFile, BrokenFilesNameTheFieldAndWhatWasExpected) {
     ASSERT_NE(at, std::string::npos) << from;
     text.replace(at, from.size(), to);
     try {
-      (void)parse_text(text);
+      (void)parse_qualification_text(text);
       ADD_FAILURE() << "accepted: " << to;
     } catch (const ConfigError& e) {
       EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
