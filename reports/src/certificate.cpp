@@ -127,8 +127,9 @@ std::string to_certificate_pdf(const Record& r) {
   p.font(10, true);
   p.line("Results");
   p.font(7.5, true);
-  const double cols[] = {kMargin,       kMargin + 95,  kMargin + 215, kMargin + 262, kMargin + 302,
-                         kMargin + 362, kMargin + 420, kMargin + 458, kMargin + 490};
+  // Widths for 7.5 pt text: a 31-character measurand, "0.006732 deg", "guarded w=1".
+  const double cols[] = {kMargin,       kMargin + 62,  kMargin + 190, kMargin + 248, kMargin + 282,
+                         kMargin + 328, kMargin + 376, kMargin + 432, kMargin + 470};
   const char* heads[] = {"Step",   "Measurand", "Value", "U (k=2)", "Limit",
                          "Accept", "Rule",      "PFA",   "Outcome"};
   for (int i = 0; i < 9; ++i) p.text(cols[i], heads[i]);
