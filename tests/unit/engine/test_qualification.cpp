@@ -96,7 +96,12 @@ TEST(RigQualification, APassedRunWritesItAndAcceptanceMeasuresWithIt) {
   bool survey_result = false;
   for (const auto& r : qf.results) survey_result = survey_result || r.name == "survey_rms_px";
   EXPECT_TRUE(survey_result);
-  EXPECT_TRUE(qual_logged(qual_record(dir / "q", 1), "qualification-written"));
+  const auto qrec = qual_record(dir / "q", 1);
+  EXPECT_TRUE(qual_logged(qrec, "qualification-written"));
+  bool survey_xy = false;  // the survey's X and Y, what the later steps measured with
+  for (const auto& p : qrec["ypsrig"]["placements"])
+    survey_xy = survey_xy || p["source"] == "survey";
+  EXPECT_TRUE(survey_xy) << qrec["ypsrig"]["placements"].dump();
 
   // Acceptance with it: the qualification's LEDs, its stage term, recorded.
   const auto a =

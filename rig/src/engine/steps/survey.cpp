@@ -144,6 +144,14 @@ Result<std::vector<double>> HardwareExecutor::survey(StepContext& ctx,
   xy.block<6, 6>(6, 0) = C.block<6, 6>(o, o + 6);
   model_.registration_covariance = xy;
   for (const auto& p : plan) registered_.push_back(p.target);
+  // What the following poses are measured with, from here on (rms: the fit's
+  // is in pixels, not the mm of a placement's).
+  if (ctx.journal)
+    if (auto j = ctx.journal->add_placement(
+            ctx.run, journal::placement_record("survey", ctx.step.name, ctx.attempt,
+                                               fit->T_flange_body, fit->T_world_base, kNaN));
+        !j)
+      return fail(j.error());
   if (auto j = ctx.log(LogLevel::kInfo,
                        fmt::format("re-surveyed {} of {} LEDs from {} poses ({} readings): rms "
                                    "{:.4f} px, max shift {:.3f} mm, chi2/dof {:.2f}",
