@@ -1,6 +1,9 @@
 #include "ypsrig/rig/journal/run_models.hpp"
 
 #include <Eigen/Geometry>
+#include <filesystem>
+
+#include "ypsrig/foundation/digest.hpp"
 
 namespace ypsrig::rig::journal {
 
@@ -113,6 +116,17 @@ PlacementRecord placement_record(const std::string& source, const std::string& s
   p.base = pose_values(T_world_base);
   p.rms_mm = rms_mm;
   return p;
+}
+
+AttachmentRecord file_attachment(const std::string& name, const std::string& path,
+                                 const std::string& mimetype) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const auto full = fs::absolute(path, ec);
+  const std::string where = ec ? path : full.lexically_normal().string();
+  const auto size = fs::file_size(path, ec);
+  const auto sha = ypsrig::sha256_file(path);
+  return {name, where, mimetype, sha ? *sha : "", ec ? -1 : static_cast<std::int64_t>(size)};
 }
 
 }  // namespace ypsrig::rig::journal

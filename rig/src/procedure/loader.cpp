@@ -5,9 +5,9 @@
 #include <map>
 #include <regex>
 
+#include "loader_parts.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/rig/config/file_kind.hpp"
-#include "loader_parts.hpp"
 #include "ypsrig/solver/geometry.hpp"
 
 namespace ypsrig::rig::procedure {
@@ -50,7 +50,6 @@ double axis_value(AxisKind a, const YamlNode& n) {
 }
 
 const char* kAxisChoice = "an axis: x, y, z, yaw_deg, pitch_deg or roll_deg";
-
 
 }  // namespace
 
@@ -104,7 +103,6 @@ milliseconds seconds_to_ms(const YamlNode& n, const std::string& expected, bool 
 }
 
 // ---- pose plans ------------------------------------------------------------
-
 
 std::string at_most_poses(std::size_t max_poses) {
   return "at most " + std::to_string(max_poses) + " poses (the procedure's max_poses)";
@@ -645,18 +643,7 @@ ParseResult parse_procedure(const YamlNode& n) {
   ctx.guard([&] { p.version = n.at("version").as_string("a version (number or text)"); });
   ctx.guard([&] { p.description = n.get_string("description", ""); });
   ctx.guard([&] {
-    if (auto r = n.find("requires")) {
-      r->expect_keys({"sensor", "min_leds"});
-      if (auto s = r->find("sensor")) {
-        p.requires_.sensor = s->as_string();
-        if (p.requires_.sensor != "yps") s->fail("'yps' (the one sensor type supported)");
-      }
-      if (auto m = r->find("min_leds")) {
-        const long long k = m->as_int("an LED count from 2 to 1000");
-        if (k < 2 || k > 1000) m->fail("an LED count from 2 to 1000");
-        p.requires_.min_leds = static_cast<int>(k);
-      }
-    }
+    if (auto r = n.find("requires")) p.requires_ = detail::parse_requirements(*r);
   });
   ctx.guard([&] {
     if (auto q = n.find("qualification")) p.qualification = detail::parse_qualification_policy(*q);

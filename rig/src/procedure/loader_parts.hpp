@@ -1,6 +1,6 @@
 // What the procedure loader's files share (internal to rig/src/procedure):
 // loader.cpp parses the file and most step kinds, track_loader.cpp the
-// `track` step's body, qualification_loader.cpp the `qualification:` policy.
+// `track` step's body, top_level_loader.cpp `requires:` and `qualification:`.
 // Errors: ConfigError at the node's location.
 #pragma once
 
@@ -19,7 +19,8 @@ std::string axis_expected(const std::string& key);
 PlannedPose parse_pose_row(const YamlNode& item, const std::vector<AxisKind>& axes);
 // A track step's body without its name and limits.
 TrackStep parse_track_body(const YamlNode& body);
-// The procedure's `qualification:` mapping.
+// The procedure's `requires:` and `qualification:` mappings.
+Requirements parse_requirements(const YamlNode& n);
 QualificationPolicy parse_qualification_policy(const YamlNode& n);
 
 }  // namespace ypsrig::rig::procedure::detail

@@ -121,12 +121,7 @@ Result<void> journal_what_the_run_uses(journal::Journal& j, journal::RunId run,
                                    {"calibration", calibration_path},
                                    {"qualification", desc.qualification_file}}) {
     if (path.empty()) continue;
-    std::error_code ec;
-    const auto size = fs::file_size(path, ec);
-    if (auto r =
-            j.add_attachment(run, {name, absolute_or_empty(path), "application/yaml",
-                                   sha_or_empty(path), ec ? -1 : static_cast<std::int64_t>(size)});
-        !r)
+    if (auto r = j.add_attachment(run, jr::file_attachment(name, path, "application/yaml")); !r)
       return r;
   }
   return {};

@@ -11,6 +11,7 @@
 #include "ypsrig/rig/config/config_error.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/rig/engine/resume.hpp"
+#include "ypsrig/rig/journal/run_models.hpp"
 #include "ypsrig/rig/operator_text.hpp"
 #include "ypsrig/rig/procedure/loader.hpp"
 #include "ypsrig/rig/procedure/pose_plan.hpp"
@@ -260,11 +261,12 @@ Result<void> RunSession::State::record() {
   id.sensor_path = absolute_or_empty(desc.sensor_file);
   id.sensor_sha256 = sha_or_empty(desc.sensor_file);
   id.calibration_date = calibration ? calibration->created : "";
-  id.command_line = !a.command_line.empty()
-                        ? a.command_line
-                        : "ypsrig run " + a.procedure + " --rig " + a.rig +
-                              (a.calibration.empty() ? "" : " --calibration " + a.calibration) +
-                              (a.qualification.empty() ? "" : " --qualification " + a.qualification);
+  id.command_line =
+      !a.command_line.empty()
+          ? a.command_line
+          : "ypsrig run " + a.procedure + " --rig " + a.rig +
+                (a.calibration.empty() ? "" : " --calibration " + a.calibration) +
+                (a.qualification.empty() ? "" : " --qualification " + a.qualification);
   // Every pose is journaled with the rig's state token when the rig has one
   // (simulated rigs), so that a resume continues exactly.
   exec->set_rig_state(devices.state.get());
@@ -319,20 +321,17 @@ void RunSession::State::write_qualification(engine::RunReport& report) {
   try {
     const auto summary = journal->run(run);
     const auto q = qualification_of_run(procedure, desc, id, summary ? summary->uuid : "", run, db,
-                                        calibration_path, exec->model(), report,
-                                        utc_now_millis());
+                                        calibration_path, exec->model(), report, utc_now_millis());
     AtomicOutput out(file.string());
     out.stream() << qualification_file_text(q);
     out.commit();
-    std::error_code ec;
-    const auto size = fs::file_size(file, ec);
-    if (auto r = journal->add_attachment(run, {"qualification-written", absolute_or_empty(file),
-                                               "application/yaml", sha_or_empty(file.string()),
-                                               ec ? -1 : static_cast<std::int64_t>(size)});
+    if (auto r = journal->add_attachment(
+            run,
+            journal::file_attachment("qualification-written", file.string(), "application/yaml"));
         !r)
       throw std::runtime_error(r.error().describe());
-    log(journal::LogLevel::kInfo, "rig qualification written to " + file.string() + ", valid until " +
-                             q.valid_until_utc);
+    log(journal::LogLevel::kInfo,
+        "rig qualification written to " + file.string() + ", valid until " + q.valid_until_utc);
   } catch (const std::exception& e) {
     report.outcome = Outcome::kError;
     report.message = "cannot write the rig qualification " + file.string() + ": " + e.what();

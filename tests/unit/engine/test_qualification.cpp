@@ -35,6 +35,17 @@ fs::path qual_dir(const std::string& name) {
   return d;
 }
 
+// fixtures/rigs/sim.yaml with its relative paths made absolute, to be
+// written elsewhere.
+std::string sim_rig_text() {
+  std::string rig = slurp(kQualSimRig);
+  rig.replace(rig.find("sim-ceiling-leds.csv"), 20,
+              kSourceDir + "/fixtures/rigs/sim-ceiling-leds.csv");
+  rig.replace(rig.find("../sensors/yps-paper.yaml"), 25,
+              kSourceDir + "/fixtures/sensors/yps-paper.yaml");
+  return rig;
+}
+
 nlohmann::json qual_record(const fs::path& out, int run) {
   return nlohmann::json::parse(slurp(out / ("run-" + std::to_string(run) + ".json")));
 }
@@ -168,11 +179,8 @@ TEST(RigQualification, AnExpiredOneIsRefusedOrWarnedAsTheProcedureSays) {
   EXPECT_NE(o.output.find("its LED 1 is 'X01', the rig's 'L01'"), std::string::npos) << o.output;
 
   // The same in a rig file: `ypsrig validate` names it; it says an old one expired.
-  std::string rig = slurp(kQualSimRig);
-  rig.replace(rig.find("sim-ceiling-leds.csv"), 20,
-              kSourceDir + "/fixtures/rigs/sim-ceiling-leds.csv");
-  rig.replace(rig.find("../sensors/yps-paper.yaml"), 25,
-              kSourceDir + "/fixtures/sensors/yps-paper.yaml\nqualification: other.yaml");
+  std::string rig = sim_rig_text();
+  rig.replace(rig.find("\nsensor: ") + 1, 0, "qualification: other.yaml\n");
   std::ofstream(dir / "rig.yaml") << rig;
   const auto v = run_ypsrig("validate " + (dir / "rig.yaml").string());
   EXPECT_EQ(v.code, 2) << v.output;
@@ -201,17 +209,13 @@ constexpr double kUnrepeatableMm = 0.2;
 
 TEST(RigQualification, TheStageRepeatabilityBoundRecoversAnUnrepeatableStage) {
   const fs::path dir = qual_dir("stage");
-  std::string rig = slurp(kQualSimRig);
+  std::string rig = sim_rig_text();
   for (const char* from : {"repeatability_sigma: 0.002}", "repeatability_sigma: 0.002}",
                            "repeatability_sigma: 0.0015}"}) {
     const auto at = rig.find(from);
     ASSERT_NE(at, std::string::npos);
     rig.replace(at, std::string(from).size(), "repeatability_sigma: 0.2}");
   }
-  const auto base = rig.find("sim-ceiling-leds.csv");
-  rig.replace(base, 20, kSourceDir + "/fixtures/rigs/sim-ceiling-leds.csv");
-  const auto sensor = rig.find("../sensors/yps-paper.yaml");
-  rig.replace(sensor, 25, kSourceDir + "/fixtures/sensors/yps-paper.yaml");
   std::ofstream(dir / "rig.yaml") << rig;
   std::ofstream(dir / "rep.yaml")
       << "procedure: rep\nversion: 1\nmain:\n  - home: all\n"

@@ -33,7 +33,6 @@
 #include <fstream>
 
 #include "../executor_support.hpp"
-#include "ypsrig/foundation/digest.hpp"
 #include "ypsrig/rig/config/csv.hpp"
 #include "ypsrig/solver/fov.hpp"
 #include "ypsrig/solver/tracking.hpp"
@@ -300,16 +299,11 @@ Result<std::vector<double>> HardwareExecutor::track(StepContext& ctx,
               offset_den > 0 ? offset_num / offset_den * 1e3 : kNaN, csv_path.string()));
       !j)
     return fail(j.error());
-  if (ctx.journal) {
-    std::error_code ec;
-    const auto size = fs::file_size(csv_path, ec);
-    const auto sha = sha256_file(csv_path.string());
+  if (ctx.journal)
     if (auto r = ctx.journal->add_attachment(
-            ctx.run, {csv_name, fs::absolute(csv_path, ec).string(), "text/csv", sha ? *sha : "",
-                      ec ? -1 : static_cast<std::int64_t>(size)});
+            ctx.run, journal::file_attachment(csv_name, csv_path.string(), "text/csv"));
         !r)
       return fail(r.error());
-  }
   return s.values(t.measurements);
 }
 

@@ -38,6 +38,11 @@ SensorModelRecord calibrate_step_record(const solver::SensorCalibration& cal,
 
 CalibrationFile parse_sensor_text(const std::string& text);
 
+// A file the run used or wrote, as its attachment `name`: the absolute path,
+// SHA-256 and size ("" and -1 for a file that cannot be read).
+AttachmentRecord file_attachment(const std::string& name, const std::string& path,
+                                 const std::string& mimetype);
+
 PoseValues pose_values(const solver::Rigid& T);  // w >= 0
 solver::Rigid rigid(const PoseValues& v);
 PlacementRecord placement_record(const std::string& source, const std::string& step, int attempt,

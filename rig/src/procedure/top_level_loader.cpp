@@ -1,8 +1,24 @@
-// The procedure's `qualification:` policy (procedures/README.md, "Rig
+// The procedure's top-level sections beside its steps: `requires:` and the
+// `qualification:` policy (procedures/README.md, "Top level" and "Rig
 // qualification").
 #include "loader_parts.hpp"
 
 namespace ypsrig::rig::procedure::detail {
+
+Requirements parse_requirements(const YamlNode& r) {
+  r.expect_keys({"sensor", "min_leds"});
+  Requirements q;
+  if (auto s = r.find("sensor")) {
+    q.sensor = s->as_string();
+    if (q.sensor != "yps") s->fail("'yps' (the one sensor type supported)");
+  }
+  if (auto m = r.find("min_leds")) {
+    const long long k = m->as_int("an LED count from 2 to 1000");
+    if (k < 2 || k > 1000) m->fail("an LED count from 2 to 1000");
+    q.min_leds = static_cast<int>(k);
+  }
+  return q;
+}
 
 // A qualification is re-established at least every ten years.
 constexpr long long kMaxValidDays = 3650;
