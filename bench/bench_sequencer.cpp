@@ -335,6 +335,14 @@ class TimedCcd final : public ypsrig::drivers::LinearCcdArray {
   long captures = 0;
 
  private:
+  ypsrig::Result<void> on_begin_capture(ypsrig::drivers::Nanoseconds timeout) override {
+    ++captures;
+    return timed(s_, [&] { return in_.begin_capture(timeout); });
+  }
+  ypsrig::Result<ypsrig::drivers::LineSet> on_finish_capture(
+      ypsrig::drivers::Nanoseconds) override {
+    return timed(s_, [&] { return in_.finish_capture(); });
+  }
   ypsrig::drivers::LinearCcdArray& in_;
   double& s_;
 };

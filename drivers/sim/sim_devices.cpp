@@ -208,12 +208,50 @@ Result<void> SimCcdArray::set_integration_time(Microseconds t) {
 }
 
 Result<LineSet> SimCcdArray::capture(Nanoseconds timeout) {
-  if (state() != LifecycleState::kActive)
-    return fail(state_error(name(), "capture", state(), "active"));
+  if (auto r = begin_capture(timeout); !r) return fail(r.error());
+  return finish_capture();
+}
+
+Result<void> SimCcdArray::on_begin_capture(Nanoseconds timeout) {
   Clock& clock = world_.clock();
-  const Nanoseconds start = clock.now();
+  begun_at_ = clock.now();
   const Nanoseconds frame = Nanoseconds(integration_) + world_.readout_time();
+  if (world_.ccd_timeout() || frame > timeout) {
+    clock.sleep_for(timeout);
+    return fail(
+        Error{ErrorCode::kTimeout,
+              "no complete line set within " + std::to_string(timeout.count() / 1000) + " us",
+              true, name(), "capture"});
+  }
+  // Integration starts now (after the call); the lines render from its end
+  // while the caller computes, and are read out after it.
+  clock.sleep_for(Nanoseconds(integration_));
+  end_of_integration_ = clock.now();
+  world_.start_render(integration_, end_of_integration_);
+  return {};
+}
+
+Result<LineSet> SimCcdArray::on_finish_capture(Nanoseconds timeout) {
+  Clock& clock = world_.clock();
+  const Nanoseconds start = begun_at_;
+  const Nanoseconds frame = Nanoseconds(integration_) + world_.readout_time();
+  RenderedLines r = world_.collect_render();
   for (;;) {
+    clock.sleep_for(world_.readout_time());
+    const std::uint64_t seq = sequence_++;
+    if (!world_.consume_dropped_frame()) {
+      LineSet s;
+      s.sequence = seq;
+      s.timestamp = end_of_integration_ + world_.config().optics.timestamp_skew;
+      s.integration = integration_;
+      if (r.saturated) s.flags |= kLineSetSaturated;
+      if (delivered_any_ && seq != last_delivered_ + 1) s.flags |= kLineSetSequenceGap;
+      s.lines = std::move(r.lines);
+      last_delivered_ = seq;
+      delivered_any_ = true;
+      return s;
+    }
+    // Lost in transport (the board counted it): the next set, in the time left.
     if (world_.ccd_timeout() || clock.now() - start + frame > timeout) {
       const Nanoseconds left = timeout - (clock.now() - start);
       clock.sleep_for(left);
@@ -222,23 +260,9 @@ Result<LineSet> SimCcdArray::capture(Nanoseconds timeout) {
                 "no complete line set within " + std::to_string(timeout.count() / 1000) + " us",
                 true, name(), "capture"});
     }
-    // Integration starts now (after the call), the lines are read out after it.
     clock.sleep_for(Nanoseconds(integration_));
-    const Nanoseconds end_of_integration = clock.now();
-    RenderedLines r = world_.render_lines(integration_, end_of_integration);
-    clock.sleep_for(world_.readout_time());
-    const std::uint64_t seq = sequence_++;
-    if (world_.consume_dropped_frame()) continue;  // lost in transport; the board counted it
-    LineSet s;
-    s.sequence = seq;
-    s.timestamp = end_of_integration + world_.config().optics.timestamp_skew;
-    s.integration = integration_;
-    if (r.saturated) s.flags |= kLineSetSaturated;
-    if (delivered_any_ && seq != last_delivered_ + 1) s.flags |= kLineSetSequenceGap;
-    s.lines = std::move(r.lines);
-    last_delivered_ = seq;
-    delivered_any_ = true;
-    return s;
+    end_of_integration_ = clock.now();
+    r = world_.render_lines(integration_, end_of_integration_);
   }
 }
 

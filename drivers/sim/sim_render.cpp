@@ -4,7 +4,9 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <random>
+#include <stdexcept>
 
 namespace ypsrig::drivers::sim {
 
@@ -23,20 +25,19 @@ RenderPool::~RenderPool() {
   for (auto& t : threads_) t.join();
 }
 
-void RenderPool::run(std::size_t count, const std::function<void(std::size_t)>& job) {
-  if (threads_.empty() || count < 2) {
-    for (std::size_t i = 0; i < count; ++i) job(i);
-    return;
-  }
-  {
-    std::lock_guard lock(m_);
-    job_ = &job;
-    count_ = count;
-    next_ = 0;
-    unfinished_ = count;
-    ++generation_;
-  }
+void RenderPool::start(std::size_t count, std::function<void(std::size_t)> job) {
+  std::lock_guard lock(m_);
+  job_ = std::move(job);
+  count_ = count;
+  next_ = 0;
+  unfinished_ = count;
+  // Without workers (or for one job) the caller does it all in wait().
+  if (threads_.empty() || count < 2) return;
+  ++generation_;
   wake_.notify_all();
+}
+
+void RenderPool::wait() {
   drain();
   std::unique_lock lock(m_);
   done_.wait(lock, [this] { return unfinished_ == 0; });
@@ -45,15 +46,14 @@ void RenderPool::run(std::size_t count, const std::function<void(std::size_t)>& 
 
 void RenderPool::drain() {
   for (;;) {
-    const std::function<void(std::size_t)>* job;
     std::size_t i;
     {
       std::lock_guard lock(m_);
       if (next_ >= count_) return;
       i = next_++;
-      job = job_;
     }
-    (*job)(i);
+    // job_ is not reassigned before every job of this set is done (wait()).
+    job_(i);
     std::lock_guard lock(m_);
     if (--unfinished_ == 0) done_.notify_all();
   }
@@ -92,7 +92,13 @@ RenderedLines SimWorld::render_lines(Microseconds integration) {
 }
 
 RenderedLines SimWorld::render_lines(Microseconds integration, Nanoseconds end) {
-  std::lock_guard lock(mu_);
+  start_render(integration, end);
+  return collect_render();
+}
+
+void SimWorld::start_render(Microseconds integration, Nanoseconds end) {
+  std::unique_lock lock(mu_);
+  impl_->render_free.wait(lock, [this] { return !impl_->render_busy; });
   const double t = seconds(std::min(end, clock_.now()));
   impl_->update(t);
   const SimOptics& o = config_.optics;
@@ -117,14 +123,22 @@ RenderedLines SimWorld::render_lines(Microseconds integration, Nanoseconds end) 
           (T_body_world_end.apply(p_world) - T_body_world_start.apply(p_world)) / (t - t_start);
     return em;
   };
-  const std::uint64_t n = impl_->renders++;
+  Impl::Render& job = impl_->render;
+  job.n = impl_->renders++;
 
-  // Which LEDs emit, and how much (flicker drawn per line set).
-  std::mt19937_64 flicker(stream_seed(config_.seed, kFlickerStream, n));
+  // Which LEDs emit, and how much (flicker drawn per line set, one draw per
+  // LED: a stable stream). The draws only matter to a lit flickering LED;
+  // without one the generator is not even seeded (312 words per set).
+  bool flickers = false;
+  for (std::size_t i = 0; i < config_.leds.size(); ++i)
+    flickers = flickers ||
+               (impl_->led_on[i] && impl_->led_fault[i].kind == LedFaultKind::kFlickering);
+  std::optional<std::mt19937_64> flicker;
+  if (flickers) flicker.emplace(stream_seed(config_.seed, kFlickerStream, job.n));
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   std::vector<double> emit(config_.leds.size(), 0.0);
   for (std::size_t i = 0; i < config_.leds.size(); ++i) {
-    const double draw = uni(flicker);  // drawn for every LED: a stable stream
+    const double draw = flicker ? uni(*flicker) : 1.0;
     if (!impl_->led_on[i]) continue;
     const LedFault& f = impl_->led_fault[i];
     double k = config_.leds[i].brightness;
@@ -143,61 +157,86 @@ RenderedLines SimWorld::render_lines(Microseconds integration, Nanoseconds end) 
     }
     emit[i] = k * o.led_intensity_e_per_s;
   }
-  std::vector<solver::LineEmitter> emitters;
+  job.emitters.clear();
   for (std::size_t i = 0; i < emit.size(); ++i) {
     if (emit[i] <= 0) continue;
     const Vec3& p = config_.leds[i].position_world_mm;
-    emitters.push_back(emitter(p, emit[i]));
+    job.emitters.push_back(emitter(p, emit[i]));
   }
   for (const auto& m : impl_->mirrors) {
     if (m.led >= emit.size() || emit[m.led] <= 0) continue;
     const Vec3 ghost =
         mirror(config_.leds[m.led].position_world_mm, m.plane_point_world_mm, m.plane_normal_world);
-    emitters.push_back(emitter(ghost, emit[m.led] * m.relative_intensity));
+    job.emitters.push_back(emitter(ghost, emit[m.led] * m.relative_intensity));
   }
 
-  solver::RenderConditions rc;
-  rc.integration_s = seconds(integration);
-  rc.ambient_e_per_px_per_s = impl_->ambient;
-  rc.optics = o.lens;
-  rc.stray = impl_->lens_ghost;
+  job.rc = solver::RenderConditions{};
+  job.rc.integration_s = seconds(integration);
+  job.rc.ambient_e_per_px_per_s = impl_->ambient;
+  job.rc.optics = o.lens;
+  job.rc.stray = impl_->lens_ghost;
+  job.stray = impl_->stray;
 
   const auto& ccd = sensor.ccd;
   const std::size_t units = sensor.size();
-  RenderedLines out;
-  out.lines.assign(units, std::vector<std::uint16_t>(static_cast<std::size_t>(ccd.raw_elements)));
+  job.out = RenderedLines{};
+  job.out.lines.assign(units,
+                       std::vector<std::uint16_t>(static_cast<std::size_t>(ccd.raw_elements)));
   impl_->expected.resize(units);
-  std::vector<char> saturated(units, 0);
-  // One job per unit, each on its own buffers and noise stream.
-  auto render_unit = [&](std::size_t u) {
-    const solver::Tcd1304Electronics& el = impl_->unit_electronics[u];
-    std::vector<double>& e = impl_->expected[u];  // reused: no allocation per line
-    e.resize(static_cast<std::size_t>(ccd.effective_pixels));
-    solver::expected_electrons(sensor.units[u], ccd, emitters, rc, el, impl_->fixed_patterns[u], e);
-    for (const auto& s : impl_->stray) {
+  job.saturated.assign(units, 0);
+  // One job per unit, each on its own buffers and noise stream; they read
+  // the scene above and what is constant after construction.
+  Impl& m = *impl_;
+  auto render_unit = [this, &m](std::size_t u) {
+    const Impl::Render& r = m.render;
+    const solver::Sensor& built = config_.sensor_as_built;
+    const solver::CcdGeometry& chip = built.ccd;
+    const solver::Tcd1304Electronics& el = m.unit_electronics[u];
+    std::vector<double>& e = m.expected[u];  // reused: no allocation per line
+    e.resize(static_cast<std::size_t>(chip.effective_pixels));
+    solver::expected_electrons(built.units[u], chip, r.emitters, r.rc, el, m.fixed_patterns[u], e);
+    for (const auto& s : r.stray) {
       if (s.unit != u || s.sigma_px <= 0) continue;
-      for (int j = 0; j < ccd.effective_pixels; ++j) {
+      for (int j = 0; j < chip.effective_pixels; ++j) {
         const double z = (j - s.center_px) / s.sigma_px;
-        e[j] += s.peak_e_per_px_per_s * rc.integration_s * std::exp(-0.5 * z * z);
+        e[j] += s.peak_e_per_px_per_s * r.rc.integration_s * std::exp(-0.5 * z * z);
       }
     }
-    solver::render_raw_line_from_expected(e, ccd, rc, el,
-                                          stream_seed(config_.seed, kCcdUnitStream + u, n),
-                                          out.lines[u]);
+    // The job's own elements of `out` and `saturated`: no other job writes them.
+    auto& out = m.render.out.lines[u];
+    solver::render_raw_line_from_expected(e, chip, r.rc, el,
+                                          stream_seed(config_.seed, kCcdUnitStream + u, r.n), out);
     // (SIMD max: the same answer as a scan, the means are never NaN.)
     if (!e.empty() &&
         Eigen::Map<const Eigen::ArrayXd>(e.data(), static_cast<Eigen::Index>(e.size()))
                 .maxCoeff() >= el.full_well_e)
-      saturated[u] = 1;
+      m.render.saturated[u] = 1;
   };
   if (!impl_->pool) {
     const std::size_t cores = std::max(1u, std::thread::hardware_concurrency());
     const std::size_t threads =
         std::min(units, config_.render_threads > 0 ? config_.render_threads : cores);
-    impl_->pool = std::make_unique<RenderPool>(threads > 0 ? threads - 1 : 0);
+    impl_->pool = std::make_unique<RenderPool>(threads);
   }
-  impl_->pool->run(units, render_unit);
-  out.saturated = std::any_of(saturated.begin(), saturated.end(), [](char c) { return c != 0; });
+  impl_->render_busy = true;
+  impl_->pool->start(units, render_unit);
+}
+
+RenderedLines SimWorld::collect_render() {
+  RenderPool* pool;
+  {
+    std::lock_guard lock(mu_);
+    if (!impl_->render_busy) throw std::logic_error("SimWorld::collect_render without a render");
+    pool = impl_->pool.get();
+  }
+  // Outside the mutex: the world answers other calls while the lines render.
+  pool->wait();
+  std::lock_guard lock(mu_);
+  RenderedLines out = std::move(impl_->render.out);
+  out.saturated = std::any_of(impl_->render.saturated.begin(), impl_->render.saturated.end(),
+                              [](char c) { return c != 0; });
+  impl_->render_busy = false;
+  impl_->render_free.notify_all();
   return out;
 }
 

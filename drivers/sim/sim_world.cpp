@@ -46,7 +46,10 @@ SimWorld::SimWorld(SimWorldConfig config, Clock& clock)
   }
 }
 
-SimWorld::~SimWorld() = default;
+SimWorld::~SimWorld() {
+  // A render still running reads the world: let it finish first.
+  if (impl_->render_busy && impl_->pool) impl_->pool->wait();
+}
 
 // ----------------------------------------------------------------- LEDs ----
 

@@ -45,9 +45,10 @@ enum Stream : std::uint64_t { kStageStream = 1, kFlickerStream = 2 };
 constexpr std::uint64_t kCcdUnitStream = 0x100;
 
 // A small persistent pool for the per-unit work of one line set: jobs
-// 0..count-1 are taken by the workers and by the caller, run() returns when
-// all are done. One run() at a time (the world's mutex); the jobs must not
-// share mutable data.
+// 0..count-1 are taken by the workers and by the caller. start() hands them
+// out and returns; wait() takes what is left on the caller's thread and
+// returns when all are done; run() is both. One job set at a time (the
+// world's render slot); the jobs must not share mutable data.
 class RenderPool {
  public:
   explicit RenderPool(std::size_t workers);
@@ -55,7 +56,12 @@ class RenderPool {
   RenderPool(const RenderPool&) = delete;
   RenderPool& operator=(const RenderPool&) = delete;
 
-  void run(std::size_t count, const std::function<void(std::size_t)>& job);
+  void start(std::size_t count, std::function<void(std::size_t)> job);
+  void wait();
+  void run(std::size_t count, std::function<void(std::size_t)> job) {
+    start(count, std::move(job));
+    wait();
+  }
 
  private:
   void drain();
@@ -63,7 +69,7 @@ class RenderPool {
 
   std::mutex m_;
   std::condition_variable wake_, done_;
-  const std::function<void(std::size_t)>* job_ = nullptr;
+  std::function<void(std::size_t)> job_;
   std::size_t count_ = 0, next_ = 0, unfinished_ = 0;
   std::uint64_t generation_ = 0;
   bool stop_ = false;
@@ -177,6 +183,19 @@ struct SimWorld::Impl {
   // render_lines' buffers of expected electrons, one per unit (reused).
   std::vector<std::vector<double>> expected;
   std::unique_ptr<RenderPool> pool;  // started at the first render
+  // The render between start_render and collect_render: the scene taken
+  // under the mutex, so that its jobs read nothing else that changes.
+  struct Render {
+    std::vector<solver::LineEmitter> emitters;
+    solver::RenderConditions rc;
+    std::vector<StrayLight> stray;
+    std::uint64_t n = 0;  // noise stream counter
+    RenderedLines out;
+    std::vector<char> saturated;  // per unit
+  };
+  Render render;
+  bool render_busy = false;  // started, not collected
+  std::condition_variable render_free;
   bool stage_timeout = false, led_timeout = false, ccd_timeout = false;
 
   AxisState* find(AxisKind a) {

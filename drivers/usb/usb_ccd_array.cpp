@@ -241,23 +241,33 @@ Result<LineSet> UsbCcdArray::accept(std::span<const std::uint8_t> frame,
 }
 
 Result<LineSet> UsbCcdArray::capture(Nanoseconds timeout) {
-  if (auto ok = require(LifecycleState::kActive, "capture"); !ok) return fail(ok.error());
-  if (auto ok = require_link("capture"); !ok) return fail(ok.error());
+  if (auto r = begin_capture(timeout); !r) return fail(r.error());
+  return finish_capture();
+}
+
+Result<void> UsbCcdArray::trigger() {
+  // Stamp before TRIGGER: the exposure starts after this.
+  trigger_time_ = clock_.now();
+  if (auto ok = arm(1); !ok) return ok;
+  return vendor_out(Request::kTrigger, 0, {});
+}
+
+Result<void> UsbCcdArray::on_begin_capture(Nanoseconds) {
+  if (auto ok = require_link("capture"); !ok) return ok;
   if (streaming_)
     return fail(Error{ErrorCode::kState, "capture while streaming", false, name(), "capture"});
+  return trigger();
+}
 
+Result<LineSet> UsbCcdArray::on_finish_capture(Nanoseconds timeout) {
   std::uint64_t discarded = 0;
   int stalls = 0;
-  bool need_trigger = true;
+  // The first frame within `timeout` of the trigger (the host computed in
+  // between); a re-exposure gets the whole timeout again.
+  Nanoseconds wait = std::max(Nanoseconds(std::chrono::milliseconds(1)),
+                              timeout - (clock_.now() - trigger_time_));
   for (;;) {
-    if (need_trigger) {
-      // Stamp before TRIGGER: the exposure starts after this.
-      trigger_time_ = clock_.now();
-      if (auto ok = arm(1); !ok) return fail(ok.error());
-      if (auto ok = vendor_out(Request::kTrigger, 0, {}); !ok) return fail(ok.error());
-      need_trigger = false;
-    }
-    auto n = link_->bulk_in(usb::kFrameEndpoint, buffer_, to_ms(timeout));
+    auto n = link_->bulk_in(usb::kFrameEndpoint, buffer_, to_ms(wait));
     if (!n) {
       const Error& e = n.error();
       if (e.code == ErrorCode::kDevice && stalls < options_.max_stall_retries) {
@@ -278,7 +288,9 @@ Result<LineSet> UsbCcdArray::capture(Nanoseconds timeout) {
     ++discarded;
     if (discarded > static_cast<std::uint64_t>(options_.max_frame_retries))
       return fail(set.error());
-    need_trigger = true;  // the board sent its one frame; expose again
+    // The board sent its one frame; expose again.
+    if (auto ok = trigger(); !ok) return fail(ok.error());
+    wait = timeout;
   }
 }
 

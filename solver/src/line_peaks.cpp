@@ -338,9 +338,11 @@ Result<std::vector<std::int32_t>> prepare_dark_line(std::span<const std::uint16_
   std::vector<std::int32_t> dark(n);
   // std::lround without its libm call: half away from zero (a float plus or
   // minus 0.5 is exact in double, and truncation then rounds as lround).
+  // Without a branch: a dark line's sign is noise, a branch on it is
+  // mispredicted half the time.
   for (std::size_t j = 0; j < n; ++j) {
     const double v = sig[j];
-    dark[j] = static_cast<std::int32_t>(v < 0 ? v - 0.5 : v + 0.5);
+    dark[j] = static_cast<std::int32_t>(v + std::copysign(0.5, v));
   }
   return dark;
 }

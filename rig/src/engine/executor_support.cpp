@@ -20,19 +20,28 @@ Result<drivers::LineSet> capture_set(drivers::LinearCcdArray& ccd, const PathOpt
   return set;
 }
 
-Result<DarkSet> capture_dark(const StepContext& ctx, const Devices& dev, const PathOptions& opt) {
+Result<drivers::LineSet> capture_dark_set(const StepContext& ctx, const Devices& dev,
+                                          const PathOptions& opt) {
   ctx.activity(ActivityKind::kCapturingDark);
   if (auto r = dev.leds.all_off(); !r) return fail(r.error());
-  auto set = capture_set(dev.ccd, opt);
-  if (!set) return fail(set.error());
+  return capture_set(dev.ccd, opt);
+}
+
+Result<DarkSet> prepare_dark(drivers::LineSet set, const solver::CcdGeometry& ccd) {
   DarkSet d;
-  d.set = std::move(*set);
+  d.set = std::move(set);
   for (const auto& line : d.set.lines) {
-    auto ref = solver::prepare_dark_line(line, dev.ccd.geometry());
+    auto ref = solver::prepare_dark_line(line, ccd);
     if (!ref) return fail(ref.error());
     d.dark.push_back(std::move(*ref));
   }
   return d;
+}
+
+Result<DarkSet> capture_dark(const StepContext& ctx, const Devices& dev, const PathOptions& opt) {
+  auto set = capture_dark_set(ctx, dev, opt);
+  if (!set) return fail(set.error());
+  return prepare_dark(std::move(*set), dev.ccd.geometry());
 }
 
 LitLed::~LitLed() {
@@ -56,17 +65,48 @@ Result<void> LitLed::off() {
   return leds_.all_off();
 }
 
-Result<Flash> flash_and_find(const StepContext& ctx, const Devices& dev, const PathOptions& opt,
-                             std::size_t led, const DarkSet& dark, std::size_t units,
-                             solver::LineScratch& scratch) {
+LitCapture::~LitCapture() {
+  if (!begun_ || begin_error_) return;
+  try {
+    (void)dev_.ccd.finish_capture();
+  } catch (...) {
+    // Best effort, as LitLed's (whose destructor turns the LED off next).
+  }
+}
+
+Result<void> LitCapture::begin(const StepContext& ctx, std::size_t led) {
+  if (begun_)
+    return fail(Error{ErrorCode::kState, "a flash is already begun", false, "", "capture"});
   ctx.activity(ActivityKind::kFlashing, static_cast<int>(led));
-  LitLed lit(dev.leds);
-  if (auto r = lit.light(led); !r) return fail(r.error());
-  auto set = capture_set(dev.ccd, opt);
-  if (auto r = lit.off(); !r) return fail(r.error());
-  if (!set) return fail(set.error());
+  if (auto r = lit_.light(led); !r) return r;
+  if (auto r = dev_.ccd.begin_capture(opt_.capture_timeout); !r) {
+    if (!r.error().retryable || opt_.capture_retries <= 0) {
+      (void)lit_.off();
+      return r;
+    }
+    begin_error_ = r.error();
+  }
+  begun_ = true;
+  return {};
+}
+
+Result<drivers::LineSet> LitCapture::finish() {
+  if (!begun_)
+    return fail(Error{ErrorCode::kState, "no flash begun", false, "", "capture"});
+  begun_ = false;
+  Result<drivers::LineSet> set =
+      begin_error_ ? Result<drivers::LineSet>(fail(*begin_error_)) : dev_.ccd.finish_capture();
+  begin_error_.reset();
+  for (int k = 0; k < opt_.capture_retries && !set && set.error().retryable; ++k)
+    set = dev_.ccd.capture(opt_.capture_timeout);
+  if (auto r = lit_.off(); !r) return fail(r.error());
+  return set;
+}
+
+Result<Flash> find_lines(drivers::LineSet set, const Devices& dev, const PathOptions& opt,
+                         const DarkSet& dark, std::size_t units, solver::LineScratch& scratch) {
   Flash f;
-  f.set = std::move(*set);
+  f.set = std::move(set);
   const std::size_t n = std::min({units, f.set.lines.size(), dark.dark.size()});
   for (std::size_t u = 0; u < n; ++u) {
     auto pk =
@@ -76,6 +116,16 @@ Result<Flash> flash_and_find(const StepContext& ctx, const Devices& dev, const P
     f.peaks.push_back(*pk);
   }
   return f;
+}
+
+Result<Flash> flash_and_find(const StepContext& ctx, const Devices& dev, const PathOptions& opt,
+                             std::size_t led, const DarkSet& dark, std::size_t units,
+                             solver::LineScratch& scratch) {
+  LitCapture flash(dev, opt);
+  if (auto r = flash.begin(ctx, led); !r) return fail(r.error());
+  auto set = flash.finish();
+  if (!set) return fail(set.error());
+  return find_lines(std::move(*set), dev, opt, dark, units, scratch);
 }
 
 // The samples of the metric `spec` measures (m.end() for none).

@@ -62,6 +62,12 @@ class LitLed {
   bool lit_ = false;
 };
 
+// All LEDs off and one line set, the dark references not yet prepared
+// (prepare_dark(), e.g. while the first LED's set is captured).
+Result<drivers::LineSet> capture_dark_set(const StepContext& ctx, const Devices& dev,
+                                          const PathOptions& opt);
+Result<DarkSet> prepare_dark(drivers::LineSet set, const solver::CcdGeometry& ccd);
+
 // One LED's line images: LED `led` alone on, one line set, the LED off again
 // (on every exit path), then the line image found on the first `units` lines
 // against `dark` (fewer when the set or the dark set has fewer lines).
@@ -75,6 +81,39 @@ struct Flash {
 Result<Flash> flash_and_find(const StepContext& ctx, const Devices& dev, const PathOptions& opt,
                              std::size_t led, const DarkSet& dark, std::size_t units,
                              solver::LineScratch& scratch);
+
+// One LED lit alone and its line set begun (LinearCcdArray::begin_capture),
+// so that the caller searches the previous LED's lines while the board
+// integrates and reads out this one's. finish() ends the set and turns the
+// LED off; a retryable error of the begin or the finish is retried as
+// capture_set does, with the LED still on. If the owner
+// leaves with a set begun (an error, an exception), the destructor finishes
+// it, drops it, and turns the LED off (best effort, as LitLed).
+class LitCapture {
+ public:
+  LitCapture(const Devices& dev, const PathOptions& opt) : dev_(dev), opt_(opt), lit_(dev.leds) {}
+  LitCapture(const LitCapture&) = delete;
+  LitCapture& operator=(const LitCapture&) = delete;
+  ~LitCapture();
+  // Activity kFlashing with `led`. Errors: the LED bank's, the begin's when
+  // it is not retryable (the LED is then off again). kState when begun.
+  Result<void> begin(const StepContext& ctx, std::size_t led);
+  Result<drivers::LineSet> finish();
+  bool begun() const { return begun_; }
+
+ private:
+  const Devices& dev_;
+  const PathOptions& opt_;
+  LitLed lit_;
+  bool begun_ = false;
+  std::optional<Error> begin_error_;  // retryable: finish() retries it
+};
+
+// The line image of `set`'s first `units` lines against `dark` (fewer when
+// the set or the dark set has fewer lines). Errors: the peak finder's (a
+// wrong line length).
+Result<Flash> find_lines(drivers::LineSet set, const Devices& dev, const PathOptions& opt,
+                         const DarkSet& dark, std::size_t units, solver::LineScratch& scratch);
 
 }  // namespace detail
 

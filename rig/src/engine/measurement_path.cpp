@@ -144,29 +144,47 @@ Result<HardwareExecutor::Acquired> HardwareExecutor::acquire(StepContext& ctx,
   rec.t_ns = dev_.clock.now().count();
   rec.solved.fill(kNaN);
 
-  auto dark = capture_dark(ctx, dev_, opt_);
-  if (!dark) return fail(dark.error());
-  if (keep_raw)
-    for (std::size_t u = 0; u < dark->set.lines.size(); ++u)
-      rec.raw_lines.push_back({-1, int(u), dark->set.lines[u]});
-  solver::LineScratch scratch(ccd);
-  for (std::size_t led : solver::visible_leds(model_.sensor, a.T_model, model_.leds_world_mm)) {
+  // Pipelined: LED k+1 integrates and reads out while LED k's lines are
+  // searched (and LED 0's while the dark references are prepared). The
+  // devices see the same calls in the same order as one LED at a time.
+  auto dark_set = capture_dark_set(ctx, dev_, opt_);
+  if (!dark_set) return fail(dark_set.error());
+  const std::vector<std::size_t> leds =
+      solver::visible_leds(model_.sensor, a.T_model, model_.leds_world_mm);
+  LitCapture flash(dev_, opt_);
+  auto begin = [&](std::size_t k) -> Result<void> {
     if (auto e = ctx.interruption()) return fail(*e);
-    auto flash = flash_and_find(ctx, dev_, opt_, led, *dark, units, scratch);
-    if (!flash) return fail(flash.error());
+    return flash.begin(ctx, leds[k]);
+  };
+  if (!leds.empty())
+    if (auto r = begin(0); !r) return fail(r.error());
+  if (keep_raw)
+    for (std::size_t u = 0; u < dark_set->lines.size(); ++u)
+      rec.raw_lines.push_back({-1, int(u), dark_set->lines[u]});
+  auto dark = prepare_dark(std::move(*dark_set), ccd);
+  if (!dark) return fail(dark.error());
+  solver::LineScratch scratch(ccd);
+  for (std::size_t k = 0; k < leds.size(); ++k) {
+    const std::size_t led = leds[k];
+    auto set = flash.finish();
+    if (!set) return fail(set.error());
+    if (k + 1 < leds.size())
+      if (auto r = begin(k + 1); !r) return fail(r.error());
+    auto flash_k = find_lines(std::move(*set), dev_, opt_, *dark, units, scratch);
+    if (!flash_k) return fail(flash_k.error());
     solver::LedObservation o;
     o.p_world_mm = model_.leds_world_mm[led];
     o.y_mm.assign(units, std::nullopt);
-    for (std::size_t u = 0; u < flash->peaks.size(); ++u) {
-      const auto& pk = flash->peaks[u];
+    for (std::size_t u = 0; u < flash_k->peaks.size(); ++u) {
+      const auto& pk = flash_k->peaks[u];
       const bool ok = pk.status == solver::PeakStatus::kOk;
       rec.observations.push_back(
           {int(led), int(u), ok ? pk.u_px : kNaN, solver::to_string(pk.status)});
       if (ok) o.y_mm[u] = ccd.y_from_u(pk.u_px);
-      if (keep_raw) rec.raw_lines.push_back({int(led), int(u), std::move(flash->set.lines[u])});
+      if (keep_raw) rec.raw_lines.push_back({int(led), int(u), std::move(flash_k->set.lines[u])});
     }
-    a.seen += flash->complete ? 1 : 0;
-    a.complete.push_back(flash->complete);
+    a.seen += flash_k->complete ? 1 : 0;
+    a.complete.push_back(flash_k->complete);
     a.leds.push_back(led);
     a.obs.push_back(std::move(o));
   }

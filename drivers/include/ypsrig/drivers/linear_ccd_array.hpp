@@ -8,7 +8,8 @@
 // inverting against the shielded dark reference is the peak finder's job.
 //
 // Lifecycle (device.hpp): kConfigured allows set_integration_time() and the
-// accessors; kActive allows capture(). deactivate() stops streaming.
+// accessors; kActive allows capture() and begin_capture()/finish_capture().
+// deactivate() stops streaming.
 // Errors: kState, kInvalidArgument (integration time outside
 // integration_limits(); nothing changed), kTimeout (retryable: no complete line
 // set within the timeout), kProtocol (corrupted frame: CRC, length, header),
@@ -19,6 +20,7 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "ypsrig/drivers/clock.hpp"
@@ -68,6 +70,29 @@ class LinearCcdArray : public Device {
   // call (so an LED switched before the call is in it). Waits at most
   // `timeout` of the device's clock.
   virtual Result<LineSet> capture(Nanoseconds timeout) = 0;
+
+  // capture() in two halves, so that the host computes while the board
+  // integrates and reads out a set: begin_capture() starts one line set whose
+  // integration starts after the call (the LEDs as they are then: they must
+  // not change before finish_capture() returns) and returns without waiting
+  // for it; finish_capture() waits for it, at most `timeout` of the device's
+  // clock from begin_capture(), and returns it. In between the caller makes
+  // no other call on this device. Errors: kState (begin while begun, finish
+  // without begin, not kActive), then the capture's own. A failed
+  // begin_capture() leaves nothing begun; finish_capture() ends what was
+  // begun, whatever it returns. Implementations without overlap keep the
+  // default: the whole capture() inside finish_capture().
+  Result<void> begin_capture(Nanoseconds timeout);
+  Result<LineSet> finish_capture();
+  bool capture_begun() const { return begun_.has_value(); }
+
+ protected:
+  // Called by begin_capture()/finish_capture() after their state checks.
+  virtual Result<void> on_begin_capture(Nanoseconds) { return {}; }
+  virtual Result<LineSet> on_finish_capture(Nanoseconds timeout) { return capture(timeout); }
+
+ private:
+  std::optional<Nanoseconds> begun_;  // the timeout of the capture begun
 };
 
 }  // namespace ypsrig::drivers

@@ -86,9 +86,13 @@ class SimCcdArray final : public LinearCcdArray {
   std::uint16_t full_scale() const override;
   Result<void> set_integration_time(Microseconds t) override;
   Microseconds integration_time() const override { return integration_; }
+  // begin_capture() + finish_capture(): the lines render on the world's
+  // pool from the end of the integration while the caller computes.
   Result<LineSet> capture(Nanoseconds timeout) override;
 
  private:
+  Result<void> on_begin_capture(Nanoseconds timeout) override;
+  Result<LineSet> on_finish_capture(Nanoseconds timeout) override;
   Result<void> on_configure() override { return {}; }
   Result<void> on_activate() override { return {}; }
   Result<void> on_deactivate() override { return {}; }
@@ -99,6 +103,8 @@ class SimCcdArray final : public LinearCcdArray {
   std::uint64_t sequence_ = 0;  // the board's counter (lost sets consume numbers)
   std::uint64_t last_delivered_ = 0;
   bool delivered_any_ = false;
+  Nanoseconds begun_at_{0};             // the capture begun: when, and the end of its
+  Nanoseconds end_of_integration_{0};  // integration (its lines are rendering)
 };
 
 }  // namespace ypsrig::drivers::sim

@@ -210,6 +210,16 @@ class SimWorld final {
   // after now): a board that renders after its exposure ended (a thread
   // woken late) still draws the scene of the exposure.
   RenderedLines render_lines(Microseconds integration, Nanoseconds end);
+  // render_lines in two halves, for a board that reads out while its host
+  // computes: start_render takes the scene of the exposure and starts the
+  // units' lines on the render pool; collect_render waits for them (the
+  // caller's thread takes its share) and returns them. The world may change
+  // in between: the scene was taken. One render at a time: start_render
+  // waits while another thread's render is uncollected, so a thread collects
+  // its render before it starts another. collect_render without a render
+  // started is a programming error (std::logic_error).
+  void start_render(Microseconds integration, Nanoseconds end);
+  RenderedLines collect_render();
   // Readout time of one line set (4 * raw_elements / master clock).
   Nanoseconds readout_time() const;
 

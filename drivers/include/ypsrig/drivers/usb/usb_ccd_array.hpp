@@ -90,6 +90,8 @@ class UsbCcdArray final : public LinearCcdArray {
   std::uint16_t full_scale() const override;
   Result<void> set_integration_time(Microseconds t) override;
   Microseconds integration_time() const override { return integration_; }
+  // begin_capture() (TRIGGER) + finish_capture() (the frame): the board
+  // exposes and sends while the host computes.
   Result<LineSet> capture(Nanoseconds timeout) override;
 
   // Free-running acquisition (kActive): the board exposes back to back and
@@ -111,6 +113,9 @@ class UsbCcdArray final : public LinearCcdArray {
   Result<void> on_activate() override;
   Result<void> on_deactivate() override;
   Result<void> on_cleanup() override;
+  Result<void> on_begin_capture(Nanoseconds timeout) override;
+  Result<LineSet> on_finish_capture(Nanoseconds timeout) override;
+  Result<void> trigger();
   Result<void> vendor_out(usb::Request r, std::uint16_t value, std::span<const std::uint8_t> data);
   Result<std::vector<std::uint8_t>> vendor_in(usb::Request r, std::size_t length);
   Result<void> send_timing(Microseconds t);
