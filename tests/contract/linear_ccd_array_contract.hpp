@@ -193,6 +193,72 @@ TYPED_TEST_P(LinearCcdArrayContract, DeactivateStopsCapture) {
   EXPECT_EQ(c.state(), LifecycleState::kUnconfigured);
 }
 
+TYPED_TEST_P(LinearCcdArrayContract, SplitCaptureIsRefusedOutOfOrder) {
+  LinearCcdArray& c = this->ccd();
+  auto b = c.begin_capture(this->h.capture_timeout());
+  ASSERT_FALSE(b) << "begun while unconfigured";
+  EXPECT_EQ(b.error().code, ErrorCode::kState);
+  EXPECT_FALSE(c.capture_begun());
+  this->bring_up();
+  if (this->HasFatalFailure()) return;
+  auto f = c.finish_capture();
+  ASSERT_FALSE(f) << "finished what was never begun";
+  EXPECT_EQ(f.error().code, ErrorCode::kState);
+  ASSERT_TRUE(c.begin_capture(this->h.capture_timeout()));
+  EXPECT_TRUE(c.capture_begun());
+  b = c.begin_capture(this->h.capture_timeout());
+  ASSERT_FALSE(b) << "two captures begun at once";
+  EXPECT_EQ(b.error().code, ErrorCode::kState);
+  auto cap = c.capture(this->h.capture_timeout());
+  ASSERT_FALSE(cap) << "a whole capture inside a begun one";
+  EXPECT_EQ(cap.error().code, ErrorCode::kState);
+  EXPECT_TRUE(c.finish_capture()) << "the refused calls spoiled the capture begun";
+  EXPECT_FALSE(c.capture_begun());
+  EXPECT_TRUE(c.capture(this->h.capture_timeout())) << "no capture after a split one";
+}
+
+TYPED_TEST_P(LinearCcdArrayContract, SplitCaptureIntegratesAfterItsBegin) {
+  this->bring_up();
+  if (this->HasFatalFailure()) return;
+  LinearCcdArray& c = this->ccd();
+  const auto integration = std::chrono::milliseconds(2);
+  ASSERT_TRUE(c.set_integration_time(integration));
+  const LineSet a = this->capture_ok();
+  const bool scene = this->h.illuminate(true);
+  const Nanoseconds before = this->h.clock().now();
+  ASSERT_TRUE(c.begin_capture(this->h.capture_timeout()));
+  auto b = c.finish_capture();
+  ASSERT_TRUE(b) << b.error().describe();
+  EXPECT_EQ(b->sequence, a.sequence + 1);
+  EXPECT_GE(b->timestamp - before, integration) << "integration started after begin_capture";
+  EXPECT_LE(b->timestamp, this->h.clock().now());
+  ASSERT_EQ(b->lines.size(), c.unit_count());
+  if (!scene) return;
+  for (std::size_t u = 0; u < b->lines.size(); ++u)
+    EXPECT_GT(this->max_light(b->lines[u]), this->max_light(a.lines[u]) + 100)
+        << "unit " << u << ": the light on at begin_capture is not in the set";
+}
+
+TYPED_TEST_P(LinearCcdArrayContract, SplitCaptureTimeoutIsRetryable) {
+  this->bring_up();
+  if (this->HasFatalFailure()) return;
+  LinearCcdArray& c = this->ccd();
+  if (!this->h.inject_timeout(true)) GTEST_SKIP() << "cannot inject a timeout";
+  // The timeout may show at the begin (a board that cannot start) or at the
+  // finish (no frame); either way it is retryable and nothing stays begun.
+  const auto split = [&]() -> Result<LineSet> {
+    if (auto b = c.begin_capture(this->h.capture_timeout()); !b) return fail(b.error());
+    return c.finish_capture();
+  };
+  const Result<LineSet> r = split();
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::kTimeout) << r.error().describe();
+  EXPECT_TRUE(r.error().retryable);
+  EXPECT_FALSE(c.capture_begun());
+  ASSERT_TRUE(this->h.inject_timeout(false));
+  EXPECT_TRUE(c.capture(this->h.capture_timeout())) << "did not recover";
+}
+
 TYPED_TEST_P(LinearCcdArrayContract, LifecycleRefusesCallsInTheWrongState) {
   expect_wrong_state_calls_refused(this->ccd());
 }
@@ -213,7 +279,8 @@ REGISTER_TYPED_TEST_SUITE_P(LinearCcdArrayContract, DescribesItselfWithoutIo,
                             CapturesOneLinePerUnitWithTheRawLayout, SequenceAndTimestampsAdvance,
                             IntegrationTimeOutsideLimitsIsRefused, LightLowersTheRawSignal,
                             DroppedFrameShowsAsASequenceGap, TimeoutIsRetryable,
-                            DeactivateStopsCapture,
+                            DeactivateStopsCapture, SplitCaptureIsRefusedOutOfOrder,
+                            SplitCaptureIntegratesAfterItsBegin, SplitCaptureTimeoutIsRetryable,
                             LifecycleRefusesCallsInTheWrongState, LifecycleFailureRule);
 
 }  // namespace ypsrig::drivers::contract

@@ -4,6 +4,8 @@
 // folder): run under TSan in CI.
 #include <gtest/gtest.h>
 
+#include <stdexcept>
+
 #include "sim_test_world.hpp"
 
 namespace ypsrig::drivers::sim {
@@ -56,6 +58,33 @@ TEST(SimRenderPool, EveryUnitHasItsOwnNoise) {
   EXPECT_NE(std::vector<std::uint16_t>(sets[3].lines[0].begin(), sets[3].lines[0].begin() + 16),
             dummies(0))
       << "a new stream per set";
+}
+
+// start_render takes the scene; the world then answers other calls (the
+// stage, the LEDs) while the lines render, and what changes after the start
+// is not in them: the lines equal those of a render_lines at the same time.
+TEST(SimRenderPool, ARenderInFlightDrawsTheSceneOfItsStart) {
+  auto cfg = testing::test_world_config();
+  cfg.render_threads = 2;
+  SimClock a_clock(0.0), b_clock(0.0);
+  SimWorld a(cfg, a_clock), b(cfg, b_clock);
+  for (SimWorld* w : {&a, &b}) w->set_led(kCentreLed, true);
+  const RenderedLines whole = a.render_lines(2ms);
+  b.start_render(2ms, b_clock.now());
+  b.all_leds_off();  // after the exposure ended: not in this set
+  for (int k = 0; k < 20; ++k) (void)b.stage_status();
+  b.set_ambient(1e6);
+  const RenderedLines split = b.collect_render();
+  EXPECT_EQ(split.lines, whole.lines);
+  EXPECT_EQ(split.saturated, whole.saturated);
+  // The next set sees the change.
+  EXPECT_NE(b.render_lines(2ms).lines, whole.lines);
+}
+
+TEST(SimRenderPool, CollectingWithoutARenderIsAProgrammingError) {
+  SimClock clock(0.0);
+  SimWorld world(testing::test_world_config(), clock);
+  EXPECT_THROW((void)world.collect_render(), std::logic_error);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <optional>
 
@@ -115,6 +116,78 @@ TEST_F(MeasurementPath, AWellModelledSensorPassesAndEveryReadingIsJournaled) {
   // LEDs off and stage stopped at the end.
   EXPECT_TRUE(all_leds_off(rig.leds));
   EXPECT_EQ(rig.stage.poll()->motion, drivers::MotionState::kIdle);
+}
+
+// A board without overlap: begin_capture() is the default (the whole
+// capture inside finish_capture()), everything else the sim's board.
+class SerialCcd final : public drivers::LinearCcdArray {
+ public:
+  explicit SerialCcd(drivers::LinearCcdArray& in) : in_(in) {}
+  std::string name() const override { return in_.name(); }
+  std::size_t unit_count() const override { return in_.unit_count(); }
+  const solver::CcdGeometry& geometry() const override { return in_.geometry(); }
+  drivers::IntegrationLimits integration_limits() const override {
+    return in_.integration_limits();
+  }
+  std::uint16_t full_scale() const override { return in_.full_scale(); }
+  Result<void> set_integration_time(drivers::Microseconds t) override {
+    return in_.set_integration_time(t);
+  }
+  drivers::Microseconds integration_time() const override { return in_.integration_time(); }
+  Result<drivers::LineSet> capture(drivers::Nanoseconds timeout) override {
+    return in_.capture(timeout);
+  }
+
+ private:
+  Result<void> on_configure() override { return in_.configure(); }
+  Result<void> on_activate() override { return in_.activate(); }
+  Result<void> on_deactivate() override { return in_.deactivate(); }
+  Result<void> on_cleanup() override { return in_.cleanup(); }
+  drivers::LinearCcdArray& in_;
+};
+
+// The pipelined path (LED k+1's set rendering while LED k's lines are
+// searched) reads the same lines as one LED at a time: every pose, reading
+// and solved pose of the journal is the same, bit for bit.
+TEST_F(MeasurementPath, PipelinedCapturesReadWhatSerialCapturesRead) {
+  const auto cfg = drivers::sim::testing::test_world_config();
+  const auto proc = procedure::load_procedure_string(kProcedure, "sim.yaml");
+  auto run_with = [&](bool serial, const std::string& db) {
+    SimRig rig(cfg);
+    SerialCcd slow(rig.ccd);
+    drivers::LinearCcdArray& ccd = serial ? static_cast<drivers::LinearCcdArray&>(slow) : rig.ccd;
+    HardwareExecutor exec({rig.stage, rig.leds, ccd, rig.clock}, true_model(cfg));
+    EXPECT_TRUE(exec.bring_up());
+    auto j = journal::Journal::open(db);
+    EXPECT_TRUE(j);
+    const auto run = *j->begin_run({});
+    RunControl control;
+    Sequencer seq(proc, exec, rig.clock, control, &*j, run);
+    EXPECT_EQ(seq.run().outcome, Outcome::kPass);
+    return std::pair{*j->poses(run, "static", 1), rig.clock.now()};
+  };
+  const auto [pipelined, t_pipelined] = run_with(false, db_.string());
+  const auto [serial, t_serial] = run_with(true, db_.string() + "-serial");
+  for (const char* ext : {"", "-wal", "-shm"}) fs::remove(db_.string() + "-serial" + ext);
+  ASSERT_EQ(pipelined.size(), 8u);
+  ASSERT_EQ(serial.size(), pipelined.size());
+  EXPECT_EQ(t_serial, t_pipelined) << "the same time on the rig's clock";
+  for (std::size_t i = 0; i < serial.size(); ++i) {
+    EXPECT_EQ(serial[i].t_ns, pipelined[i].t_ns) << "pose " << i;
+    EXPECT_EQ(serial[i].solved, pipelined[i].solved) << "pose " << i;
+    ASSERT_EQ(serial[i].observations.size(), pipelined[i].observations.size()) << "pose " << i;
+    for (std::size_t k = 0; k < serial[i].observations.size(); ++k) {
+      const auto& a = serial[i].observations[k];
+      const auto& b = pipelined[i].observations[k];
+      EXPECT_EQ(a.led, b.led);
+      EXPECT_EQ(a.unit, b.unit);
+      EXPECT_EQ(a.status, b.status);
+      EXPECT_EQ(std::isnan(a.u_px), std::isnan(b.u_px));
+      if (!std::isnan(a.u_px)) {
+        EXPECT_EQ(a.u_px, b.u_px) << "pose " << i << " reading " << k;
+      }
+    }
+  }
 }
 
 TEST_F(MeasurementPath, ABadlyBuiltSensorFailsOnPointError) {
