@@ -20,55 +20,49 @@ RenderPool::~RenderPool() {
   {
     std::lock_guard lock(m_);
     stop_ = true;
+    urgent_.clear();
+    later_.clear();
   }
   wake_.notify_all();
   for (auto& t : threads_) t.join();
 }
 
-void RenderPool::start(std::size_t count, std::function<void(std::size_t)> job) {
-  std::lock_guard lock(m_);
-  job_ = std::move(job);
-  count_ = count;
-  next_ = 0;
-  unfinished_ = count;
-  // Without workers (or for one job) the caller does it all in wait().
-  if (threads_.empty() || count < 2) return;
-  ++generation_;
-  wake_.notify_all();
-}
-
-void RenderPool::wait() {
-  drain();
-  std::unique_lock lock(m_);
-  done_.wait(lock, [this] { return unfinished_ == 0; });
-  job_ = nullptr;
-}
-
-void RenderPool::drain() {
-  for (;;) {
-    std::size_t i;
-    {
-      std::lock_guard lock(m_);
-      if (next_ >= count_) return;
-      i = next_++;
-    }
-    // job_ is not reassigned before every job of this set is done (wait()).
-    job_(i);
+void RenderPool::submit(std::function<void()> task, bool urgent) {
+  {
     std::lock_guard lock(m_);
-    if (--unfinished_ == 0) done_.notify_all();
+    (urgent ? urgent_ : later_).push_back(std::move(task));
+  }
+  wake_.notify_one();
+}
+
+void RenderPool::help_until(const std::function<bool()>& done) {
+  std::unique_lock lock(m_);
+  while (!done()) {
+    if (urgent_.empty()) {
+      changed_.wait(lock);
+      continue;
+    }
+    auto task = std::move(urgent_.front());
+    urgent_.pop_front();
+    lock.unlock();
+    task();
+    lock.lock();
+    changed_.notify_all();
   }
 }
 
 void RenderPool::work() {
-  std::uint64_t seen = 0;
+  std::unique_lock lock(m_);
   for (;;) {
-    {
-      std::unique_lock lock(m_);
-      wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
-      if (stop_) return;
-      seen = generation_;
-    }
-    drain();
+    wake_.wait(lock, [this] { return stop_ || !urgent_.empty() || !later_.empty(); });
+    if (stop_) return;
+    auto& queue = urgent_.empty() ? later_ : urgent_;
+    auto task = std::move(queue.front());
+    queue.pop_front();
+    lock.unlock();
+    task();
+    lock.lock();
+    changed_.notify_all();
   }
 }
 
@@ -184,10 +178,62 @@ void SimWorld::start_render(Microseconds integration, Nanoseconds end) {
                        std::vector<std::uint16_t>(static_cast<std::size_t>(ccd.raw_elements)));
   impl_->expected.resize(units);
   job.saturated.assign(units, 0);
-  // One job per unit, each on its own buffers and noise stream; they read
+  // One task per unit, each on its own buffers and noise stream; they read
   // the scene above and what is constant after construction.
+  if (!impl_->pool) {
+    const std::size_t cores = std::max(1u, std::thread::hardware_concurrency());
+    const std::size_t threads =
+        std::min(units, config_.render_threads > 0 ? config_.render_threads : cores);
+    // The caller renders too (collect_render): one worker fewer.
+    impl_->pool = std::make_unique<RenderPool>(threads - 1);
+  }
+  RenderPool& pool = *impl_->pool;
   Impl& m = *impl_;
-  auto render_unit = [this, &m](std::size_t u) {
+  const auto raw = static_cast<std::size_t>(ccd.raw_elements);
+  m.normals.resize(units);
+  using State = Impl::Normals::State;
+  const std::uint64_t n = job.n;
+  // Draws unit u's normals of set k into `slot`, which the caller marked
+  // kDrawing (its own until it is kReady); with the pool's lock `plock`
+  // held on entry and on return.
+  auto draw = [this, raw](std::unique_lock<std::mutex>& plock, Impl::Normals& slot,
+                          std::size_t u, std::uint64_t k, std::condition_variable& changed) {
+    plock.unlock();
+    slot.z.resize(raw);
+    solver::line_noise_normals(stream_seed(config_.seed, kCcdUnitStream + u, k), slot.z);
+    plock.lock();
+    slot.state = State::kReady;
+    changed.notify_all();
+  };
+  // A worker's task: unit u's normals of set k, unless a render drew them
+  // itself or the slot went to another set.
+  auto draw_normals = [&m, &pool, draw](std::size_t u, std::uint64_t k) {
+    Impl::Normals& slot = m.normals[u][k & 1];
+    std::unique_lock plock(pool.mutex());
+    if (slot.n != k || slot.state != State::kQueued) return;
+    slot.state = State::kDrawing;
+    draw(plock, slot, u, k, pool.changed());
+  };
+  // Set k's normals of unit u for its render: drawn ahead, being drawn (wait
+  // for them), queued or not asked for (draw them here).
+  auto normals_of = [&m, &pool, draw](std::size_t u,
+                                      std::uint64_t k) -> const std::vector<double>& {
+    Impl::Normals& slot = m.normals[u][k & 1];
+    std::unique_lock plock(pool.mutex());
+    if (slot.n != k || slot.state == State::kEmpty) {
+      pool.changed().wait(plock, [&] { return slot.state != State::kDrawing; });
+      slot.n = k;
+      slot.state = State::kQueued;
+    }
+    if (slot.state == State::kQueued) {
+      slot.state = State::kDrawing;
+      draw(plock, slot, u, k, pool.changed());
+    } else {
+      pool.changed().wait(plock, [&] { return slot.state == State::kReady; });
+    }
+    return slot.z;
+  };
+  auto render_unit = [this, &m, &pool, normals_of](std::size_t u, std::uint64_t k) {
     const Impl::Render& r = m.render;
     const solver::Sensor& built = config_.sensor_as_built;
     const solver::CcdGeometry& chip = built.ccd;
@@ -202,24 +248,41 @@ void SimWorld::start_render(Microseconds integration, Nanoseconds end) {
         e[j] += s.peak_e_per_px_per_s * r.rc.integration_s * std::exp(-0.5 * z * z);
       }
     }
-    // The job's own elements of `out` and `saturated`: no other job writes them.
+    // The task's own elements of `out` and `saturated`: no other task writes them.
     auto& out = m.render.out.lines[u];
     solver::render_raw_line_from_expected(e, chip, r.rc, el,
-                                          stream_seed(config_.seed, kCcdUnitStream + u, r.n), out);
+                                          stream_seed(config_.seed, kCcdUnitStream + u, k), out,
+                                          normals_of(u, k));
     // (SIMD max: the same answer as a scan, the means are never NaN.)
     if (!e.empty() &&
         Eigen::Map<const Eigen::ArrayXd>(e.data(), static_cast<Eigen::Index>(e.size()))
                 .maxCoeff() >= el.full_well_e)
       m.render.saturated[u] = 1;
+    std::lock_guard plock(pool.mutex());
+    m.normals[u][k & 1].state = State::kEmpty;
+    --m.render_unfinished;
   };
-  if (!impl_->pool) {
-    const std::size_t cores = std::max(1u, std::thread::hardware_concurrency());
-    const std::size_t threads =
-        std::min(units, config_.render_threads > 0 ? config_.render_threads : cores);
-    impl_->pool = std::make_unique<RenderPool>(threads);
+  {
+    std::lock_guard plock(pool.mutex());
+    m.render_unfinished = units;
   }
+  for (std::size_t u = 0; u < units; ++u)
+    pool.submit([render_unit, u, n] { render_unit(u, n); }, true);
   impl_->render_busy = true;
-  impl_->pool->start(units, render_unit);
+  // The next set's noise, drawn by a worker while this one is collected and
+  // the caller computes (one slot per unit and parity: the previous user of
+  // this one, the set before this, is collected).
+  if (pool.workers() == 0) return;
+  for (std::size_t u = 0; u < units; ++u) {
+    {
+      std::unique_lock plock(pool.mutex());
+      Impl::Normals& slot = m.normals[u][(n + 1) & 1];
+      pool.changed().wait(plock, [&] { return slot.state != State::kDrawing; });
+      slot.n = n + 1;
+      slot.state = State::kQueued;
+    }
+    pool.submit([draw_normals, u, k = n + 1] { draw_normals(u, k); }, false);
+  }
 }
 
 RenderedLines SimWorld::collect_render() {
@@ -230,7 +293,8 @@ RenderedLines SimWorld::collect_render() {
     pool = impl_->pool.get();
   }
   // Outside the mutex: the world answers other calls while the lines render.
-  pool->wait();
+  Impl& m = *impl_;
+  pool->help_until([&m] { return m.render_unfinished == 0; });
   std::lock_guard lock(mu_);
   RenderedLines out = std::move(impl_->render.out);
   out.saturated = std::any_of(impl_->render.saturated.begin(), impl_->render.saturated.end(),

@@ -47,8 +47,12 @@ SimWorld::SimWorld(SimWorldConfig config, Clock& clock)
 }
 
 SimWorld::~SimWorld() {
-  // A render still running reads the world: let it finish first.
-  if (impl_->render_busy && impl_->pool) impl_->pool->wait();
+  // A render still running reads the world, a worker may be drawing noise
+  // into it: the pool goes first, after the render.
+  if (!impl_->pool) return;
+  Impl& m = *impl_;
+  if (m.render_busy) m.pool->help_until([&m] { return m.render_unfinished == 0; });
+  m.pool.reset();
 }
 
 // ----------------------------------------------------------------- LEDs ----

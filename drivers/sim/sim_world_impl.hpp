@@ -4,7 +4,9 @@
 // restore). Not installed: nothing outside drivers/sim includes it.
 #pragma once
 
+#include <array>
 #include <condition_variable>
+#include <deque>
 #include <cstdint>
 #include <cstdio>
 #include <functional>
@@ -44,34 +46,32 @@ enum Stream : std::uint64_t { kStageStream = 1, kFlickerStream = 2 };
 // own, so that the units render in any order, on any thread).
 constexpr std::uint64_t kCcdUnitStream = 0x100;
 
-// A small persistent pool for the per-unit work of one line set: jobs
-// 0..count-1 are taken by the workers and by the caller. start() hands them
-// out and returns; wait() takes what is left on the caller's thread and
-// returns when all are done; run() is both. One job set at a time (the
-// world's render slot); the jobs must not share mutable data.
+// A small persistent pool for the per-unit work of the line sets: urgent
+// tasks (a set's lines) run before the others (the noise of a set to come).
+// The caller of help_until() takes urgent tasks too while it waits. The
+// tasks share state only under mutex() (they are notified through
+// changed(), which is notified after every task).
 class RenderPool {
  public:
   explicit RenderPool(std::size_t workers);
-  ~RenderPool();
+  ~RenderPool();  // queued tasks are dropped, running ones finish
   RenderPool(const RenderPool&) = delete;
   RenderPool& operator=(const RenderPool&) = delete;
 
-  void start(std::size_t count, std::function<void(std::size_t)> job);
-  void wait();
-  void run(std::size_t count, std::function<void(std::size_t)> job) {
-    start(count, std::move(job));
-    wait();
-  }
+  std::size_t workers() const { return threads_.size(); }
+  void submit(std::function<void()> task, bool urgent);
+  // Runs urgent tasks on the caller until done() holds (checked under
+  // mutex()), waiting for the workers when there are none left.
+  void help_until(const std::function<bool()>& done);
+  std::mutex& mutex() { return m_; }
+  std::condition_variable& changed() { return changed_; }
 
  private:
-  void drain();
   void work();
 
   std::mutex m_;
-  std::condition_variable wake_, done_;
-  std::function<void(std::size_t)> job_;
-  std::size_t count_ = 0, next_ = 0, unfinished_ = 0;
-  std::uint64_t generation_ = 0;
+  std::condition_variable wake_, changed_;
+  std::deque<std::function<void()>> urgent_, later_;
   bool stop_ = false;
   std::vector<std::thread> threads_;  // last: started after the state above exists
 };
@@ -196,6 +196,17 @@ struct SimWorld::Impl {
   Render render;
   bool render_busy = false;  // started, not collected
   std::condition_variable render_free;
+  std::size_t render_unfinished = 0;  // the render's unit tasks left (pool mutex)
+  // Each unit's line noise (solver::line_noise_normals) of a set to come,
+  // drawn by an idle worker: two slots, by the parity of the set's noise
+  // counter (one for the set rendering, one for the next). Pool mutex.
+  struct Normals {
+    enum class State { kEmpty, kQueued, kDrawing, kReady };
+    std::uint64_t n = 0;  // the set's noise counter
+    State state = State::kEmpty;
+    std::vector<double> z;
+  };
+  std::vector<std::array<Normals, 2>> normals;  // [unit][n & 1]
   bool stage_timeout = false, led_timeout = false, ccd_timeout = false;
 
   AxisState* find(AxisKind a) {

@@ -524,6 +524,18 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
 void render_raw_line_from_expected(std::span<const double> expected_e, const CcdGeometry& ccd,
                                    const RenderConditions& c, const Tcd1304Electronics& e,
                                    std::uint64_t noise_seed, std::span<std::uint16_t> raw) {
+  render_raw_line_from_expected(expected_e, ccd, c, e, noise_seed, raw, {});
+}
+
+void line_noise_normals(std::uint64_t noise_seed, std::span<double> out) {
+  NoiseStream noise(noise_seed);
+  noise.normals(out.data(), out.size());
+}
+
+void render_raw_line_from_expected(std::span<const double> expected_e, const CcdGeometry& ccd,
+                                   const RenderConditions& c, const Tcd1304Electronics& e,
+                                   std::uint64_t noise_seed, std::span<std::uint16_t> raw,
+                                   std::span<const double> normals) {
   if (const auto ok = validate_render_inputs(ccd, c, e); !ok) {
     std::cerr << "render_raw_line: " << ok.error().describe() << "\n";
     std::abort();
@@ -531,6 +543,11 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
   if (expected_e.size() != static_cast<std::size_t>(ccd.effective_pixels) ||
       raw.size() != static_cast<std::size_t>(ccd.raw_elements)) {
     std::cerr << "render_raw_line: buffer sizes do not match the CCD layout\n";
+    std::abort();
+  }
+  if (!normals.empty() && normals.size() != raw.size()) {
+    std::cerr << "render_raw_line: " << normals.size() << " normals drawn ahead for "
+              << raw.size() << " elements\n";
     std::abort();
   }
   const auto n = static_cast<std::size_t>(ccd.raw_elements);
@@ -562,6 +579,10 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
                                                   static_cast<Eigen::Index>(expected_e.size()));
   const bool all_gaussian = ok.above >= ok.below && std::max(0.0, dark) < ok.clip &&
                             (expected.size() == 0 || expected.maxCoeff() < ok.clip);
+  // Drawn ahead, the normals are the stream's first ones: what the blocks
+  // below draw when no element takes the exact path (which draws more of
+  // the stream between blocks).
+  const bool drawn_ahead = all_gaussian && !normals.empty();
 
   // Blocks on the stack (no allocation per line): one standard normal per
   // element first (the generator's loop), every element as one Gaussian
@@ -572,7 +593,10 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
   Block m, z, adu;
   for (std::size_t b0 = 0; b0 < n; b0 += kEvalBlock) {
     const std::size_t len = std::min(kEvalBlock, n - b0);
-    noise.normals(z.data(), len);
+    if (drawn_ahead)
+      std::copy_n(normals.data() + b0, len, z.data());
+    else
+      noise.normals(z.data(), len);
     // The effective pixels' part of the block in one branch-free loop.
     const std::size_t eff_lo = std::clamp(lead, b0, b0 + len);
     const std::size_t eff_hi = std::clamp(lead + expected_e.size(), eff_lo, b0 + len);

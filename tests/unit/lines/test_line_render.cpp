@@ -43,6 +43,45 @@ TEST(LineRender, SameSeedGivesBitIdenticalLines) {
   EXPECT_NE(la, lc);
 }
 
+// Normals drawn ahead (line_noise_normals, as the simulator's idle workers
+// do) give the line drawn here, bit for bit, on the single-Gaussian path;
+// a line that takes the exact path somewhere (a bright image clipped at full
+// well) draws its own stream and ignores them.
+TEST(LineRender, NormalsDrawnAheadGiveTheSameLine) {
+  RenderScene s;
+  const CcdGeometry& ccd = s.sensor.ccd;
+  const auto n = static_cast<std::size_t>(ccd.raw_elements);
+  for (double led_e_per_s : {5e7, 5e10}) {
+    SCOPED_TRACE(led_e_per_s);
+    s.leds[0].intensity_e_per_s = led_e_per_s;
+    const auto expected =
+        expected_electrons(s.sensor.units[0], ccd, s.leds, s.conditions, s.electronics);
+    const double peak = *std::max_element(expected.begin(), expected.end());
+    if (led_e_per_s > 1e9) {
+      ASSERT_GT(peak, s.electronics.full_well_e) << "the bright line takes the exact path";
+    } else {
+      ASSERT_LT(peak, 0.9 * s.electronics.full_well_e) << "the sim's line: single Gaussian";
+    }
+    for (std::uint64_t seed : {kRenderSeed, kRenderSeed + 1}) {
+      std::vector<std::uint16_t> here(n), ahead(n);
+      render_raw_line_from_expected(expected, ccd, s.conditions, s.electronics, seed, here);
+      std::vector<double> z(n);
+      line_noise_normals(seed, z);
+      render_raw_line_from_expected(expected, ccd, s.conditions, s.electronics, seed, ahead, z);
+      EXPECT_EQ(ahead, here) << "seed " << seed;
+    }
+  }
+  // The normals are the line's noise: other normals, another line.
+  const auto expected =
+      expected_electrons(s.sensor.units[0], ccd, {}, s.conditions, s.electronics);
+  std::vector<std::uint16_t> here(n), other(n);
+  render_raw_line_from_expected(expected, ccd, s.conditions, s.electronics, kRenderSeed, here);
+  std::vector<double> z(n);
+  line_noise_normals(kRenderSeed + 7, z);
+  render_raw_line_from_expected(expected, ccd, s.conditions, s.electronics, kRenderSeed, other, z);
+  EXPECT_NE(other, here);
+}
+
 TEST(LineRender, ProfileHoldsAllElectronsOfTheImage) {
   RenderScene s;
   const auto img = line_image(s.sensor.units[1], s.sensor.ccd, s.leds[0], s.conditions);

@@ -239,4 +239,20 @@ void render_raw_line_from_expected(std::span<const double> expected_e, const Ccd
                                    const Tcd1304Electronics& electronics,
                                    std::uint64_t noise_seed, std::span<std::uint16_t> raw);
 
+// The standard normals the line of `noise_seed` draws first, one per raw
+// element in output order (out.size() of them): computed ahead (another
+// thread, while the scene is not known yet), they make the render below
+// cheaper and give the same line.
+void line_noise_normals(std::uint64_t noise_seed, std::span<double> out);
+// The same line as the overload above, with `normals` =
+// line_noise_normals(noise_seed, ...) of raw.size() elements (empty: drawn
+// here). A line that needs the exact noise path somewhere (a mean near full
+// well, a skewed low signal) draws its own stream and ignores them.
+// Precondition: normals empty or of raw.size() elements (checked; aborts).
+void render_raw_line_from_expected(std::span<const double> expected_e, const CcdGeometry& ccd,
+                                   const RenderConditions& conditions,
+                                   const Tcd1304Electronics& electronics,
+                                   std::uint64_t noise_seed, std::span<std::uint16_t> raw,
+                                   std::span<const double> normals);
+
 }  // namespace ypsrig::solver

@@ -146,8 +146,9 @@ struct SimWorldConfig {
   std::uint64_t seed = 1;
   // Threads that render the units' lines of one set (the caller's included;
   // a persistent pool, started at the first render): 0 = one per core, at
-  // most one per unit. The lines do not depend on it (each unit draws from
-  // its own stream).
+  // most one per unit. Its workers also draw the next set's noise while
+  // idle. The lines do not depend on it (each unit draws from its own
+  // stream).
   std::size_t render_threads = 0;
 };
 
