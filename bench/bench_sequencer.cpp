@@ -82,6 +82,18 @@
 // sampling error), the profile (~57 k instructions a line, 2 table Taylor
 // sums per pixel edge per quadrature node), the controller (process_line
 // ~1.7 M instructions a pose).
+// Then (issue 19, 2026-12-18): the captures pipelined (LinearCcdArray::
+// begin_capture: LED k+1 integrates and its lines render while LED k's are
+// searched; the dark references prepared during LED 0's) and the next set's
+// line noise drawn ahead by the idle render worker (solver::
+// line_noise_normals; the lines bit-identical). Measured 01:11 UTC on the
+// idle 2-vCPU VM (load 0.7 before the first run), RelWithDebInfo, five runs:
+//   normal: 8.79-9.23 s wall (median 9.06 s), 13.8-14.4 s CPU: the 10 s
+//           target is met (13.5 s on the same machine at 00:24 before);
+//           0.37-0.39 ms/pose in the CCD (waiting for lines), 0.44-0.46
+//           ms/pose controller (zero-latency 4.35-4.64 s)
+//   full:   11.4 s wall (the fsync per pose; zero-latency 6.2 s)
+//   RSS 15.8 MB at pose 1000, 16.9 MB at 10000 (35 B/pose: flat).
 // Run (both durabilities, ~2 min):
 //   build/bench/bench_sequencer --benchmark_filter=SimRun10000
 // Everything: build/bench/bench_sequencer
