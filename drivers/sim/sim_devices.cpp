@@ -207,6 +207,10 @@ Result<void> SimCcdArray::set_integration_time(Microseconds t) {
   return {};
 }
 
+SimCcdArray::~SimCcdArray() {
+  if (capture_begun()) (void)finish_capture();
+}
+
 Result<LineSet> SimCcdArray::capture(Nanoseconds timeout) {
   if (auto r = begin_capture(timeout); !r) return fail(r.error());
   return finish_capture();

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "sim_test_world.hpp"
+#include "ypsrig/drivers/sim/sim_devices.hpp"
 
 namespace ypsrig::drivers::sim {
 namespace {
@@ -79,6 +80,20 @@ TEST(SimRenderPool, ARenderInFlightDrawsTheSceneOfItsStart) {
   EXPECT_EQ(split.saturated, whole.saturated);
   // The next set sees the change.
   EXPECT_NE(b.render_lines(2ms).lines, whole.lines);
+}
+
+// A board destroyed with a capture begun collects its render: the world
+// renders one set at a time, and would otherwise wait for it for ever.
+TEST(SimRenderPool, ABoardLeftWithACaptureBegunFreesTheWorld) {
+  SimClock clock(0.0);
+  SimWorld world(testing::test_world_config(), clock);
+  {
+    SimCcdArray ccd(world);
+    ASSERT_TRUE(ccd.configure());
+    ASSERT_TRUE(ccd.activate());
+    ASSERT_TRUE(ccd.begin_capture(1s));
+  }
+  EXPECT_EQ(world.render_lines(2ms).lines.size(), world.config().sensor_as_built.size());
 }
 
 TEST(SimRenderPool, CollectingWithoutARenderIsAProgrammingError) {

@@ -78,6 +78,9 @@ class SimLedBank final : public LedBank {
 class SimCcdArray final : public LinearCcdArray {
  public:
   explicit SimCcdArray(SimWorld& world);
+  // A capture still begun is finished (its render collected: the world
+  // renders one set at a time).
+  ~SimCcdArray() override;
   std::string name() const override { return "sim ccd"; }
 
   std::size_t unit_count() const override;
