@@ -216,32 +216,37 @@ Result<LineSet> SimCcdArray::capture(Nanoseconds timeout) {
   return finish_capture();
 }
 
-Result<void> SimCcdArray::on_begin_capture(Nanoseconds timeout) {
+// One exposure of a capture begun at `start`: integration from now, unless
+// the board cannot deliver a set within `timeout` of `start` (then the whole
+// timeout passes and kTimeout, retryable).
+Result<void> SimCcdArray::expose(Nanoseconds start, Nanoseconds timeout) {
   Clock& clock = world_.clock();
-  begun_at_ = clock.now();
   const Nanoseconds frame = Nanoseconds(integration_) + world_.readout_time();
-  if (world_.ccd_timeout() || frame > timeout) {
-    clock.sleep_for(timeout);
+  if (world_.ccd_timeout() || clock.now() - start + frame > timeout) {
+    clock.sleep_for(timeout - (clock.now() - start));
     return fail(
         Error{ErrorCode::kTimeout,
               "no complete line set within " + std::to_string(timeout.count() / 1000) + " us",
               true, name(), "capture"});
   }
-  // Integration starts now (after the call); the lines render from its end
-  // while the caller computes, and are read out after it.
   clock.sleep_for(Nanoseconds(integration_));
   end_of_integration_ = clock.now();
+  return {};
+}
+
+Result<void> SimCcdArray::on_begin_capture(Nanoseconds timeout) {
+  begun_at_ = world_.clock().now();
+  // Integration starts now (after the call); the lines render from its end
+  // while the caller computes, and are read out after it.
+  if (auto r = expose(begun_at_, timeout); !r) return r;
   world_.start_render(integration_, end_of_integration_);
   return {};
 }
 
 Result<LineSet> SimCcdArray::on_finish_capture(Nanoseconds timeout) {
-  Clock& clock = world_.clock();
-  const Nanoseconds start = begun_at_;
-  const Nanoseconds frame = Nanoseconds(integration_) + world_.readout_time();
   RenderedLines r = world_.collect_render();
   for (;;) {
-    clock.sleep_for(world_.readout_time());
+    world_.clock().sleep_for(world_.readout_time());
     const std::uint64_t seq = sequence_++;
     if (!world_.consume_dropped_frame()) {
       LineSet s;
@@ -256,16 +261,7 @@ Result<LineSet> SimCcdArray::on_finish_capture(Nanoseconds timeout) {
       return s;
     }
     // Lost in transport (the board counted it): the next set, in the time left.
-    if (world_.ccd_timeout() || clock.now() - start + frame > timeout) {
-      const Nanoseconds left = timeout - (clock.now() - start);
-      clock.sleep_for(left);
-      return fail(
-          Error{ErrorCode::kTimeout,
-                "no complete line set within " + std::to_string(timeout.count() / 1000) + " us",
-                true, name(), "capture"});
-    }
-    clock.sleep_for(Nanoseconds(integration_));
-    end_of_integration_ = clock.now();
+    if (auto e = expose(begun_at_, timeout); !e) return fail(e.error());
     r = world_.render_lines(integration_, end_of_integration_);
   }
 }

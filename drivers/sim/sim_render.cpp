@@ -35,19 +35,23 @@ void RenderPool::submit(std::function<void()> task, bool urgent) {
   wake_.notify_one();
 }
 
+void RenderPool::run_front(std::unique_lock<std::mutex>& lock,
+                           std::deque<std::function<void()>>& queue) {
+  auto task = std::move(queue.front());
+  queue.pop_front();
+  lock.unlock();
+  task();
+  lock.lock();
+  changed_.notify_all();
+}
+
 void RenderPool::help_until(const std::function<bool()>& done) {
   std::unique_lock lock(m_);
   while (!done()) {
-    if (urgent_.empty()) {
+    if (urgent_.empty())
       changed_.wait(lock);
-      continue;
-    }
-    auto task = std::move(urgent_.front());
-    urgent_.pop_front();
-    lock.unlock();
-    task();
-    lock.lock();
-    changed_.notify_all();
+    else
+      run_front(lock, urgent_);
   }
 }
 
@@ -56,13 +60,7 @@ void RenderPool::work() {
   for (;;) {
     wake_.wait(lock, [this] { return stop_ || !urgent_.empty() || !later_.empty(); });
     if (stop_) return;
-    auto& queue = urgent_.empty() ? later_ : urgent_;
-    auto task = std::move(queue.front());
-    queue.pop_front();
-    lock.unlock();
-    task();
-    lock.lock();
-    changed_.notify_all();
+    run_front(lock, urgent_.empty() ? later_ : urgent_);
   }
 }
 

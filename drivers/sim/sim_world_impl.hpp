@@ -68,6 +68,8 @@ class RenderPool {
 
  private:
   void work();
+  // Runs the task at `queue`'s front without the lock, then notifies changed().
+  void run_front(std::unique_lock<std::mutex>& lock, std::deque<std::function<void()>>& queue);
 
   std::mutex m_;
   std::condition_variable wake_, changed_;

@@ -13,11 +13,19 @@ Error with_step(Error e, const std::string& step) {
   return e;
 }
 
-Result<drivers::LineSet> capture_set(drivers::LinearCcdArray& ccd, const PathOptions& opt) {
-  auto set = ccd.capture(opt.capture_timeout);
+namespace {
+// A first attempt's retryable error retried with whole captures, at most
+// opt.capture_retries times.
+Result<drivers::LineSet> retried(Result<drivers::LineSet> set, drivers::LinearCcdArray& ccd,
+                                 const PathOptions& opt) {
   for (int k = 0; k < opt.capture_retries && !set && set.error().retryable; ++k)
     set = ccd.capture(opt.capture_timeout);
   return set;
+}
+}  // namespace
+
+Result<drivers::LineSet> capture_set(drivers::LinearCcdArray& ccd, const PathOptions& opt) {
+  return retried(ccd.capture(opt.capture_timeout), ccd, opt);
 }
 
 Result<drivers::LineSet> capture_dark_set(const StepContext& ctx, const Devices& dev,
@@ -94,11 +102,10 @@ Result<drivers::LineSet> LitCapture::finish() {
   if (!begun_)
     return fail(Error{ErrorCode::kState, "no flash begun", false, "", "capture"});
   begun_ = false;
-  Result<drivers::LineSet> set =
-      begin_error_ ? Result<drivers::LineSet>(fail(*begin_error_)) : dev_.ccd.finish_capture();
+  auto set = retried(
+      begin_error_ ? Result<drivers::LineSet>(fail(*begin_error_)) : dev_.ccd.finish_capture(),
+      dev_.ccd, opt_);
   begin_error_.reset();
-  for (int k = 0; k < opt_.capture_retries && !set && set.error().retryable; ++k)
-    set = dev_.ccd.capture(opt_.capture_timeout);
   if (auto r = lit_.off(); !r) return fail(r.error());
   return set;
 }

@@ -269,15 +269,11 @@ PosePlan parse_plan(const YamlNode& n, Context& ctx) {
     const long long seed = sn.as_int("a non-negative integer seed");
     if (seed < 0) sn.fail("a non-negative integer seed");
     rp.seed = static_cast<std::uint64_t>(seed);
-    if (auto in = r.find("inside")) {
-      const std::string s = in->as_string();
-      if (s == "soft_limits")
-        rp.inside = RandomPlan::Inside::kSoftLimits;
-      else if (s == "field_of_view")
-        rp.inside = RandomPlan::Inside::kFieldOfView;
-      else
-        in->fail("'soft_limits' or 'field_of_view'");
-    }
+    if (auto in = r.find("inside"))
+      rp.inside = in->as_choice<RandomPlan::Inside>(
+          {{"soft_limits", RandomPlan::Inside::kSoftLimits},
+           {"field_of_view", RandomPlan::Inside::kFieldOfView}},
+          "'soft_limits' or 'field_of_view'");
     for (const auto& [key, v] : r.entries()) {
       const auto a = axis_from_file_key(key);
       if (!a) continue;

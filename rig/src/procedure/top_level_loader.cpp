@@ -39,26 +39,15 @@ QualificationPolicy parse_qualification_policy(const YamlNode& n) {
   } else if (auto d = n.find("valid_days")) {
     d->fail("no valid_days without writes (only a written qualification has a validity)");
   }
-  if (auto m = n.find("missing")) {
-    const std::string s = m->as_string();
-    if (s == "accept")
-      q.missing = QualificationPolicy::Missing::kAccept;
-    else if (s == "warn")
-      q.missing = QualificationPolicy::Missing::kWarn;
-    else if (s == "refuse")
-      q.missing = QualificationPolicy::Missing::kRefuse;
-    else
-      m->fail("one of accept, warn, refuse");
-  }
-  if (auto e = n.find("expired")) {
-    const std::string s = e->as_string();
-    if (s == "refuse")
-      q.expired = QualificationPolicy::Expired::kRefuse;
-    else if (s == "warn")
-      q.expired = QualificationPolicy::Expired::kWarn;
-    else
-      e->fail("one of refuse, warn");
-  }
+  using Missing = QualificationPolicy::Missing;
+  using Expired = QualificationPolicy::Expired;
+  if (auto m = n.find("missing"))
+    q.missing = m->as_choice<Missing>(
+        {{"accept", Missing::kAccept}, {"warn", Missing::kWarn}, {"refuse", Missing::kRefuse}},
+        "one of accept, warn, refuse");
+  if (auto e = n.find("expired"))
+    q.expired = e->as_choice<Expired>({{"refuse", Expired::kRefuse}, {"warn", Expired::kWarn}},
+                                      "one of refuse, warn");
   if (!q.writes.empty() && (n.has("missing") || n.has("expired")))
     n.fail("writes alone: a procedure that writes a qualification uses none (no missing/expired)");
   return q;

@@ -96,6 +96,7 @@ class SimCcdArray final : public LinearCcdArray {
  private:
   Result<void> on_begin_capture(Nanoseconds timeout) override;
   Result<LineSet> on_finish_capture(Nanoseconds timeout) override;
+  Result<void> expose(Nanoseconds start, Nanoseconds timeout);
   Result<void> on_configure() override { return {}; }
   Result<void> on_activate() override { return {}; }
   Result<void> on_deactivate() override { return {}; }

@@ -17,6 +17,7 @@
 #include <initializer_list>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ypsrig/rig/config/config_error.hpp"
@@ -67,6 +68,16 @@ class YamlNode {
   bool as_bool() const;
   std::string as_string(const std::string& expected = "a string") const;
   std::vector<double> as_doubles(std::size_t count, const std::string& expected) const;
+  // A keyword scalar mapped to its value; `expected` names the keywords for
+  // the message when it is none of them.
+  template <class T>
+  T as_choice(std::initializer_list<std::pair<const char*, T>> choices,
+              const std::string& expected) const {
+    const std::string s = as_string();
+    for (const auto& [keyword, value] : choices)
+      if (s == keyword) return value;
+    fail(expected);
+  }
 
   // Shorthands: required / optional keys of a mapping.
   double get_double(const std::string& key, const std::string& expected = "a number") const;
