@@ -76,6 +76,8 @@ Result<void> SimStage::home() {
   return world_.stage_home();
 }
 
+std::optional<StagePose> SimStage::home_position() const { return world_.config().stage.home; }
+
 Result<void> SimStage::ready_to_move(const char* call, const Result<void>& valid) {
   if (auto r = require(LifecycleState::kActive, call); !r) return r;
   if (!valid) return valid;

@@ -95,6 +95,8 @@ Result<void> validate_target(const std::string& device, const StagePose& target,
   return {};
 }
 
+std::optional<StagePose> Stage::home_position() const { return std::nullopt; }
+
 Result<void> Stage::follow(const StageTrajectory& /*path*/) {
   return fail(Error{ErrorCode::kState,
                     "this stage has no contouring mode: it cannot follow a trajectory", false,

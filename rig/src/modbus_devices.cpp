@@ -46,7 +46,7 @@ int unit_id(const YamlNode& n) {
 mb::ModbusStageConfig modbus_stage_config(const StageDescription& stage) {
   const YamlNode n = *stage.node;
   n.expect_keys({"driver", "map", "host", "port", "rtu", "unit", "units", "response_timeout_ms",
-                 "axes", "soft_limits"});
+                 "axes", "soft_limits", "home"});
   const std::filesystem::path dir = std::filesystem::path(n.file()).parent_path();
   const YamlNode map_key = n.at("map");
   std::string map_path = map_key.as_string("a register map name or file");
@@ -73,6 +73,7 @@ mb::ModbusStageConfig modbus_stage_config(const StageDescription& stage) {
   }
   c.axes = stage.axes;
   c.soft_limits = stage.soft_limits;
+  c.home = stage.home;
   c.name = "modbus stage " + c.link.endpoint_text();
   return c;
 }

@@ -199,6 +199,12 @@ StageDescription parse_stage(const YamlNode& n) {
     if (!s.soft_limits.range[a])
       limits.fail(std::string("a soft limit for every axis (missing: ") + drivers::to_string(a) +
                   (drivers::is_prismatic(a) ? "" : "_deg") + ")");
+  if (auto h = n.find("home")) {
+    s.home = parse_axis_values(*h, s.axes);
+    if (auto bad = s.soft_limits.first_violation(s.home, s.axes))
+      h->fail(std::string("a home position inside the soft limits (") + drivers::to_string(*bad) +
+              " is outside)");
+  }
   if (s.kind != DriverKind::kSim) return s;
 
   drivers::sim::SimStageSpec spec;
@@ -218,12 +224,7 @@ StageDescription parse_stage(const YamlNode& n) {
       spec.true_kinematics.axis[a] = parse_axis_error(v, a);
     });
   if (auto p = n.find("power_on")) spec.power_on = parse_axis_values(*p, s.axes);
-  if (auto h = n.find("home")) {
-    spec.home = parse_axis_values(*h, s.axes);
-    if (auto bad = s.soft_limits.first_violation(spec.home, s.axes))
-      h->fail(std::string("a home position inside the soft limits (") + drivers::to_string(*bad) +
-              " is outside)");
-  }
+  spec.home = s.home;
   s.sim = spec;
   return s;
 }

@@ -444,15 +444,27 @@ Step parse_step(const YamlNode& n, Context& ctx, const std::string& default_name
 
   if (kind == "home") {
     HomeStep h;
-    if (b.is_scalar() && b.scalar_text() == "all") {
-    } else if (b.is_sequence()) {
-      for (const auto& k : b.items()) {
+    // `home: all`, `home: [x, y]`, or `home: {axes: all, reference: always}`.
+    YamlNode axes = b;
+    if (b.is_map()) {
+      b.expect_keys({"axes", "reference"});
+      axes = b.at("axes");
+      if (auto r = b.find("reference"))
+        h.reference = r->as_choice<HomeStep::Reference>(
+            {{"if-needed", HomeStep::Reference::kIfNeeded},
+             {"always", HomeStep::Reference::kAlways}},
+            "'if-needed' or 'always'");
+    }
+    if (axes.is_scalar() && axes.scalar_text() == "all") {
+    } else if (axes.is_sequence()) {
+      for (const auto& k : axes.items()) {
         std::string key = k.as_string("an axis key");
         if (key == "yaw" || key == "pitch" || key == "roll") key += "_deg";
         h.axes.push_back(parse_axis_key(k, key));
       }
     } else {
-      b.fail("'all' or a list of axes");
+      axes.fail(b.is_map() ? "'all' or a list of axes"
+                           : "'all', a list of axes, or {axes: ..., reference: ...}");
     }
     s.body = h;
   } else if (kind == "leds") {

@@ -96,6 +96,10 @@ class Stage : public Device {
   virtual Result<StageStatus> poll() = 0;
   // kActive: starts homing of every axis (refused while an alarm is active).
   virtual Result<void> home() = 0;
+  // Where home() leaves the axes (their reference position), if the driver
+  // knows it; nullopt if not (a caller that would skip a needless home then
+  // homes). No I/O; any state.
+  virtual std::optional<StagePose> home_position() const;
   // kActive, homed, not busy, no alarm: starts a move of the stage's axes to
   // `target`. Values for axes the stage does not have must be 0.
   virtual Result<void> move_to(const StagePose& target) = 0;

@@ -46,6 +46,7 @@ struct ModbusStageConfig {
   std::vector<AxisKind> axes;  // kinematic order, 1..map.max_axes
   std::vector<int> units;      // unit id per axis; empty: map.transport.unit + i (or unit for all)
   SoftLimits soft_limits;      // mm / rad; every axis must have a range
+  StagePose home;              // mm / rad: where the drives' homing ends (their home offset)
   std::string name = "modbus stage";
 };
 
@@ -66,6 +67,7 @@ class ModbusStage final : public Stage {
   const SoftLimits& soft_limits() const override { return config_.soft_limits; }
   Result<StageStatus> poll() override;
   Result<void> home() override;
+  std::optional<StagePose> home_position() const override { return config_.home; }
   Result<void> move_to(const StagePose& target) override;
   Result<void> stop() override;
   Result<void> quick_stop() override;

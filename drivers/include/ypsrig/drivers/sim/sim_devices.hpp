@@ -32,6 +32,8 @@ class SimStage final : public Stage {
   const SoftLimits& soft_limits() const override;
   Result<StageStatus> poll() override;
   Result<void> home() override;
+  // The world's home (SimStageSpec::home).
+  std::optional<StagePose> home_position() const override;
   Result<void> move_to(const StagePose& target) override;
   // The simulated drives' contouring mode (SimWorld::stage_follow).
   Result<void> follow(const StageTrajectory& path) override;

@@ -37,6 +37,10 @@ struct StageDescription {
   DriverKind kind = DriverKind::kSim;   // kSim | kModbus
   std::vector<drivers::AxisKind> axes;  // kinematic order
   drivers::SoftLimits soft_limits;      // mm / rad; one range per axis (required)
+  // mm / rad: where homing ends, inside the soft limits (`home:`, optional;
+  // absent axes 0). A home step that finds every axis referenced moves here
+  // instead of homing (procedures/README.md, `home`).
+  drivers::StagePose home;
   // kind == kSim: dynamics, travel, TRUE geometry errors, power-on and home.
   // (axes and soft_limits are copied in.)
   std::optional<drivers::sim::SimStageSpec> sim;

@@ -172,8 +172,15 @@ struct RetryPolicy {
   SourceLocation where;
 };
 
+// Homing references the axes, then leaves them at the stage's home position.
+// kIfNeeded (the default): when every axis already reports referenced and no
+// alarm is active, the stage only moves to its home position (a factory
+// station homes once after power-on, not once per unit). kAlways: the homing
+// routine runs whatever the drives report.
 struct HomeStep {
+  enum class Reference { kIfNeeded, kAlways };
   std::vector<AxisKind> axes;  // empty = all axes of the stage
+  Reference reference = Reference::kIfNeeded;
 };
 struct LedsStep {
   bool on = false;  // only `off` is allowed today: LEDs are lit by measure steps
