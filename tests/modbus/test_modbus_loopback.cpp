@@ -435,6 +435,32 @@ TEST_P(StageOnEveryMap, StallTimesOutAndSendsStop) {
 INSTANTIATE_TEST_SUITE_P(Maps, StageOnEveryMap,
                          ::testing::Values("sim", "oriental-az", "leadshine-path", "moons-opcode"));
 
+// What a home step's "homing not needed" rests on: the next unit's process
+// (a new driver on the same drives) sees the reference the drives kept when
+// the map reads their homed bit; without one it cannot know, and homes.
+class ReferenceAcrossDrivers : public ::testing::TestWithParam<std::pair<const char*, bool>> {};
+
+TEST_P(ReferenceAcrossDrivers, AFreshDriverReportsHomedOnlyFromTheDrivesBit) {
+  const auto [map_name, has_homed_bit] = GetParam();
+  StageRig rig(map_name);
+  rig.bring_up();
+  if (HasFatalFailure()) return;
+  ASSERT_TRUE(rig.stage->poll()->homed()) << "the driver that homed knows";
+  mb::ModbusStage next(stage_config(rig.server.map, rig.server.port()), rig.clock);
+  ASSERT_TRUE(next.configure());
+  ASSERT_TRUE(next.activate());
+  auto st = next.poll();
+  ASSERT_TRUE(st) << st.error().describe();
+  EXPECT_EQ(st->homed(), has_homed_bit);
+  ASSERT_TRUE(next.home_position());
+  EXPECT_EQ((*next.home_position())[AxisKind::kX], 0.0) << "the config's home: 0 by default";
+}
+
+INSTANTIATE_TEST_SUITE_P(Maps, ReferenceAcrossDrivers,
+                         ::testing::Values(std::pair{"sim", true}, std::pair{"leadshine-path", true},
+                                           std::pair{"oriental-az", false},
+                                           std::pair{"moons-opcode", false}));
+
 TEST(ModbusStage, StallPastTheDeadlineSendsStopAndReportsTimeout) {
   auto map = load_map("sim");
   map.completion.done_timeout =

@@ -59,4 +59,22 @@ TEST(ModbusRig, UnitListMustMatchTheAxes) {
   EXPECT_THROW((void)rig::modbus_stage_config(r.stage), rig::ConfigError);
 }
 
+TEST(ModbusRig, HomePositionFromTheRigFileInMmAndRad) {
+  const auto coils = std::string(" coils: {L1: 8, L2: 9, L3: 10},");
+  const auto dflt = rig::modbus_stage_config(parse(rig_text("", coils)).stage);
+  EXPECT_EQ(dflt.home[AxisKind::kX], 0.0) << "absent: the drives' zero";
+  const auto set =
+      rig::modbus_stage_config(parse(rig_text(" home: {x: 12.5, yaw_deg: 90},", coils)).stage);
+  constexpr double kExact = 1e-12;  // a parsed literal, converted once
+  EXPECT_NEAR(set.home[AxisKind::kX], 12.5, kExact);
+  EXPECT_NEAR(set.home[AxisKind::kYaw], 3.14159265358979323846 / 2, kExact);
+  try {
+    (void)parse(rig_text(" home: {x: 250, yaw_deg: 0},", coils));
+    FAIL() << "a home outside the soft limits was accepted";
+  } catch (const rig::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("inside the soft limits"), std::string::npos) << e.what();
+    EXPECT_EQ(e.where().line, 2);
+  }
+}
+
 }  // namespace

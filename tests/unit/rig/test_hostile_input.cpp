@@ -33,6 +33,21 @@ ConfigError error_of(const std::function<void()>& f) {
   return ConfigError({}, "", "", "an error");
 }
 
+// ---- YAML: handles ------------------------------------------------------------
+
+TEST(YamlNodeHandle, AssignmentRebindsAndLeavesTheDocumentAlone) {
+  // yaml-cpp's Node::operator= writes through to the node it refers to; a
+  // YamlNode handle reassigned to a child must not rewrite its parent.
+  const YamlNode doc = YamlNode::load_string("home: {axes: all, reference: always}\n", "h.yaml");
+  const YamlNode body = doc.at("home");
+  YamlNode cursor = body;
+  cursor = body.at("axes");
+  EXPECT_EQ(cursor.scalar_text(), "all");
+  EXPECT_EQ(cursor.path(), "home.axes");
+  ASSERT_TRUE(body.is_map()) << "the parent mapping is intact";
+  EXPECT_EQ(body.at("reference").scalar_text(), "always");
+}
+
 // ---- YAML: duplicate keys -----------------------------------------------------
 
 TEST(YamlDuplicateKeys, AreRefusedNamingBothLines) {

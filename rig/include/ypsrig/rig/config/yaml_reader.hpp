@@ -41,6 +41,20 @@ class YamlNode {
   static YamlNode load_string(const std::string& text, const std::string& name);
 
   YamlNode(YAML::Node node, std::string file, std::string path);
+  YamlNode(const YamlNode&) = default;
+  YamlNode(YamlNode&&) = default;
+  // Rebinds this handle to o's node. (YAML::Node's own operator= writes o's
+  // content INTO the node this one refers to, i.e. into the document.)
+  YamlNode& operator=(const YamlNode& o) {
+    if (this != &o) {
+      node_.reset(o.node_);
+      file_ = o.file_;
+      path_ = o.path_;
+      key_ = o.key_;
+    }
+    return *this;
+  }
+  YamlNode& operator=(YamlNode&& o) { return *this = static_cast<const YamlNode&>(o); }
 
   const YAML::Node& raw() const { return node_; }
   const std::string& file() const { return file_; }
