@@ -19,8 +19,10 @@ requires: {sensor: yps, min_leds: 3}
 qualification: {writes: qualification.yaml, valid_days: 90}
 
 setup:
+  # The stage's repeatability is qualified from a fresh reference: the homing
+  # routine runs even when the drives report one kept from earlier runs.
   - name: home
-    home: all
+    home: {axes: all, reference: always}
     timeout_s: 300
 
 main:

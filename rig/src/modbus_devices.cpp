@@ -1,5 +1,7 @@
 #include "ypsrig/rig/modbus_devices.hpp"
 
+#include <chrono>
+#include <cmath>
 #include <filesystem>
 
 #include "ypsrig/rig/config/register_map_file.hpp"
@@ -76,6 +78,21 @@ mb::ModbusStageConfig modbus_stage_config(const StageDescription& stage) {
   c.home = stage.home;
   c.name = "modbus stage " + c.link.endpoint_text();
   return c;
+}
+
+solver::StageMotion modbus_stage_motion(const mb::ModbusStageConfig& c) {
+  solver::StageMotion m;
+  m.axes.resize(static_cast<std::size_t>(drivers::kAxisKindCount));  // absent axes never travel
+  const auto& mo = c.map.motion;
+  const double accel = 2.0 * mo.accel * mo.decel / (mo.accel + mo.decel);
+  for (drivers::AxisKind a : c.axes) {
+    const double k = drivers::is_prismatic(a) ? 1.0 : M_PI / 180.0;  // the map's deg -> rad
+    auto& out = m.axes[static_cast<std::size_t>(drivers::index_of(a))];
+    out.max_velocity = mo.speed * k;
+    out.max_acceleration = accel * k;
+    out.settle_s = std::chrono::duration<double>(mo.settle).count();
+  }
+  return m;
 }
 
 mb::ModbusLedBankConfig modbus_led_config(const LedsDescription& leds) {

@@ -132,6 +132,7 @@ RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options
 }
 
 solver::StageMotion stage_motion(const RigDescription& rig) {
+  if (rig.stage.kind == DriverKind::kModbus) return modbus_stage_motion(modbus_stage_config(rig.stage));
   solver::StageMotion m;
   if (!rig.stage.sim) return m;
   m.axes.resize(

@@ -4,6 +4,7 @@
 
 #include "ypsrig/rig/config/rig_file.hpp"
 #include "ypsrig/rig/modbus_devices.hpp"
+#include "ypsrig/rig/rig_factory.hpp"
 
 namespace rig = ypsrig::rig;
 using ypsrig::drivers::AxisKind;
@@ -75,6 +76,34 @@ TEST(ModbusRig, HomePositionFromTheRigFileInMmAndRad) {
     EXPECT_NE(std::string(e.what()).find("inside the soft limits"), std::string::npos) << e.what();
     EXPECT_EQ(e.where().line, 2);
   }
+}
+
+TEST(ModbusRig, TheToursMotionIsWhatTheMapCommands) {
+  // oriental-az: speed 100, accel = decel = 1000 (per s, per s^2; deg for yaw).
+  const auto r = parse(rig_text("", " coils: {L1: 8, L2: 9, L3: 10},"));
+  const auto m = rig::stage_motion(r);
+  ASSERT_EQ(m.axes.size(), 6u) << "one entry per procedure axis: poses get ordered";
+  constexpr double kExact = 1e-12;  // closed-form arithmetic
+  EXPECT_NEAR(m.axes[0].max_velocity, 100, kExact);
+  EXPECT_NEAR(m.axes[3].max_velocity, 100 * 3.14159265358979323846 / 180, kExact) << "rad/s";
+  std::vector<double> from(6, 0.0), to(6, 0.0);
+  to[0] = 200;  // 200 mm: 2 s cruising + 0.1 s of ramps
+  EXPECT_NEAR(m.move_time_s(from, to), 2.1, kExact);
+}
+
+TEST(ModbusRig, UnequalRampsGiveTheTrapezoidsExactTime) {
+  ypsrig::drivers::modbus::ModbusStageConfig c;
+  c.axes = {AxisKind::kX};
+  c.map.motion.speed = 100;
+  c.map.motion.accel = 1000;
+  c.map.motion.decel = 250;
+  const auto m = rig::modbus_stage_motion(c);
+  std::vector<double> from(6, 0.0), to(6, 0.0);
+  constexpr double kExact = 1e-12;
+  to[0] = 100;  // cruise: 100/100 + 100/(2*1000) + 100/(2*250)
+  EXPECT_NEAR(m.move_time_s(from, to), 1.25, kExact);
+  to[0] = 4;  // triangle: sqrt(2 * 4 * (1/1000 + 1/250))
+  EXPECT_NEAR(m.move_time_s(from, to), 0.2, kExact);
 }
 
 }  // namespace

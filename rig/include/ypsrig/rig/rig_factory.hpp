@@ -45,8 +45,8 @@ RigDevices build_rig(const RigDescription& rig, const RigFactoryOptions& options
 
 // The stage's motion for ordering poses (engine::RigModel::motion), one entry
 // per procedure axis (x, y, z, yaw, pitch, roll): a sim stage's dynamics,
-// exactly as the simulator moves; empty for other drivers (their poses stay
-// in the drawn order).
+// exactly as the simulator moves; a Modbus stage's commanded motion
+// (modbus_stage_motion).
 solver::StageMotion stage_motion(const RigDescription& rig);
 // One line set's time beyond its integration: the sim world's readout; 0 when
 // the rig has no simulated CCD.

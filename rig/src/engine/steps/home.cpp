@@ -38,6 +38,11 @@ Result<void> HardwareExecutor::home(StepContext& ctx, const procedure::HomeStep&
   auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.home_timeout, kSettlePoll,
                                         [&ctx] { return ctx.interruption(); });
   if (!st) return fail(with_step(st.error(), ctx.step.name));
+  // The next step's tour starts from the nominal home, not from the encoder's
+  // last digits there: the order then depends on commanded values only, and
+  // a resumed run plans the same order (ties in a symmetric grid would
+  // otherwise break on noise).
+  last_target_ = dev_.stage.home_position();
   return {};
 }
 
