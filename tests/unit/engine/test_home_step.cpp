@@ -19,8 +19,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct SimRig {
-  explicit SimRig(const drivers::sim::SimWorldConfig& cfg) : world(cfg, clock) {}
+struct HomeRig {
+  explicit HomeRig(const drivers::sim::SimWorldConfig& cfg) : world(cfg, clock) {}
   drivers::SimClock clock;
   drivers::sim::SimWorld world;
   drivers::sim::SimStage stage{world};
@@ -28,7 +28,7 @@ struct SimRig {
   drivers::sim::SimCcdArray ccd{world};
 };
 
-RigModel true_model(const drivers::sim::SimWorldConfig& cfg) {
+RigModel home_model(const drivers::sim::SimWorldConfig& cfg) {
   RigModel m;
   m.sensor = cfg.sensor_as_built;
   for (const auto& l : cfg.leds) m.leds_world_mm.push_back(l.position_world_mm);
@@ -39,7 +39,7 @@ RigModel true_model(const drivers::sim::SimWorldConfig& cfg) {
 
 // One home per section, and a measure pose between them that leaves the
 // stage away from home.
-std::string procedure_text(const std::string& park) {
+std::string home_procedure_text(const std::string& park) {
   return "procedure: homes\nversion: 1\n"
          "setup:\n  - {name: home, home: all}\n"
          "main:\n"
@@ -72,10 +72,10 @@ class HomeStep : public ::testing::Test {
   };
   RunResult run(const std::string& park) {
     const auto cfg = drivers::sim::testing::test_world_config();
-    SimRig rig(cfg);
-    HardwareExecutor exec({rig.stage, rig.leds, rig.ccd, rig.clock}, true_model(cfg));
+    HomeRig rig(cfg);
+    HardwareExecutor exec({rig.stage, rig.leds, rig.ccd, rig.clock}, home_model(cfg));
     EXPECT_TRUE(exec.bring_up());
-    const auto proc = procedure::load_procedure_string(procedure_text(park), "homes.yaml");
+    const auto proc = procedure::load_procedure_string(home_procedure_text(park), "homes.yaml");
     auto j = journal::Journal::open(db_.string());
     EXPECT_TRUE(j);
     const auto id = *j->begin_run({});
