@@ -1,7 +1,5 @@
 // home: every axis to its reference, LEDs off first. A home that is not
 // needed (every axis referenced, no alarm) is a move to the home position.
-#include <fmt/format.h>
-
 #include "../executor_support.hpp"
 
 namespace ypsrig::rig::engine {
