@@ -112,7 +112,7 @@ class HomeStep : public ::testing::Test {
 // How close a settled move ends to its target (mm, or rad for yaw): the
 // sim's in-position windows (0.002 mm, 5e-5 rad) with room for its
 // repeatability draw.
-constexpr double kInPositionMm = 0.01;
+constexpr double kSettledNearHome = 0.01;
 
 TEST_F(HomeStep, AReferencedStageMovesHomeWithoutHomingAgain) {
   const auto o = run("all");
@@ -124,7 +124,7 @@ TEST_F(HomeStep, AReferencedStageMovesHomeWithoutHomingAgain) {
   EXPECT_EQ(o.activities.back(), ActivityKind::kMoving);
   EXPECT_EQ(skipped(o.logs), 1);
   const auto home = drivers::sim::testing::test_world_config().stage.home;
-  for (const auto& a : o.end.axes) EXPECT_NEAR(a.position, home[a.axis], kInPositionMm);
+  for (const auto& a : o.end.axes) EXPECT_NEAR(a.position, home[a.axis], kSettledNearHome);
   EXPECT_TRUE(o.end.homed());
   EXPECT_TRUE(o.end.settled());
 }
