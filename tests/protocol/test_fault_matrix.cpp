@@ -81,6 +81,11 @@ namespace journal = rig::journal;
 using journal::Outcome;
 
 constexpr std::int64_t kFaultAfterPose = 2;  // poses 0 and 1 are measured before the fault
+// An alarm or a stall armed in the drive strikes the next move COMMANDED after
+// it. When pose kFaultAfterPose - 1 is committed, the move to pose
+// kFaultAfterPose is already under way (it overlaps the solve and the
+// commit), so the fault strikes the move after: one pose more is measured.
+constexpr std::int64_t kArmedStageFaultPoses = kFaultAfterPose + 1;
 constexpr std::int64_t kPoses = 4;           // of fault-matrix.yaml's accuracy step
 constexpr std::size_t kLeds = 9;             // the 3 x 3 centre of the ceiling
 constexpr double kCentreRadiusMm = 720;      // keeps those nine (corners at ~707 mm)
@@ -402,7 +407,7 @@ TEST_F(FaultMatrix, StageAlarm) {
     f.alarm_code = 0x30;
     sims_->server.inject(f);
   });
-  expect_row(r, Outcome::kError, kFaultAfterPose);
+  expect_row(r, Outcome::kError, kArmedStageFaultPoses);
   expect_engine_stopped(r);
   EXPECT_NE(r.report.message.find("0x30"), std::string::npos) << r.report.message;
 }
@@ -413,7 +418,7 @@ TEST_F(FaultMatrix, StageStall) {
     f.stall_axis = 0;  // x
     sims_->server.inject(f);
   });
-  expect_row(r, Outcome::kError, kFaultAfterPose);
+  expect_row(r, Outcome::kError, kArmedStageFaultPoses);
   expect_engine_stopped(r);
   EXPECT_NE(r.report.message.find("0x10"), std::string::npos)
       << "the drive's stall alarm: " << r.report.message;

@@ -123,13 +123,15 @@ Result<void> HardwareExecutor::rest_after_stop(StepContext& ctx) {
 // flash each predicted LED, find the line images.
 Result<HardwareExecutor::Acquired> HardwareExecutor::acquire(StepContext& ctx,
                                                              const drivers::StagePose& target,
-                                                             bool keep_raw) {
+                                                             bool keep_raw, bool moving) {
   const auto& ccd = dev_.ccd.geometry();
   const std::size_t units = model_.sensor.size();
   Acquired a;
-  if (auto r = rest_after_stop(ctx); !r) return fail(r.error());
   ctx.activity(ActivityKind::kMoving);
-  if (auto r = dev_.stage.move_to(target); !r) return fail(with_step(r.error(), ctx.step.name));
+  if (!moving) {
+    if (auto r = rest_after_stop(ctx); !r) return fail(r.error());
+    if (auto r = dev_.stage.move_to(target); !r) return fail(with_step(r.error(), ctx.step.name));
+  }
   auto st = drivers::wait_until_settled(dev_.stage, dev_.clock, opt_.settle_timeout, kSettlePoll,
                                         [&ctx] { return ctx.interruption(); });
   if (!st) return fail(with_step(st.error(), ctx.step.name));
@@ -192,12 +194,13 @@ Result<HardwareExecutor::Acquired> HardwareExecutor::acquire(StepContext& ctx,
 }
 
 Result<HardwareExecutor::Acquired> HardwareExecutor::acquire_or_replay(
-    StepContext& ctx, const drivers::StagePose& target, bool keep_raw, std::int64_t index) {
+    StepContext& ctx, const drivers::StagePose& target, bool keep_raw, std::int64_t index,
+    bool moving) {
   last_target_ = target;
   const auto it = replay_.find({ctx.step.name, ctx.attempt});
   if (it == replay_.end() || index < 0 || index >= static_cast<std::int64_t>(it->second.size()) ||
       it->second[static_cast<std::size_t>(index)].index != index)
-    return acquire(ctx, target, keep_raw);
+    return acquire(ctx, target, keep_raw, moving);
   const journal::PoseRecord& r = it->second[static_cast<std::size_t>(index)];
   const auto& ccd = dev_.ccd.geometry();
   const std::size_t units = model_.sensor.size();
@@ -347,27 +350,42 @@ Result<void> HardwareExecutor::visit_poses(StepContext& ctx,
   auto visits = plan_visits(ctx, plan, as_written, repeat);
   if (!visits) return fail(visits.error());
   const auto total = static_cast<std::int64_t>(plan.size()) * repeat;
+  const std::size_t n = visits->order.size();
   PoseVisit v;
   v.index = -1;
+  bool moving = false;  // the move to this visit's pose was started by the last one
   for (v.repeat = 0; v.repeat < repeat; ++v.repeat) {
-    for (const std::size_t pi : visits->order) {
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::size_t pi = visits->order[k];
       ++v.index;
       if (v.index < ctx.first_pose) continue;
       if (auto e = ctx.interruption()) return fail(*e);
       v.plan_index = pi;
       v.position_error_mm.reset();
       v.attitude_error_deg.reset();
-      auto a = acquire_or_replay(ctx, plan[pi].target, keep_raw, v.index);
+      auto a = acquire_or_replay(ctx, plan[pi].target, keep_raw, v.index, moving);
       if (!a) return fail(a.error());
       a->record.index = v.index;
       a->record.repeat = v.repeat;
+      // The rig's state as the pose left it, before the next move changes it.
+      if (ctx.journal)
+        if (auto r = keep_state(*a); !r) return r;
+      moving = false;
+      const bool last = k + 1 == n && v.repeat + 1 == repeat;
+      if (!a->replayed && !last) {
+        const auto& next = plan[visits->order[(k + 1) % n]].target;
+        if (auto r = dev_.stage.move_to(next); !r) return fail(with_step(r.error(), ctx.step.name));
+        // One poll at once, as wait_until_settled would: a drive's busy edge
+        // must be seen after its trigger (ModbusStage), and a short move can
+        // be over before the solve and the commit are.
+        if (auto st = dev_.stage.poll(); !st) return fail(with_step(st.error(), ctx.step.name));
+        moving = true;
+      }
       ctx.activity(ActivityKind::kSolving);
       if (auto r = at_pose(*a, v); !r) return r;
-      // 7. Durable before the next pose starts (with the rig's state, for resume).
-      if (ctx.journal) {
-        if (auto k = keep_state(*a); !k) return k;
+      // 7. Durable before the next pose is acquired (with the rig's state, for resume).
+      if (ctx.journal)
         if (auto c = ctx.journal->commit_pose(ctx.run, a->record); !c) return fail(c.error());
-      }
       ctx.pose_done(v.index + 1, total, v.position_error_mm, v.attitude_error_deg);
     }
   }

@@ -374,5 +374,64 @@ TEST_F(MeasurementPath, TerminateMidMoveThenTeardownHomesOnceTheStageRests) {
   EXPECT_EQ(rig.stage.poll()->motion, drivers::MotionState::kIdle);
 }
 
+// Issue 19's overlap: once a pose's lines are in, the stage is sent on to the
+// next pose; the solve and the journal commit run while it travels. At each
+// commit (on_pose) the sim stage is already moving, except after the last.
+TEST_F(MeasurementPath, TheMoveToTheNextPoseStartsBeforeThisOneIsCommitted) {
+  const auto cfg = drivers::sim::testing::test_world_config();
+  SimRig rig(cfg);
+  HardwareExecutor exec({rig.stage, rig.leds, rig.ccd, rig.clock}, true_model(cfg));
+  ASSERT_TRUE(exec.bring_up());
+  const auto proc = procedure::load_procedure_string(kProcedure, "sim.yaml");
+  auto j = journal::Journal::open(db_.string());
+  ASSERT_TRUE(j);
+  const auto run = *j->begin_run({});
+  std::vector<drivers::MotionState> at_commit;
+  SequencerOptions o;
+  o.on_pose = [&](const std::string&, std::int64_t, std::int64_t) {
+    at_commit.push_back(rig.stage.poll()->motion);
+  };
+  RunControl control;
+  Sequencer seq(proc, exec, rig.clock, control, &*j, run);
+  ASSERT_EQ(seq.run(o).outcome, Outcome::kPass);
+  ASSERT_EQ(at_commit.size(), 8u);
+  for (std::size_t i = 0; i + 1 < at_commit.size(); ++i)
+    EXPECT_EQ(at_commit[i], drivers::MotionState::kMoving) << "commit of pose " << i;
+  EXPECT_EQ(at_commit.back(), drivers::MotionState::kIdle) << "no move after the step's last pose";
+}
+
+TEST_F(MeasurementPath, TerminateWhileTheNextMoveIsUnderWayParksSafely) {
+  const auto cfg = drivers::sim::testing::test_world_config();
+  SimRig rig(cfg);
+  HardwareExecutor exec({rig.stage, rig.leds, rig.ccd, rig.clock}, true_model(cfg));
+  ASSERT_TRUE(exec.bring_up());
+  const auto proc = procedure::load_procedure_string(
+      "procedure: stop\nversion: 1\nsetup:\n  - {name: home, home: all}\nmain:\n"
+      "  - measure: {name: m, poses: {list: [{x: -50, z: 20}, {x: 50, z: 100}]}, limits: "
+      "{leds_seen: {min: 3}}}\n"
+      "teardown:\n  - {name: off, leds: off}\n  - {name: park, home: all}\n",
+      "stop.yaml");
+  RunControl control;
+  bool moving_at_terminate = false;
+  SequencerOptions o;
+  o.on_pose = [&](const std::string&, std::int64_t done, std::int64_t) {
+    if (done != 1) return;
+    moving_at_terminate = rig.stage.poll()->motion == drivers::MotionState::kMoving;
+    control.request_terminate();
+  };
+  Sequencer seq(proc, exec, rig.clock, control);
+  const auto rep = seq.run(o);
+  EXPECT_EQ(rep.outcome, Outcome::kAborted) << rep.message;
+  EXPECT_TRUE(moving_at_terminate) << "the case under test: a move in flight";
+  ASSERT_TRUE(rep.teardown_ran);
+  EXPECT_EQ(rep.steps.back().step, "park");
+  EXPECT_EQ(rep.steps.back().outcome, Outcome::kPass) << rep.steps.back().message;
+  EXPECT_TRUE(all_leds_off(rig.leds));
+  const auto end = rig.stage.poll();
+  EXPECT_TRUE(end->settled());
+  constexpr double kSettledMm = 0.01;  // the sim's in-position window with its repeatability
+  EXPECT_NEAR(end->actual[AxisKind::kX], cfg.stage.home[AxisKind::kX], kSettledMm);
+}
+
 }  // namespace
 }  // namespace ypsrig::rig::engine

@@ -304,11 +304,14 @@ class HardwareExecutor final : public StepExecutor {
     int seen = 0;
     bool replayed = false;  // from the journal (record.rig_state is the journaled token)
   };
-  Result<Acquired> acquire(StepContext& ctx, const drivers::StagePose& target, bool keep_raw);
+  // `moving`: the move to `target` was already started (start_next_move);
+  // acquire waits for it to settle instead of commanding it.
+  Result<Acquired> acquire(StepContext& ctx, const drivers::StagePose& target, bool keep_raw,
+                           bool moving = false);
   // The journaled pose `index` of this step attempt if set_replay() has it,
   // else acquire().
   Result<Acquired> acquire_or_replay(StepContext& ctx, const drivers::StagePose& target,
-                                     bool keep_raw, std::int64_t index);
+                                     bool keep_raw, std::int64_t index, bool moving = false);
   // The visit order of a pose step (positions -> plan indices) and its bound.
   struct Visits {
     std::vector<std::size_t> order;
@@ -338,8 +341,12 @@ class HardwareExecutor final : public StepExecutor {
   // replays) the pose, lets `at_pose` evaluate it and fill its record,
   // commits the record with the rig's state and reports progress (with the
   // errors `at_pose` left in the visit); then the step's timing
-  // (finish_visits). The first error ends the loop. Activities: kMoving
+  // (finish_visits). The first error ends the loop (the stage may then be on
+  // its way to the next pose: the executor's safe state stops it). Activities: kMoving
   // (acquire), kCapturingDark, kFlashing per LED, kSolving before `at_pose`.
+  // Overlap: once a pose's lines are in (LEDs off) and its rig state kept,
+  // the move to the step's next pose starts; the solve and the journal
+  // commit run while the stage travels. A replayed pose starts no move.
   Result<void> visit_poses(StepContext& ctx, const std::vector<procedure::PlannedPose>& plan,
                            bool as_written, int repeat, bool keep_raw, const AtPose& at_pose);
   // One file per step kind: rig/src/engine/steps/<kind>.cpp.
