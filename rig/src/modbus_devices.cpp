@@ -1,7 +1,6 @@
 #include "ypsrig/rig/modbus_devices.hpp"
 
 #include <chrono>
-#include <cmath>
 #include <filesystem>
 
 #include "ypsrig/rig/config/register_map_file.hpp"
@@ -86,7 +85,7 @@ solver::StageMotion modbus_stage_motion(const mb::ModbusStageConfig& c) {
   const auto& mo = c.map.motion;
   const double accel = 2.0 * mo.accel * mo.decel / (mo.accel + mo.decel);
   for (drivers::AxisKind a : c.axes) {
-    const double k = drivers::is_prismatic(a) ? 1.0 : M_PI / 180.0;  // the map's deg -> rad
+    const double k = drivers::is_prismatic(a) ? 1.0 : 1.0 / drivers::kDegPerRad;  // map deg -> rad
     auto& out = m.axes[static_cast<std::size_t>(drivers::index_of(a))];
     out.max_velocity = mo.speed * k;
     out.max_acceleration = accel * k;

@@ -445,15 +445,15 @@ Step parse_step(const YamlNode& n, Context& ctx, const std::string& default_name
   if (kind == "home") {
     HomeStep h;
     // `home: all`, `home: [x, y]`, or `home: {axes: all, reference: always}`.
-    // (No YamlNode assignment: yaml-cpp's operator= writes through to the node.)
-    if (b.is_map()) b.expect_keys({"axes", "reference"});
-    const YamlNode axes = b.is_map() ? b.at("axes") : b;
-    if (b.is_map())
+    if (b.is_map()) {
+      b.expect_keys({"axes", "reference"});
       if (auto r = b.find("reference"))
         h.reference = r->as_choice<HomeStep::Reference>(
             {{"if-needed", HomeStep::Reference::kIfNeeded},
              {"always", HomeStep::Reference::kAlways}},
             "'if-needed' or 'always'");
+    }
+    const YamlNode axes = b.is_map() ? b.at("axes") : b;
     if (axes.is_scalar() && axes.scalar_text() == "all") {
     } else if (axes.is_sequence()) {
       for (const auto& k : axes.items()) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "../drivers/sim_test_world.hpp"
+#include "sim_rig.hpp"
 #include "ypsrig/drivers/sim/sim_devices.hpp"
 #include "ypsrig/rig/engine/measurement_path.hpp"
 #include "ypsrig/rig/procedure/loader.hpp"
@@ -18,24 +19,6 @@ namespace ypsrig::rig::engine {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct HomeRig {
-  explicit HomeRig(const drivers::sim::SimWorldConfig& cfg) : world(cfg, clock) {}
-  drivers::SimClock clock;
-  drivers::sim::SimWorld world;
-  drivers::sim::SimStage stage{world};
-  drivers::sim::SimLedBank leds{world};
-  drivers::sim::SimCcdArray ccd{world};
-};
-
-RigModel home_model(const drivers::sim::SimWorldConfig& cfg) {
-  RigModel m;
-  m.sensor = cfg.sensor_as_built;
-  for (const auto& l : cfg.leds) m.leds_world_mm.push_back(l.position_world_mm);
-  m.T_flange_body = cfg.T_flange_body;
-  m.T_world_base = cfg.T_world_base;
-  return m;
-}
 
 // One home per section, and a measure pose between them that leaves the
 // stage away from home.
@@ -72,8 +55,8 @@ class HomeStep : public ::testing::Test {
   };
   RunResult run(const std::string& park) {
     const auto cfg = drivers::sim::testing::test_world_config();
-    HomeRig rig(cfg);
-    HardwareExecutor exec({rig.stage, rig.leds, rig.ccd, rig.clock}, home_model(cfg));
+    testing::SimRig rig(cfg);
+    HardwareExecutor exec({rig.stage, rig.leds, rig.ccd, rig.clock}, testing::true_model(cfg));
     EXPECT_TRUE(exec.bring_up());
     const auto proc = procedure::load_procedure_string(home_procedure_text(park), "homes.yaml");
     auto j = journal::Journal::open(db_.string());

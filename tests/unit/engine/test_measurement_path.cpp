@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "../drivers/sim_test_world.hpp"
+#include "sim_rig.hpp"
 #include "ypsrig/drivers/sim/sim_devices.hpp"
 #include "ypsrig/rig/engine/measurement_path.hpp"
 #include "ypsrig/rig/procedure/loader.hpp"
@@ -44,23 +45,8 @@ const char* kProcedure =
     "  - check: {name: dark, limits: {dark_level_counts: {max: 2000}, leds_seen: {min: 3}}}\n"
     "teardown:\n  - {name: off, leds: off}\n";
 
-struct SimRig {
-  explicit SimRig(const drivers::sim::SimWorldConfig& cfg) : world(cfg, clock) {}
-  drivers::SimClock clock;
-  SimWorld world;
-  drivers::sim::SimStage stage{world};
-  drivers::sim::SimLedBank leds{world};
-  drivers::sim::SimCcdArray ccd{world};
-};
-
-RigModel true_model(const drivers::sim::SimWorldConfig& cfg) {
-  RigModel m;
-  m.sensor = cfg.sensor_as_built;
-  for (const auto& l : cfg.leds) m.leds_world_mm.push_back(l.position_world_mm);
-  m.T_flange_body = cfg.T_flange_body;
-  m.T_world_base = cfg.T_world_base;
-  return m;
-}
+using testing::SimRig;
+using testing::true_model;
 
 // True when the bank reads back every LED off.
 bool all_leds_off(drivers::LedBank& bank) {
@@ -345,6 +331,22 @@ class TerminateOnSecondMove final : public drivers::Stage {
   int polls_after_second_move_ = 0;
 };
 
+// Two poses and a park: the runs that are stopped while the stage moves.
+const char* kStopProcedure =
+    "procedure: stop\nversion: 1\nsetup:\n  - {name: home, home: all}\nmain:\n"
+    "  - measure: {name: m, poses: {list: [{x: -50, z: 20}, {x: 50, z: 100}]}, limits: "
+    "{leds_seen: {min: 3}}}\n"
+    "teardown:\n  - {name: off, leds: off}\n  - {name: park, home: all}\n";
+
+// A stopped kStopProcedure run: its teardown ran, the park passed, LEDs off.
+void expect_parked(const RunReport& rep, SimRig& rig) {
+  ASSERT_TRUE(rep.teardown_ran);
+  const auto& park = rep.steps.back();
+  EXPECT_EQ(park.step, "park");
+  EXPECT_EQ(park.outcome, Outcome::kPass) << park.message;
+  EXPECT_TRUE(all_leds_off(rig.leds));
+}
+
 // A stop (terminate) that arrives while the stage moves: safe_state() sends
 // the quick stop with the axes still decelerating, and the teardown's home
 // must wait for them to rest instead of being refused as busy.
@@ -355,22 +357,13 @@ TEST_F(MeasurementPath, TerminateMidMoveThenTeardownHomesOnceTheStageRests) {
   TerminateOnSecondMove stage(rig.stage, control);
   HardwareExecutor exec({stage, rig.leds, rig.ccd, rig.clock}, true_model(cfg));
   ASSERT_TRUE(exec.bring_up());
-  const auto proc = procedure::load_procedure_string(
-      "procedure: stop\nversion: 1\nsetup:\n  - {name: home, home: all}\nmain:\n"
-      "  - measure: {name: m, poses: {list: [{x: -50, z: 20}, {x: 50, z: 100}]}, limits: "
-      "{leds_seen: {min: 3}}}\n"
-      "teardown:\n  - {name: off, leds: off}\n  - {name: park, home: all}\n",
-      "stop.yaml");
+  const auto proc = procedure::load_procedure_string(kStopProcedure, "stop.yaml");
   Sequencer seq(proc, exec, rig.clock, control);
   const auto rep = seq.run();
   EXPECT_EQ(rep.outcome, Outcome::kAborted) << rep.message;
   EXPECT_TRUE(stage.moving_at_quick_stop)
       << "the stop found the stage moving (the case under test)";
-  ASSERT_TRUE(rep.teardown_ran);
-  const auto& park = rep.steps.back();
-  EXPECT_EQ(park.step, "park");
-  EXPECT_EQ(park.outcome, Outcome::kPass) << park.message;
-  EXPECT_TRUE(all_leds_off(rig.leds));
+  expect_parked(rep, rig);
   EXPECT_EQ(rig.stage.poll()->motion, drivers::MotionState::kIdle);
 }
 
@@ -405,12 +398,7 @@ TEST_F(MeasurementPath, TerminateWhileTheNextMoveIsUnderWayParksSafely) {
   SimRig rig(cfg);
   HardwareExecutor exec({rig.stage, rig.leds, rig.ccd, rig.clock}, true_model(cfg));
   ASSERT_TRUE(exec.bring_up());
-  const auto proc = procedure::load_procedure_string(
-      "procedure: stop\nversion: 1\nsetup:\n  - {name: home, home: all}\nmain:\n"
-      "  - measure: {name: m, poses: {list: [{x: -50, z: 20}, {x: 50, z: 100}]}, limits: "
-      "{leds_seen: {min: 3}}}\n"
-      "teardown:\n  - {name: off, leds: off}\n  - {name: park, home: all}\n",
-      "stop.yaml");
+  const auto proc = procedure::load_procedure_string(kStopProcedure, "stop.yaml");
   RunControl control;
   bool moving_at_terminate = false;
   SequencerOptions o;
@@ -423,10 +411,7 @@ TEST_F(MeasurementPath, TerminateWhileTheNextMoveIsUnderWayParksSafely) {
   const auto rep = seq.run(o);
   EXPECT_EQ(rep.outcome, Outcome::kAborted) << rep.message;
   EXPECT_TRUE(moving_at_terminate) << "the case under test: a move in flight";
-  ASSERT_TRUE(rep.teardown_ran);
-  EXPECT_EQ(rep.steps.back().step, "park");
-  EXPECT_EQ(rep.steps.back().outcome, Outcome::kPass) << rep.steps.back().message;
-  EXPECT_TRUE(all_leds_off(rig.leds));
+  expect_parked(rep, rig);
   const auto end = rig.stage.poll();
   EXPECT_TRUE(end->settled());
   constexpr double kSettledMm = 0.01;  // the sim's in-position window with its repeatability
