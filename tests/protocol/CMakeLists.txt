@@ -58,9 +58,11 @@ if(YPSRIG_USB_EMULATION AND UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
   add_test(NAME protocol.track_latency
            COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:test_protocol>
                    --gtest_filter=TrackLatency.*)
+  # A latency in real time: it runs alone (beside the Chromium station test
+  # under ASan on 2 cores its p95 once went 3.5 ms past its bound).
   set_tests_properties(protocol.track_latency PROPERTIES
     LABELS "protocol;nightly" SKIP_RETURN_CODE ${YPSRIG_PROTOCOL_SKIP_CODE} TIMEOUT 60
-    RESOURCE_LOCK ypsrig_protocol
+    RUN_SERIAL TRUE RESOURCE_LOCK ypsrig_protocol
     ENVIRONMENT_MODIFICATION "${YPSRIG_UMOCKDEV_SANITIZER_ENV}")
   add_test(NAME protocol.nightly_regression
            COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:test_protocol>
